@@ -1,0 +1,5 @@
+import sys
+
+from quadstep.cli import main
+
+sys.exit(main())

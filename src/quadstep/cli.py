@@ -1,0 +1,52 @@
+"""The `quadstep` command line (contract: ../shared/contracts.md, section 2).
+
+Each command lives beside the code it drives, in a module that provides
+`add_arguments(parser)` and `run(args) -> int`. This file only dispatches, so
+that adding a command is one line in COMMANDS. Heavy imports (pydrake) happen
+inside `run`, so `--help` stays fast.
+"""
+
+import argparse
+import importlib
+import sys
+
+from quadstep.errors import RunFailed, UsageError
+
+# command name -> (module providing add_arguments/run, one-line help)
+COMMANDS = {
+    "diagram": ("quadstep.world_cli", "write the diagram as Graphviz DOT (and SVG where `dot` exists)"),
+    "stand": ("quadstep.stand", "stand the robot on a scenario's start and export a Meshcat replay"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="quadstep",
+        description="Perceptive footstep planning for a blind, velocity-commanded quadruped.")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (module_name, help_text) in COMMANDS.items():
+        module = importlib.import_module(module_name)
+        sub = subparsers.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(sub)
+        sub.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except UsageError as e:
+        print(f"quadstep {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except RunFailed as e:
+        print(f"quadstep {args.command}: run failed: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"quadstep {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

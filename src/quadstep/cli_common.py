@@ -1,0 +1,47 @@
+"""Argument helpers shared by the commands (scenario selection, output files)."""
+
+import json
+import os
+import tempfile
+
+from quadstep.errors import UsageError
+
+
+def add_scenario_arguments(parser, default_scenario="scenario_1"):
+    parser.add_argument("--scenario-file", default=None, metavar="F",
+                        help="scenario YAML file (default: the packaged scenarios/paper.yaml)")
+    parser.add_argument("--scenario", default=default_scenario, metavar="NAME",
+                        help=f"scenario name in the file (default: {default_scenario})")
+
+
+def load_scenario_from_args(args):
+    from quadstep.scenario import LoadScenario
+    return LoadScenario(args.scenario_file, args.scenario)
+
+
+def check_writable(path: str) -> None:
+    """Fails early (exit 2), before a long run, when `path` cannot be written."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise UsageError(f"{path}: folder '{folder}' does not exist")
+    if not os.access(folder, os.W_OK):
+        raise UsageError(f"{path}: folder '{folder}' is not writable")
+
+
+def write_text_atomic(path: str, text: str) -> None:
+    """Writes `text` to `path` through a temporary file, so nothing half-written is left."""
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.basename(path))
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def write_json_atomic(path: str, document) -> None:
+    write_text_atomic(path, json.dumps(document, indent=2, sort_keys=False) + "\n")

@@ -1,0 +1,324 @@
+"""Typed scenario dataclasses and their loading: the only configuration of quadstep.
+
+A scenario file is a YAML mapping from scenario name to `Scenario`
+(contract: ../shared/contracts.md, section 1). It is loaded strictly with
+pydrake's `yaml_load_typed`: an unknown or misspelled field is an error that
+names the file, the scenario and the field. All defaults live here, so
+`flat: {}` is a complete scenario.
+
+Every length is in metres, every angle in radians, every time in seconds.
+"""
+
+import dataclasses as dc
+import math
+import os
+import re
+import typing
+
+from quadstep.errors import UsageError
+
+
+@dc.dataclass
+class Pose2:
+    """A planar pose in the world frame."""
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+
+
+@dc.dataclass
+class Point2:
+    """A planar point in the world frame."""
+    x: float = 3.0
+    y: float = 0.0
+
+
+@dc.dataclass
+class Gap:
+    """The walkway floor removed for x in [x, x + width] (and y in [y_min, y_max])."""
+    x: float = 1.0
+    width: float = 0.1
+    # Lateral extent; None means the walkway's edge. Only one set: an asymmetric gap.
+    y_min: typing.Optional[float] = None
+    y_max: typing.Optional[float] = None
+
+
+@dc.dataclass
+class Step:
+    """A solid block standing on the floor, its top at the absolute height `height`."""
+    x: float = 1.0
+    length: float = 0.3
+    height: float = 0.05
+    y_min: typing.Optional[float] = None
+    y_max: typing.Optional[float] = None
+
+
+@dc.dataclass
+class Box:
+    """Any solid axis-aligned box, given by its centre and full size (x, y, z)."""
+    center: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    size: typing.List[float] = dc.field(default_factory=lambda: [0.1, 0.1, 0.1])
+
+
+Feature = typing.Union[Gap, Step, Box]
+
+
+@dc.dataclass
+class Terrain:
+    """A walkway along +x with its floor's top at z = 0 and a pit floor at z = -0.30."""
+    # The walkway starts here along +x.
+    x_min: float = -1.0
+    # Walkway length along +x.
+    length: float = 5.5
+    # The walkway spans y in [-width/2, +width/2].
+    width: float = 1.2
+    # Gaps, steps and boxes, in any order.
+    features: typing.List[Feature] = dc.field(default_factory=list)
+    # Open ground instead of a walkway: a flat floor with no edges (features still apply).
+    open_ground: bool = False
+
+
+@dc.dataclass
+class PlantConfig:
+    """The MultibodyPlant: discrete, point contact, SAP."""
+    # Discrete time step of the plant.
+    time_step: float = 0.001
+    # "point" or "hydroelastic_with_fallback".
+    contact_model: str = "point"
+    # "sap", "lagged", "similar" or "tamsi" (deprecated).
+    discrete_contact_approximation: str = "sap"
+    # Coulomb friction of the terrain and the feet (Gazebo uses 0.6 for Aliengo's feet).
+    friction: float = 0.8
+    # Joint PD gains of the plant's actuators (stand and swing tracking).
+    joint_kp: float = 180.0
+    joint_kd: float = 4.0
+
+
+@dc.dataclass
+class ControllerConfig:
+    """The black-box trot controller surrogate (see controller/)."""
+    # Trunk height above the ground while trotting.
+    stand_height: float = 0.38
+
+
+@dc.dataclass
+class SensingConfig:
+    """The robot's high-level state as its API reports it (see sensing/)."""
+    # Standard deviation of additive noise on the CoM velocity (m/s); 0 switches it off.
+    velocity_noise_std: float = 0.0
+    # Standard deviation of additive noise on the CoM position (m); 0 switches it off.
+    position_noise_std: float = 0.0
+
+
+@dc.dataclass
+class CameraConfig:
+    """The top-mounted depth camera, like a RealSense D435's depth stream (see perception/)."""
+    width: int = 320
+    height: int = 240
+    # Vertical field of view (D435 depth: about 58 degrees).
+    fov_y: float = 1.01
+    # Frame rate of the depth stream.
+    rate_hz: float = 30.0
+    # Downward pitch of the optical axis below the horizontal.
+    pitch: float = 0.75
+    # Mount position in the trunk frame.
+    mount_xyz: typing.List[float] = dc.field(default_factory=lambda: [0.30, 0.0, 0.10])
+    depth_range: typing.List[float] = dc.field(default_factory=lambda: [0.1, 4.0])
+    # Depth noise standard deviation = depth_noise_coefficient * depth^2 (m); 0: off.
+    depth_noise_coefficient: float = 0.0
+
+
+@dc.dataclass
+class ElevationMapConfig:
+    """The 2.5D elevation grid that moves with the robot (see perception/)."""
+    resolution: float = 0.02
+    # Window size along x and y, centred ahead of the robot.
+    length_x: float = 3.0
+    length_y: float = 2.0
+
+
+@dc.dataclass
+class CostmapConfig:
+    """The foot costmap (see perception/); starting values from the original implementation."""
+    # Height-variation threshold above which a cell is unsafe (m).
+    gradient_threshold: float = 0.05
+    # Distance beyond which a foothold costs nothing (m).
+    d_max: float = 0.12
+
+
+@dc.dataclass
+class PlannerConfig:
+    """The A* planner over velocity commands (see planning/)."""
+    # Planning horizon in footsteps.
+    horizon: int = 5
+
+
+@dc.dataclass
+class Scenario:
+    """One closed-loop task: terrain, start, goal and every subsystem's configuration."""
+    description: str = ""
+    # Initial CoM position and heading in the world frame.
+    start: Pose2 = dc.field(default_factory=Pose2)
+    # CoM goal in the world frame.
+    goal: Point2 = dc.field(default_factory=Point2)
+    # Success radius around the goal.
+    goal_tolerance: float = 0.05
+    # Simulated seconds before the run fails.
+    time_limit: float = 40.0
+    terrain: Terrain = dc.field(default_factory=Terrain)
+    plant: PlantConfig = dc.field(default_factory=PlantConfig)
+    controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
+    sensing: SensingConfig = dc.field(default_factory=SensingConfig)
+    camera: CameraConfig = dc.field(default_factory=CameraConfig)
+    elevation_map: ElevationMapConfig = dc.field(default_factory=ElevationMapConfig)
+    costmap: CostmapConfig = dc.field(default_factory=CostmapConfig)
+    planner: PlannerConfig = dc.field(default_factory=PlannerConfig)
+
+
+def default_scenario_file() -> str:
+    """The packaged scenarios/paper.yaml."""
+    from quadstep import resource_path
+    return resource_path("scenarios", "paper.yaml")
+
+
+def _one_line(text: str) -> str:
+    return re.sub(r"\s+", " ", str(text)).strip()
+
+
+def _scenario_names(filename: str) -> typing.List[str]:
+    """The top-level keys of a scenario file (without typing the values)."""
+    from pydrake.common.yaml import yaml_load
+    try:
+        document = yaml_load(filename=filename)
+    except Exception as e:
+        raise UsageError(f"{filename}: not a readable YAML file: {_one_line(e)}") from None
+    if not isinstance(document, dict):
+        raise UsageError(f"{filename}: expected a mapping from scenario name to scenario")
+    return list(document.keys())
+
+
+def LoadScenario(filename: typing.Optional[str] = None, name: str = "scenario_1") -> Scenario:
+    """Loads and validates scenario `name` from `filename` (default: scenarios/paper.yaml).
+
+    Raises:
+        UsageError: a missing file or scenario, an unknown field, a value of the wrong
+            type or out of range; the message names the file, the scenario and the field.
+    """
+    from pydrake.common.yaml import yaml_load_typed
+    filename = filename or default_scenario_file()
+    if not os.path.isfile(filename):
+        raise UsageError(f"{filename}: scenario file not found")
+    names = _scenario_names(filename)
+    if name not in names:
+        raise UsageError(
+            f"{filename}: no scenario '{name}' (the file has: {', '.join(map(str, names))})")
+    try:
+        scenario = yaml_load_typed(schema=Scenario, filename=filename, child_name=name,
+                                   defaults=Scenario(), allow_yaml_with_no_schema=False)
+    except Exception as e:
+        raise UsageError(f"{filename}: scenario '{name}': {_describe_yaml_error(e)}") from None
+    problems = ValidateScenario(scenario)
+    if problems:
+        raise UsageError(f"{filename}: scenario '{name}': {problems[0]}")
+    return scenario
+
+
+def LoadScenarioFromString(text: str, name: str) -> Scenario:
+    """Like LoadScenario, from YAML text (for tests and inline scenarios)."""
+    from pydrake.common.yaml import yaml_load_typed
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text, child_name=name,
+                                   defaults=Scenario(), allow_yaml_with_no_schema=False)
+    except Exception as e:
+        raise UsageError(f"<string>: scenario '{name}': {_describe_yaml_error(e)}") from None
+    problems = ValidateScenario(scenario)
+    if problems:
+        raise UsageError(f"<string>: scenario '{name}': {problems[0]}")
+    return scenario
+
+
+def _describe_yaml_error(e: Exception) -> str:
+    text = _one_line(e)
+    # Drake says e.g.: "YAML node of type Mapping (with size 3 and keys {a, b, c}) key 'wdith'
+    # did not match any visited value entry for <root> while accepting YAML node ...".
+    match = re.search(r"key '([^']+)' did not match any visited value entry for ([^ ]+)", text)
+    if match:
+        where = match.group(2)
+        where = "" if where in ("<root>", "root") else f" in {where}"
+        return f"unknown field '{match.group(1)}'{where}"
+    return text
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def ValidateScenario(scenario: Scenario) -> typing.List[str]:
+    """Every problem with a scenario's values, each naming its field; empty when valid."""
+    problems = []
+    terrain = scenario.terrain
+
+    def positive(field, value):
+        if not _finite(value) or value <= 0:
+            problems.append(f"field '{field}' must be a positive number, got {value}")
+
+    def finite(field, value):
+        if not _finite(value):
+            problems.append(f"field '{field}' must be a finite number, got {value}")
+
+    positive("terrain.length", terrain.length)
+    positive("terrain.width", terrain.width)
+    finite("terrain.x_min", terrain.x_min)
+    for field in ("x", "y", "yaw"):
+        finite(f"start.{field}", getattr(scenario.start, field))
+    for field in ("x", "y"):
+        finite(f"goal.{field}", getattr(scenario.goal, field))
+    positive("goal_tolerance", scenario.goal_tolerance)
+    positive("time_limit", scenario.time_limit)
+    positive("plant.time_step", scenario.plant.time_step)
+    if scenario.plant.contact_model not in ("point", "hydroelastic_with_fallback", "hydroelastic"):
+        problems.append(f"field 'plant.contact_model' is not a contact model: "
+                        f"'{scenario.plant.contact_model}'")
+    if scenario.plant.discrete_contact_approximation not in ("sap", "lagged", "similar", "tamsi"):
+        problems.append(f"field 'plant.discrete_contact_approximation' is not known: "
+                        f"'{scenario.plant.discrete_contact_approximation}'")
+    positive("plant.friction", scenario.plant.friction)
+    half_width = terrain.width / 2 if _finite(terrain.width) else 0.0
+    for i, feature in enumerate(terrain.features):
+        kind = type(feature).__name__
+        prefix = f"terrain.features[{i}] ({kind})"
+        if isinstance(feature, Gap):
+            finite(f"{prefix}.x", feature.x)
+            positive(f"{prefix}.width", feature.width)
+        elif isinstance(feature, Step):
+            finite(f"{prefix}.x", feature.x)
+            positive(f"{prefix}.length", feature.length)
+            positive(f"{prefix}.height", feature.height)
+        elif isinstance(feature, Box):
+            if len(feature.center) != 3 or not all(map(_finite, feature.center)):
+                problems.append(f"field '{prefix}.center' must be three numbers, got {feature.center}")
+            if len(feature.size) != 3 or not all(_finite(s) and s > 0 for s in feature.size):
+                problems.append(f"field '{prefix}.size' must be three positive numbers, "
+                                f"got {feature.size}")
+        if isinstance(feature, (Gap, Step)):
+            y_min = -half_width if feature.y_min is None else feature.y_min
+            y_max = half_width if feature.y_max is None else feature.y_max
+            if not (_finite(y_min) and _finite(y_max)) or y_min >= y_max:
+                problems.append(f"field '{prefix}.y_min/y_max' is an empty range: "
+                                f"[{y_min}, {y_max}]")
+    if not terrain.open_ground and not problems:
+        x_max = terrain.x_min + terrain.length
+        for field, point in (("goal", scenario.goal), ("start", scenario.start)):
+            if not (terrain.x_min <= point.x <= x_max and abs(point.y) <= half_width):
+                problems.append(
+                    f"field '{field}' ({point.x}, {point.y}) is outside the walkway "
+                    f"(x in [{terrain.x_min}, {x_max}], |y| <= {half_width})")
+    return problems
+
+
+def OpenGroundScenario(base: typing.Optional[Scenario] = None) -> Scenario:
+    """A copy of `base` (default: the defaults) on open ground with no features."""
+    scenario = dc.replace(base) if base is not None else Scenario()
+    scenario.terrain = Terrain(open_ground=True)
+    scenario.description = "open ground"
+    return scenario

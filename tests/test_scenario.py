@@ -1,0 +1,79 @@
+"""Scenario loading: the packaged scenarios load, and bad input fails with a one-line error."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from quadstep.errors import UsageError
+from quadstep.scenario import (Gap, LoadScenario, LoadScenarioFromString, Scenario, Step,
+                               default_scenario_file)
+
+PAPER_SCENARIOS = ["scenario_1", "scenario_2", "scenario_3", "stairs", "flat"]
+
+
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+def test_paper_scenarios_load(name):
+    scenario = LoadScenario(default_scenario_file(), name)
+    assert isinstance(scenario, Scenario)
+    assert scenario.start.x == 0.0 and scenario.start.y == 0.0 and scenario.start.yaw == 0.0
+
+
+def test_scenario_2_features_as_specified():
+    scenario = LoadScenario(None, "scenario_2")
+    gap_left, gap_right, step = scenario.terrain.features
+    assert isinstance(gap_left, Gap) and gap_left.y_min == 0.0 and gap_left.y_max is None
+    assert isinstance(gap_right, Gap) and gap_right.y_max == 0.0 and gap_right.x == 1.60
+    assert isinstance(step, Step) and (step.x, step.length, step.height) == (2.30, 0.60, 0.06)
+    assert scenario.goal.x == 3.4
+
+
+def test_flat_is_all_defaults():
+    assert LoadScenario(None, "flat") == Scenario()
+
+
+def _error_of(text, name="bad"):
+    with pytest.raises(UsageError) as info:
+        LoadScenarioFromString(text, name)
+    message = str(info.value)
+    assert "\n" not in message
+    return message
+
+
+def test_misspelled_field_is_named():
+    message = _error_of("bad:\n  terrain: {wdith: 1.0}\n")
+    assert "wdith" in message and "'bad'" in message
+
+
+def test_misspelled_feature_field_is_named():
+    message = _error_of("bad:\n  terrain:\n    features:\n    - !Gap {x: 1.0, widht: 0.1}\n")
+    assert "widht" in message
+
+
+def test_negative_width_is_named():
+    message = _error_of("bad:\n  terrain:\n    features:\n    - !Gap {x: 1.0, width: -0.1}\n")
+    assert "terrain.features[0] (Gap).width" in message and "-0.1" in message
+
+
+def test_goal_outside_walkway_is_named():
+    message = _error_of("bad:\n  goal: {x: 9.0, y: 0.0}\n")
+    assert "goal" in message and "outside the walkway" in message
+
+
+def test_missing_file_and_missing_scenario(tmp_path):
+    with pytest.raises(UsageError, match="not found"):
+        LoadScenario(str(tmp_path / "nope.yaml"), "scenario_1")
+    with pytest.raises(UsageError, match="no scenario 'nope'"):
+        LoadScenario(None, "nope")
+
+
+def test_cli_exits_2_with_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("bad:\n  terrain: {width: -1.2}\n")
+    result = subprocess.run(
+        [sys.executable, "-m", "quadstep", "stand", "--scenario-file", str(bad), "--scenario", "bad"],
+        capture_output=True, text=True, env={**os.environ})
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "terrain.width" in lines[0] and str(bad) in lines[0]
