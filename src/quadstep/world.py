@@ -87,8 +87,8 @@ def MakeWorld(builder, scenario: Scenario, meshcat=None) -> World:
         input adds feed-forward torques (the sum is clamped to the effort limits).
     """
     from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import (AddMultibodyPlant, MultibodyPlantConfig,
-                                         PdControllerGains)
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains
 
     config = scenario.plant
     plant, scene_graph = AddMultibodyPlant(
@@ -105,13 +105,16 @@ def MakeWorld(builder, scenario: Scenario, meshcat=None) -> World:
     parser = Parser(plant)
     parser.package_map().AddPackageXml(aliengo.PACKAGE_XML_PATH)
     (robot,) = parser.AddModels(aliengo.MODEL_PATH)
-    for actuator_index in plant.GetJointActuatorIndices(robot):
-        actuator = plant.get_joint_actuator(actuator_index)
+    # GetJointActuatorIndices(model) answers only after Finalize(): walk all actuators.
+    for i in range(plant.num_actuators()):
+        actuator = plant.get_mutable_joint_actuator(JointActuatorIndex(i))
+        if actuator.model_instance() != robot:
+            continue
         actuator.set_controller_gains(PdControllerGains(p=config.joint_kp, d=config.joint_kd))
     plant.Finalize()
 
     X_WB, joint_angles = StandPose(plant, scenario, terrain)
-    plant.SetDefaultFreeBodyPose(plant.GetBodyByName("trunk", robot), X_WB)
+    plant.SetDefaultFloatingBaseBodyPose(plant.GetBodyByName("trunk", robot), X_WB)
     for name, angle in zip(aliengo.JOINT_NAMES, joint_angles):
         plant.GetJointByName(name, robot).set_default_angle(float(angle))
 
