@@ -20,7 +20,10 @@ check-system:
 	@ldconfig -p 2>/dev/null | grep -q libEGL.so.1 || echo "note: libEGL not found: the depth camera needs Debian's libegl1 and libegl-mesa0"
 
 demo: $(STAMP) check-system
-	$(BIN)/quadstep demo
+	@echo "quadstep demo: the closed-loop planner is not built yet; running the most complete job that exists:"
+	@echo "  the robot standing on scenario_1 under joint PD, exported as a Meshcat replay."
+	@mkdir -p out
+	$(BIN)/quadstep stand --scenario scenario_1 --duration 3 --html out/demo.html
 
 test: $(STAMP) check-system
 	$(BIN)/python -m pytest -q
