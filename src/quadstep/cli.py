@@ -16,6 +16,7 @@ from quadstep.errors import RunFailed, UsageError
 COMMANDS = {
     "diagram": ("quadstep.world_cli", "write the diagram as Graphviz DOT (and SVG where `dot` exists)"),
     "stand": ("quadstep.stand", "stand the robot on a scenario's start and export a Meshcat replay"),
+    "import-log": ("quadstep.motion_models.import_cli", "turn a robot's footstep log into a quadstep dataset"),
 }
 
 
