@@ -29,6 +29,7 @@ MODEL_NAME = "aliengo"
 MODEL_PATH = resource_path("models", "aliengo", "aliengo.sdf")
 # package.xml in models/aliengo/ names the package `quadstep`.
 MODEL_URL = "package://quadstep/aliengo.sdf"
+PACKAGE_XML_PATH = resource_path("models", "aliengo", "package.xml")
 
 # Trot diagonals: 0 = FL + RR, 1 = FR + RL.
 DIAGONALS = ((0, 3), (1, 2))
