@@ -113,18 +113,22 @@ class SensingConfig:
 @dc.dataclass
 class CameraConfig:
     """The top-mounted depth camera, like a RealSense D435's depth stream (see perception/)."""
-    width: int = 320
+    # Image size: the D435's 424 x 240 depth mode (87 x 58 degree field of view).
+    width: int = 424
     height: int = 240
     # Vertical field of view (D435 depth: about 58 degrees).
     fov_y: float = 1.01
     # Frame rate of the depth stream.
     rate_hz: float = 30.0
-    # Downward pitch of the optical axis below the horizontal.
-    pitch: float = 0.75
+    # Downward pitch of the optical axis below the horizontal: sees the floor about
+    # 0.3 m to 2.5 m ahead of the trunk from the stand height.
+    pitch: float = 0.70
     # Mount position in the trunk frame.
     mount_xyz: typing.List[float] = dc.field(default_factory=lambda: [0.30, 0.0, 0.10])
+    # Depths outside [near, far] (m) are not reported.
     depth_range: typing.List[float] = dc.field(default_factory=lambda: [0.1, 4.0])
     # Depth noise standard deviation = depth_noise_coefficient * depth^2 (m); 0: off.
+    # (A D435 at 2 m is about 0.002 * 2^2 = 8 mm.)
     depth_noise_coefficient: float = 0.0
 
 
@@ -132,18 +136,50 @@ class CameraConfig:
 class ElevationMapConfig:
     """The 2.5D elevation grid that moves with the robot (see perception/)."""
     resolution: float = 0.02
-    # Window size along x and y, centred ahead of the robot.
+    # Window size along world x and y, centred forward_offset ahead of the robot.
     length_x: float = 3.0
     length_y: float = 2.0
+    # How far ahead of the trunk (along its heading) the window's centre lies (m).
+    forward_offset: float = 1.0
+    # Height standard deviation of one depth point when the camera noise is off (m).
+    point_noise_floor: float = 0.004
+    # A cell's estimate and a new observation further apart than this many standard
+    # deviations are not fused: a higher one replaces it, a lower one is ignored.
+    mahalanobis_threshold: float = 3.0
+    # Variance added to a cell each time a lower observation is ignored (m^2), so that
+    # stale or spurious heights eventually give way (Fankhauser's multi-height noise).
+    multi_height_noise: float = 4.0e-4
+    # Within one frame, points this far below the cell's highest point are dropped (m):
+    # walls and what is seen past an edge are not the cell's top surface.
+    top_surface_band: float = 0.03
+    # Lower bound of a cell's variance (m^2).
+    min_variance: float = 1.0e-6
+    # Depth points inside this box in the trunk frame are the robot itself and dropped:
+    # [x_min, x_max, y_min, y_max, z_min, z_max] (m).
+    self_filter_box: typing.List[float] = dc.field(
+        default_factory=lambda: [-0.45, 0.40, -0.30, 0.30, -0.60, 0.25])
+    # Ground-truth map: the height of a cell is the highest of n x n samples within it.
+    truth_subsamples: int = 4
 
 
 @dc.dataclass
 class CostmapConfig:
     """The foot costmap (see perception/); starting values from the original implementation."""
-    # Height-variation threshold above which a cell is unsafe (m).
-    gradient_threshold: float = 0.05
+    # Height variation (max - min) within a cell's neighbourhood above which the cell is
+    # unsafe (m). The original used 0.05 on a Prewitt gradient; 0.025 stays below the
+    # contract's ground-truth edge jump of 0.03 m.
+    gradient_threshold: float = 0.025
     # Distance beyond which a foothold costs nothing (m).
     d_max: float = 0.12
+    # The neighbourhood is a square of (2 r + 1)^2 cells; 1: 3 x 3 as in the original.
+    neighbourhood_radius_cells: int = 1
+    # A cell this much lower than the highest cell within hole_radius is in a hole (a
+    # gap's pit floor) and unsafe (m).
+    hole_depth: float = 0.15
+    hole_radius: float = 0.20
+    # An unknown cell with at least this many known cells among its 8 neighbours is
+    # filled with their mean (a sampling hole, not an occlusion); 9 switches filling off.
+    fill_min_known_neighbours: int = 6
 
 
 @dc.dataclass

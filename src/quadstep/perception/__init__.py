@@ -1,0 +1,10 @@
+"""Terrain perception: elevation maps (depth camera or ground truth) and the foot costmap.
+
+Plain numpy/scipy algorithms (grid, costmap, elevation_map, truth_map, camera) and the
+thin LeafSystems that wrap them (systems). Nothing here imports controller/.
+"""
+
+from quadstep.perception.grid import (CostmapQuery, ElevationGrid, FootCostmap,  # noqa: F401
+                                      GridGeometry)
+from quadstep.perception.costmap import build_costmap  # noqa: F401
+from quadstep.perception.truth_map import truth_elevation_grid  # noqa: F401

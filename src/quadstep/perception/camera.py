@@ -1,0 +1,177 @@
+"""The top-mounted depth camera: a Drake RgbdSensor on the trunk, and depth image -> points.
+
+The camera looks like a RealSense D435's depth stream (424 x 240 at 30 Hz, 87 x 58
+degree field of view) mounted on the front top of the trunk and pitched down. It
+renders with RenderEngineVtk through EGL, headless on the CPU.
+
+Drake's camera frame C: +z along the optical axis, +x right, +y down in the image.
+Depth images hold the z coordinate of each pixel's point in C (m); inf (too far) and
+0 (too near) carry no point. The numpy part of this module needs no simulator.
+"""
+
+import math
+import typing
+
+import numpy as np
+
+# The renderer's name in the SceneGraph.
+RENDERER_NAME = "quadstep_vtk"
+
+
+def R_TC(pitch: float) -> np.ndarray:
+    """Rotation from the trunk frame T (x forward, z up) to the camera frame C, pitched down.
+
+    Unpitched, C's z is T's x, C's x is T's -y and C's y is T's -z; the pitch turns the
+    optical axis down about T's y axis.
+    """
+    level = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    c, s = math.cos(pitch), math.sin(pitch)
+    pitch_down = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return pitch_down @ level
+
+
+def X_TC(config) -> np.ndarray:
+    """The camera's pose in the trunk frame as a 4x4 matrix (config: CameraConfig)."""
+    X = np.eye(4)
+    X[:3, :3] = R_TC(config.pitch)
+    X[:3, 3] = np.asarray(config.mount_xyz, dtype=float)
+    return X
+
+
+def intrinsics(width: int, height: int, fov_y: float) -> typing.Tuple[float, float, float, float]:
+    """(fx, fy, cx, cy) in pixels as Drake's CameraInfo(width, height, fov_y) defines them."""
+    fy = 0.5 * height / math.tan(0.5 * fov_y)
+    return fy, fy, 0.5 * width - 0.5, 0.5 * height - 0.5
+
+
+class DepthProjector:
+    """Turns depth images of one camera into points (numpy; pixel rays computed once).
+
+    Args:
+        config: a quadstep.scenario.CameraConfig.
+    """
+
+    def __init__(self, config):
+        self.width, self.height = int(config.width), int(config.height)
+        self.near_m, self.far_m = float(config.depth_range[0]), float(config.depth_range[1])
+        self.noise_coefficient = float(config.depth_noise_coefficient)
+        fx, fy, cx, cy = intrinsics(self.width, self.height, config.fov_y)
+        u, v = np.meshgrid(np.arange(self.width), np.arange(self.height))
+        # Point in C per metre of depth, (height * width, 3).
+        self._rays_C = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u, dtype=float)],
+                                axis=-1).reshape(-1, 3)
+
+    def valid_depths(self, depth_m) -> typing.Tuple[np.ndarray, np.ndarray]:
+        """(pixel indices, depths) of the pixels that carry a point."""
+        depth = np.asarray(depth_m, dtype=float).reshape(-1)
+        if depth.size != self._rays_C.shape[0]:
+            raise ValueError(f"depth image has {depth.size} pixels, expected "
+                             f"{self.width} x {self.height}")
+        with np.errstate(invalid="ignore"):
+            valid = np.isfinite(depth) & (depth >= self.near_m) & (depth <= self.far_m)
+        index = np.flatnonzero(valid)
+        return index, depth[index]
+
+    def depth_noise_std_m(self, depth_m: np.ndarray) -> np.ndarray:
+        """The standard deviation of the depth noise at each depth (m)."""
+        return self.noise_coefficient * np.square(depth_m)
+
+    def points_C(self, depth_m, rng: typing.Optional[np.random.Generator] = None):
+        """Points in the camera frame (n, 3) and their depth noise std (n,).
+
+        With rng and a nonzero noise coefficient, Gaussian noise of that std is added
+        along the depth.
+        """
+        index, depth = self.valid_depths(depth_m)
+        std = self.depth_noise_std_m(depth)
+        if rng is not None and self.noise_coefficient > 0 and depth.size:
+            depth = depth + std * rng.standard_normal(depth.size)
+        return self._rays_C[index] * depth[:, None], std
+
+
+def transform_points(X_AB: np.ndarray, p_B: np.ndarray) -> np.ndarray:
+    """p_A = X_AB p_B for (n, 3) points and a 4x4 X_AB."""
+    return p_B @ X_AB[:3, :3].T + X_AB[:3, 3]
+
+
+def depth_to_points_W(projector: DepthProjector, depth_m, X_WT: np.ndarray, X_TC_: np.ndarray,
+                      self_filter_box=None, point_noise_floor_m: float = 0.0,
+                      rng: typing.Optional[np.random.Generator] = None):
+    """World-frame points (n, 3) and their height variances (n,) from one depth image.
+
+    Args:
+        projector: the camera's DepthProjector.
+        depth_m: (height, width) depth image (m).
+        X_WT: 4x4 pose of the trunk in the world; a non-finite pose gives no points.
+        X_TC_: 4x4 pose of the camera in the trunk frame.
+        self_filter_box: [x_min, x_max, y_min, y_max, z_min, z_max] in the trunk frame:
+            points inside are the robot itself and dropped.
+        point_noise_floor_m: height std of a point when the depth noise is off (m).
+        rng: draws the depth noise (None: no noise).
+    """
+    X_WT = np.asarray(X_WT, dtype=float)
+    if not np.all(np.isfinite(X_WT)):
+        return np.zeros((0, 3)), np.zeros(0)
+    p_C, std = projector.points_C(depth_m, rng)
+    p_T = transform_points(X_TC_, p_C)
+    if self_filter_box is not None and p_T.size:
+        b = self_filter_box
+        inside = ((p_T[:, 0] >= b[0]) & (p_T[:, 0] <= b[1]) & (p_T[:, 1] >= b[2])
+                  & (p_T[:, 1] <= b[3]) & (p_T[:, 2] >= b[4]) & (p_T[:, 2] <= b[5]))
+        p_T, std = p_T[~inside], std[~inside]
+    return transform_points(X_WT, p_T), np.square(std) + point_noise_floor_m ** 2
+
+
+def _check_egl():
+    """Raises a UsageError naming the missing system libraries when EGL cannot load."""
+    import ctypes
+    from quadstep.errors import UsageError
+    for library, package in (("libEGL.so.1", "libegl1"), ("libEGL_mesa.so.0", "libegl-mesa0")):
+        try:
+            ctypes.CDLL(library)
+        except OSError:
+            raise UsageError(
+                f"the depth camera renders headless through EGL, but {library} cannot be "
+                f"loaded: install Debian's {package} (apt-get install libegl1 libegl-mesa0)"
+            ) from None
+
+
+def AddDepthCamera(builder, scene_graph, plant, body_name: str, config,
+                   model_instance=None):
+    """Adds the renderer (once) and an RgbdSensor fixed to `body_name`; returns the sensor.
+
+    The sensor's "depth_image_32f" output port carries the depth image (m).
+
+    Args:
+        builder: the DiagramBuilder holding plant and scene_graph.
+        scene_graph: the SceneGraph the plant registers its geometry with.
+        plant: the MultibodyPlant (finalized).
+        body_name: the body that carries the camera (Aliengo: "trunk").
+        config: a quadstep.scenario.CameraConfig.
+        model_instance: the robot's model instance (None: the unique body of that name).
+    """
+    from pydrake.geometry import (ClippingRange, ColorRenderCamera, DepthRange,
+                                  DepthRenderCamera, MakeRenderEngineVtk, RenderCameraCore,
+                                  RenderEngineVtkParams)
+    from pydrake.math import RigidTransform, RotationMatrix
+    from pydrake.systems.sensors import CameraInfo, RgbdSensor
+
+    _check_egl()
+    if not scene_graph.HasRenderer(RENDERER_NAME):
+        scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(RenderEngineVtkParams()))
+    body = (plant.GetBodyByName(body_name) if model_instance is None
+            else plant.GetBodyByName(body_name, model_instance))
+    near_m, far_m = float(config.depth_range[0]), float(config.depth_range[1])
+    core = RenderCameraCore(
+        RENDERER_NAME, CameraInfo(int(config.width), int(config.height), float(config.fov_y)),
+        ClippingRange(0.5 * near_m, 2.0 * far_m), RigidTransform())
+    depth_camera = DepthRenderCamera(core, DepthRange(near_m, far_m))
+    color_camera = ColorRenderCamera(core, False)
+    X = X_TC(config)
+    X_PB = RigidTransform(RotationMatrix(X[:3, :3]), X[:3, 3])
+    sensor = builder.AddSystem(RgbdSensor(
+        parent_id=plant.GetBodyFrameIdOrThrow(body.index()), X_PB=X_PB,
+        color_camera=color_camera, depth_camera=depth_camera))
+    sensor.set_name("depth_camera")
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    return sensor

@@ -1,0 +1,100 @@
+"""Kalman-style fusion of 3D points into a 2.5D elevation grid (after Fankhauser et al.,
+"Probabilistic Terrain Mapping for Mobile Robots with Uncertain Localization", RA-L 2018).
+
+Each cell holds a height estimate and its variance. A frame's points are first reduced
+to each cell's top surface (points well below the cell's highest point are walls or
+what is seen past an edge), then fused with the cell's estimate as independent
+measurements (a 1D Kalman update per point, vectorised with bincount). An observation
+far above the estimate (Mahalanobis distance) replaces it; one far below is ignored and
+only inflates the cell's variance, so stale heights eventually give way.
+Plain numpy; the window follows the robot and keeps the cells two windows share.
+"""
+
+import math
+
+import numpy as np
+
+from quadstep.perception.grid import ElevationGrid, GridGeometry
+
+
+def window_geometry(p_WB_xy, yaw: float, config) -> GridGeometry:
+    """The map window for a robot at p_WB_xy heading yaw: centred forward_offset ahead.
+
+    Args:
+        config: a quadstep.scenario.ElevationMapConfig.
+    """
+    center = (p_WB_xy[0] + config.forward_offset * math.cos(yaw),
+              p_WB_xy[1] + config.forward_offset * math.sin(yaw))
+    return GridGeometry.centered(center, config.resolution, config.length_x, config.length_y)
+
+
+def fuse_points(grid: ElevationGrid, points_W: np.ndarray, variance_m2, config) -> ElevationGrid:
+    """Fuses one frame of world-frame points into a grid; returns a new grid.
+
+    Args:
+        grid: the current estimate (not modified).
+        points_W: (n, 3) points in the world frame; non-finite rows and points outside
+            the window are ignored (an empty array changes nothing).
+        variance_m2: (n,) or scalar height variance of each point (m^2).
+        config: a quadstep.scenario.ElevationMapConfig.
+    """
+    points_W = np.asarray(points_W, dtype=float).reshape(-1, 3)
+    variance_m2 = np.broadcast_to(np.asarray(variance_m2, dtype=float), points_W.shape[:1])
+    finite = np.isfinite(points_W).all(axis=1) & np.isfinite(variance_m2) & (variance_m2 > 0)
+    ix, iy, inside = grid.geometry.index_of(points_W[:, :2])
+    keep = finite & inside
+    result = grid.copy()
+    if not keep.any():
+        return result
+    nx, ny = grid.geometry.shape
+    n_cells = nx * ny
+    cell = (ix * ny + iy)[keep]
+    z = points_W[keep, 2]
+    var = np.maximum(variance_m2[keep], config.min_variance)
+
+    # The frame's top surface per cell.
+    top = np.full(n_cells, -np.inf)
+    np.maximum.at(top, cell, z)
+    on_top = z >= top[cell] - config.top_surface_band - 3.0 * np.sqrt(var)
+    cell, z, var = cell[on_top], z[on_top], var[on_top]
+
+    # The frame's observation per cell: the fusion of its points (precision-weighted).
+    weight = 1.0 / var
+    precision_obs = np.bincount(cell, weight, minlength=n_cells)
+    observed = precision_obs > 0
+    z_obs = np.zeros(n_cells)
+    z_obs[observed] = np.bincount(cell, weight * z, minlength=n_cells)[observed] / precision_obs[observed]
+    var_obs = np.full(n_cells, np.inf)
+    var_obs[observed] = 1.0 / precision_obs[observed]
+
+    height = result.height_m.reshape(-1)
+    variance = result.variance_m2.reshape(-1)
+    prior_known = np.isfinite(height)
+    with np.errstate(invalid="ignore"):
+        gap = z_obs - height
+        limit = config.mahalanobis_threshold * np.sqrt(var_obs + variance)
+    new = observed & ~prior_known
+    higher = observed & prior_known & (gap > limit)
+    lower = observed & prior_known & (gap < -limit)
+    fuse = observed & prior_known & ~higher & ~lower
+
+    replace = new | higher
+    height[replace] = z_obs[replace]
+    variance[replace] = var_obs[replace]
+    gain = variance[fuse] / (variance[fuse] + var_obs[fuse])
+    height[fuse] = height[fuse] + gain * gap[fuse]
+    variance[fuse] = np.maximum((1.0 - gain) * variance[fuse], config.min_variance)
+    variance[lower] += config.multi_height_noise
+    return result
+
+
+def update_elevation_map(grid: ElevationGrid, points_W, variance_m2, p_WB_xy, yaw: float,
+                         config) -> ElevationGrid:
+    """Moves the window to the robot (keeping shared cells), then fuses a frame of points.
+
+    A non-finite robot pose leaves the grid as it is.
+    """
+    if not (np.all(np.isfinite(p_WB_xy)) and math.isfinite(yaw)):
+        return grid
+    moved = grid.moved_to(window_geometry(p_WB_xy, yaw, config))
+    return fuse_points(moved, points_W, variance_m2, config)
