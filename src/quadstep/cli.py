@@ -17,6 +17,8 @@ COMMANDS = {
     "diagram": ("quadstep.world_cli", "write the diagram as Graphviz DOT (and SVG where `dot` exists)"),
     "stand": ("quadstep.stand", "stand the robot on a scenario's start and export a Meshcat replay"),
     "import-log": ("quadstep.motion_models.import_cli", "turn a robot's footstep log into a quadstep dataset"),
+    "fit": ("quadstep.motion_models.fit_cli", "fit the motion models and their ablations; write coefficients and a Table I report"),
+    "score": ("quadstep.motion_models.score_cli", "one-step prediction error of a model set on a dataset"),
 }
 
 

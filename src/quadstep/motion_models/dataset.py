@@ -57,7 +57,7 @@ V_COM_PREV = _velocity_columns("v_com_prev")
 V_REF = _velocity_columns("v_ref")
 V_REF_PREV = _velocity_columns("v_ref_prev")
 FEET_REL = [f"foot_{f}_{a}_m" for f in FEET for a in ("x", "y")]
-INPUT_COLUMNS = V_COM + V_COM_PREV + V_REF + V_REF_PREV + FEET_REL   # the model input x (26)
+INPUT_COLUMNS = V_COM + V_COM_PREV + V_REF + V_REF_PREV + FEET_REL   # the model input x (20)
 
 COM_DISPLACEMENT = ["com_dx_m", "com_dy_m", "com_dyaw_rad"]
 SWING_FOOT_DISPLACEMENT = ["swing_foot_dx_m", "swing_foot_dy_m"]
@@ -216,7 +216,7 @@ class FootstepDataset:
         run_id (n,) str, time_s (n,), dt_s (n,), swing_diagonal (n,) int,
         v_com_B, v_com_prev_B, v_ref, v_ref_prev (n,3), feet_rel_B (n,8),
         com_displacement_B (n,3), swing_foot_displacement_B (n,2), feet_displacement_B (n,4,2),
-        v_com_next_B (n,3), inputs (n,26) in `INPUT_COLUMNS` order.
+        v_com_next_B (n,3), inputs (n,20) in `INPUT_COLUMNS` order.
     """
 
     def __init__(self, columns, meta, path=None):

@@ -1,0 +1,142 @@
+"""Fitting the CDM, FDM and CVM and their ablations (scikit-learn, fit time only).
+
+`fit_model_set(train, test)` fits every variant of `features.VARIANTS` for the three
+models on the training samples, evaluates each on the test samples with the numpy
+predictor (so the report is what the committed JSON predicts), and returns the JSON
+documents to write. The test samples are either a separate dataset (e.g. another day)
+or whole runs held out of the training dataset (`split_by_runs`), never shuffled
+footsteps of one run.
+
+Targets: CDM the CoM displacement (dx, dy, dyaw); FDM the mean displacement of the
+swinging diagonal's two feet (least squares on the mean equals least squares on both
+feet with one shared prediction); CVM the CoM velocity at the next touchdown.
+"""
+
+import numpy as np
+
+from quadstep.errors import UsageError
+from quadstep.motion_models.dataset import UNITS
+from quadstep.motion_models.features import (INPUT_NAMES, VARIANTS, constant_columns, poly2_expand,
+                                             variant_inputs)
+from quadstep.motion_models.model_set import MODELS, MotionModelSet
+from quadstep.motion_models.score import score
+
+MIN_SAMPLES = 30
+
+
+def split_by_runs(data, test_fraction=0.2, seed=0):
+    """(train mask, test mask): whole runs, drawn at random, until >= test_fraction of the samples."""
+    runs = np.unique(data.run_id)
+    if len(runs) < 2:
+        raise UsageError(f"dataset {data.path}: {len(runs)} run(s); holding out whole runs needs at least 2 "
+                         "(or give a separate test set with --test)")
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(runs)
+    test_runs, count = [], 0
+    for run in order[:-1]:
+        if count >= test_fraction * len(data):
+            break
+        test_runs.append(run)
+        count += int(np.sum(data.run_id == run))
+    test = np.isin(data.run_id, test_runs)
+    return ~test, test
+
+
+def _targets(data):
+    return {"cdm": data.com_displacement_B, "fdm": data.swing_foot_displacement_B, "cvm": data.v_com_next_B}
+
+
+def _fit_variant(variant, X, Y):
+    """Fits one model's variant; returns its JSON spec (without metrics)."""
+    from sklearn.linear_model import BayesianRidge, LinearRegression
+    from sklearn.preprocessing import PolynomialFeatures
+
+    names = variant_inputs(variant)
+    index = np.array([INPUT_NAMES.index(n) for n in names])
+    const = constant_columns(X[:, index])
+    constant_inputs = {names[k]: float(X[0, index[k]]) for k in np.flatnonzero(const)}
+    used = [n for n, c in zip(names, const) if not c]
+    Z = X[:, [INPUT_NAMES.index(n) for n in used]]
+    spec = {"inputs": used, "constant_inputs": constant_inputs}
+    if variant == "poly2":
+        poly = PolynomialFeatures(degree=2, include_bias=False).fit(Z)
+        powers = poly.powers_
+        assert np.array_equal(powers[:len(used)], np.eye(len(used), dtype=powers.dtype))
+        terms = [tuple(np.repeat(np.arange(len(used)), p)) for p in powers[len(used):]]
+        reg = LinearRegression().fit(poly.transform(Z), Y)
+        spec.update(kind="poly2", terms=[list(map(int, t)) for t in terms])
+        assert np.allclose(poly2_expand(Z[:3], spec["terms"]), poly.transform(Z[:3]))
+        spec.update(coef=reg.coef_.tolist(), intercept=np.atleast_1d(reg.intercept_).tolist())
+    elif variant == "bayes":
+        coef, intercept, offset, cov, noise = [], [], [], [], []
+        for o in range(Y.shape[1]):
+            reg = BayesianRidge().fit(Z, Y[:, o])
+            coef.append(reg.coef_.tolist())
+            intercept.append(float(reg.intercept_))
+            offset.append(np.asarray(reg.X_offset_, float).tolist())
+            cov.append(reg.sigma_.tolist())
+            noise.append(float(1.0 / reg.alpha_))
+        spec.update(kind="bayes_linear", coef=coef, intercept=intercept, x_offset=offset,
+                    coef_cov=cov, noise_var=noise)
+    else:
+        reg = LinearRegression().fit(Z, Y)
+        spec.update(kind="linear", coef=reg.coef_.tolist(), intercept=np.atleast_1d(reg.intercept_).tolist())
+    return spec
+
+
+def _describe(data):
+    return {"path": data.path, "sha256": data.sha256, "n": int(len(data)),
+            "runs": int(len(np.unique(data.run_id))), "controller": data.meta.get("controller"),
+            "source": data.meta.get("source", {}).get("kind")}
+
+
+def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIANTS):
+    """Fits all variants. Returns (documents: {"cdm": .., "fdm": .., "cvm": .., "meta": ..}, report)."""
+    split = "separate test dataset"
+    train_data, test_data = train, test
+    if test is None:
+        train_mask, test_mask = split_by_runs(train, test_fraction, seed)
+        train_data, test_data = train.subset(train_mask), train.subset(test_mask)
+        split = f"held-out runs ({int(np.unique(test_data.run_id).size)} of {int(np.unique(train.run_id).size)}, seed {seed})"
+    else:
+        a, b = train.meta.get("controller", {}).get("id"), test.meta.get("controller", {}).get("id")
+        if a != b:
+            raise UsageError(f"test dataset {test.path} comes from controller {b!r}, the training data from {a!r}")
+    if len(train_data) < MIN_SAMPLES:
+        raise UsageError(f"dataset {train.path}: {len(train_data)} training samples, at least {MIN_SAMPLES} needed")
+    X, targets = train_data.inputs, _targets(train_data)
+    documents = {name: {"model": name, "outputs": outputs, "output_units": [UNITS[o] for o in outputs],
+                        "input_units": {n: UNITS[n] for n in INPUT_NAMES}, "variants": {}}
+                 for name, outputs in MODELS.items()}
+    rmse = {name: {} for name in MODELS}
+    mae = {name: {} for name in MODELS}
+    components = {name: {} for name in MODELS}
+    train_rmse = {name: {} for name in MODELS}
+    for variant in variants:
+        specs = {name: _fit_variant(variant, X, targets[name]) for name in MODELS}
+        models = MotionModelSet(specs, variant)
+        on_test, on_train = score(models, test_data), score(models, train_data)
+        for name in MODELS:
+            rmse[name][variant] = on_test["rmse"][name]
+            mae[name][variant] = on_test["mae"][name]
+            components[name][variant] = on_test["components"]["rmse"][name]
+            train_rmse[name][variant] = on_train["rmse"][name]
+            specs[name]["metrics"] = {"rmse_test": on_test["rmse"][name], "mae_test": on_test["mae"][name],
+                                      "rmse_train": on_train["rmse"][name],
+                                      "rmse_test_components": on_test["components"]["rmse"][name]}
+            documents[name]["variants"][variant] = specs[name]
+    input_range = {n: [float(X[:, k].min()), float(X[:, k].max())] for k, n in enumerate(INPUT_NAMES)}
+    report = {"n_train": int(len(train_data)), "n_test": int(len(test_data)),
+              "rmse": rmse, "mae": mae, "rmse_components": components, "rmse_train": train_rmse,
+              "units": {"cdm": "m", "fdm": "m", "cvm": "m/s"},
+              "split": split, "train": _describe(train), "test": _describe(test if test is not None else train)}
+    meta = {"format": "quadstep-motion-models", "format_version": 1,
+            "dataset_sha256": train.sha256, "test_dataset_sha256": (test.sha256 if test is not None else train.sha256),
+            "controller": train.meta.get("controller"), "source": train.meta.get("source"),
+            "variants": list(variants), "default_variant": "full", "input_names": INPUT_NAMES,
+            "input_range": input_range, "report": report}
+    for name in MODELS:
+        documents[name]["dataset_sha256"] = train.sha256
+        documents[name]["controller"] = train.meta.get("controller")
+    documents["meta"] = meta
+    return documents, report
