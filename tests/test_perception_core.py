@@ -225,7 +225,7 @@ def test_empty_frames_and_nan_poses_change_nothing():
 
 def test_depth_image_of_the_floor_from_above():
     camera = CameraConfig(width=8, height=6, fov_y=1.0, pitch=math.pi / 2, mount_xyz=[0, 0, 0])
-    projector = DepthProjector(camera)
+    projector = DepthProjector(camera, principal_point_offset_px=0.0)
     X_WT = np.eye(4)
     X_WT[:3, 3] = [1.0, 2.0, 1.5]
     depth = np.full((6, 8), 1.5, dtype=np.float32)  # looking straight down at z = 0

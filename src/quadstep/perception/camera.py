@@ -16,6 +16,11 @@ import numpy as np
 
 # The renderer's name in the SceneGraph.
 RENDERER_NAME = "quadstep_vtk"
+# Measured: RenderEngineVtk (Drake 1.51) renders pixel (u, v) along the ray through
+# (u - cx + 1/2, v - cy + 1/2) for CameraInfo's principal point (cx, cy) = (w/2 - 1/2,
+# h/2 - 1/2); with this offset a rendered floor comes back flat to 1e-6 m instead of
+# tilted by half a pixel (1.5 mm at 1 m). tests/test_perception_systems.py checks it.
+RENDERED_PRINCIPAL_POINT_OFFSET_PX = -0.5
 
 
 def R_TC(pitch: float) -> np.ndarray:
@@ -49,13 +54,17 @@ class DepthProjector:
 
     Args:
         config: a quadstep.scenario.CameraConfig.
+        principal_point_offset_px: added to CameraInfo's principal point (see
+            RENDERED_PRINCIPAL_POINT_OFFSET_PX; 0 for an ideal pinhole camera).
     """
 
-    def __init__(self, config):
+    def __init__(self, config, principal_point_offset_px: float = RENDERED_PRINCIPAL_POINT_OFFSET_PX):
         self.width, self.height = int(config.width), int(config.height)
         self.near_m, self.far_m = float(config.depth_range[0]), float(config.depth_range[1])
         self.noise_coefficient = float(config.depth_noise_coefficient)
         fx, fy, cx, cy = intrinsics(self.width, self.height, config.fov_y)
+        cx += principal_point_offset_px
+        cy += principal_point_offset_px
         u, v = np.meshgrid(np.arange(self.width), np.arange(self.height))
         # Point in C per metre of depth, (height * width, 3).
         self._rays_C = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u, dtype=float)],
