@@ -229,11 +229,10 @@ def test_depth_image_of_the_floor_from_above():
     X_WT = np.eye(4)
     X_WT[:3, 3] = [1.0, 2.0, 1.5]
     depth = np.full((6, 8), 1.5, dtype=np.float32)  # looking straight down at z = 0
-    p_W, variance = depth_to_points_W(projector, depth, X_WT, X_TC(camera),
-                                      point_noise_floor_m=0.004)
+    p_W, variance = depth_to_points_W(projector, depth, X_WT, point_noise_floor_m=0.004)
     assert p_W.shape == (48, 3)
-    assert_allclose(p_W[:, 2], 0.0, atol=1e-9)
-    assert_allclose(p_W[:, :2].mean(axis=0), [1.0, 2.0], atol=1e-9)
+    assert_allclose(p_W[:, 2], 0.0, atol=1e-6)  # float32 points
+    assert_allclose(p_W[:, :2].mean(axis=0), [1.0, 2.0], atol=1e-5)
     assert_allclose(variance, 0.004 ** 2)
     # Image "up" (row 0) is the trunk's forward direction when looking down.
     assert p_W[0, 0] > 1.0 and p_W[-1, 0] < 1.0
@@ -245,12 +244,24 @@ def test_empty_depth_image_and_nan_pose_give_no_points():
     camera = CameraConfig(width=8, height=6)
     projector = DepthProjector(camera)
     empty = np.full((6, 8), np.inf, dtype=np.float32)
-    p_W, variance = depth_to_points_W(projector, empty, np.eye(4), X_TC(camera))
+    p_W, variance = depth_to_points_W(projector, empty, np.eye(4))
     assert p_W.shape == (0, 3) and variance.shape == (0,)
-    p_W, _ = depth_to_points_W(projector, np.zeros((6, 8)), np.eye(4), X_TC(camera))
+    p_W, _ = depth_to_points_W(projector, np.zeros((6, 8)), np.eye(4))
     assert p_W.shape == (0, 3)  # depth 0: too near
-    p_W, _ = depth_to_points_W(projector, np.ones((6, 8)), np.full((4, 4), np.nan), X_TC(camera))
+    p_W, _ = depth_to_points_W(projector, np.ones((6, 8)), np.full((4, 4), np.nan))
     assert p_W.shape == (0, 3)
+
+
+def test_self_filter_drops_points_on_the_robot():
+    # Camera at the trunk's origin looking straight down; the box reaches 0.3 m below.
+    camera = CameraConfig(width=8, height=6, fov_y=1.0, pitch=math.pi / 2, mount_xyz=[0, 0, 0])
+    projector = DepthProjector(camera, self_filter_box=[-1, 1, -1, 1, -0.3, 0.1])
+    X_WT = np.eye(4)
+    X_WT[2, 3] = 1.0
+    p_W, _ = depth_to_points_W(projector, np.full((6, 8), 0.2), X_WT)
+    assert p_W.shape == (0, 3)
+    p_W, _ = depth_to_points_W(projector, np.full((6, 8), 0.5), X_WT)
+    assert p_W.shape == (48, 3)
 
 
 def test_depth_noise_grows_with_range_and_is_seeded():

@@ -50,15 +50,22 @@ def intrinsics(width: int, height: int, fov_y: float) -> typing.Tuple[float, flo
 
 
 class DepthProjector:
-    """Turns depth images of one camera into points (numpy; pixel rays computed once).
+    """Turns depth images of one camera on the trunk into world points (numpy).
+
+    Everything that does not change between frames is computed once: each pixel's ray
+    in the trunk frame T, and the depth interval over which that ray lies inside the
+    self-filter box (the robot itself), so a frame costs a few vector operations.
 
     Args:
         config: a quadstep.scenario.CameraConfig.
+        self_filter_box: [x_min, x_max, y_min, y_max, z_min, z_max] in the trunk frame:
+            points inside are the robot itself and dropped (None: keep all).
         principal_point_offset_px: added to CameraInfo's principal point (see
             RENDERED_PRINCIPAL_POINT_OFFSET_PX; 0 for an ideal pinhole camera).
     """
 
-    def __init__(self, config, principal_point_offset_px: float = RENDERED_PRINCIPAL_POINT_OFFSET_PX):
+    def __init__(self, config, self_filter_box=None,
+                 principal_point_offset_px: float = RENDERED_PRINCIPAL_POINT_OFFSET_PX):
         self.width, self.height = int(config.width), int(config.height)
         self.near_m, self.far_m = float(config.depth_range[0]), float(config.depth_range[1])
         self.noise_coefficient = float(config.depth_noise_coefficient)
@@ -69,15 +76,39 @@ class DepthProjector:
         # Point in C per metre of depth, (height * width, 3).
         self._rays_C = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u, dtype=float)],
                                 axis=-1).reshape(-1, 3)
+        X = X_TC(config)
+        self.p_TC = X[:3, 3].copy()
+        # (3, n) float32: a frame's arithmetic is memory-bound, and 1e-7 relative is plenty.
+        self._rays_T = np.ascontiguousarray((self._rays_C @ X[:3, :3].T).T, dtype=np.float32)
+        # Depth interval of each ray inside the self-filter box (slab method).
+        n = self._rays_C.shape[0]
+        self._self_in = np.full(n, np.inf)
+        self._self_out = np.full(n, -np.inf)
+        if self_filter_box is not None:
+            d_in, d_out = np.zeros(n), np.full(n, np.inf)
+            for k in range(3):
+                lo, hi = self_filter_box[2 * k] - self.p_TC[k], self_filter_box[2 * k + 1] - self.p_TC[k]
+                r = self._rays_T[k]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    a, b = lo / r, hi / r
+                parallel = r == 0
+                inside_slab = (lo <= 0) & (0 <= hi)
+                a = np.where(parallel, np.where(inside_slab, -np.inf, np.inf), a)
+                b = np.where(parallel, np.where(inside_slab, np.inf, -np.inf), b)
+                d_in = np.maximum(d_in, np.minimum(a, b))
+                d_out = np.minimum(d_out, np.maximum(a, b))
+            hit = d_in <= d_out
+            self._self_in[hit], self._self_out[hit] = d_in[hit], d_out[hit]
 
     def valid_depths(self, depth_m) -> typing.Tuple[np.ndarray, np.ndarray]:
-        """(pixel indices, depths) of the pixels that carry a point."""
-        depth = np.asarray(depth_m, dtype=float).reshape(-1)
+        """(pixel indices, depths) of the pixels that carry a point (not the robot's own)."""
+        depth = np.asarray(depth_m, dtype=np.float32).reshape(-1)
         if depth.size != self._rays_C.shape[0]:
             raise ValueError(f"depth image has {depth.size} pixels, expected "
                              f"{self.width} x {self.height}")
         with np.errstate(invalid="ignore"):
-            valid = np.isfinite(depth) & (depth >= self.near_m) & (depth <= self.far_m)
+            valid = (depth >= self.near_m) & (depth <= self.far_m)
+            valid &= ~((depth >= self._self_in) & (depth <= self._self_out))
         index = np.flatnonzero(valid)
         return index, depth[index]
 
@@ -85,17 +116,32 @@ class DepthProjector:
         """The standard deviation of the depth noise at each depth (m)."""
         return self.noise_coefficient * np.square(depth_m)
 
+    def _noisy_depths(self, depth_m, rng):
+        index, depth = self.valid_depths(depth_m)
+        std = self.depth_noise_std_m(depth)
+        if rng is not None and self.noise_coefficient > 0 and depth.size:
+            depth = depth + std * rng.standard_normal(depth.size)
+        return index, depth, std
+
     def points_C(self, depth_m, rng: typing.Optional[np.random.Generator] = None):
         """Points in the camera frame (n, 3) and their depth noise std (n,).
 
         With rng and a nonzero noise coefficient, Gaussian noise of that std is added
         along the depth.
         """
-        index, depth = self.valid_depths(depth_m)
-        std = self.depth_noise_std_m(depth)
-        if rng is not None and self.noise_coefficient > 0 and depth.size:
-            depth = depth + std * rng.standard_normal(depth.size)
+        index, depth, std = self._noisy_depths(depth_m, rng)
         return self._rays_C[index] * depth[:, None], std
+
+    def points_W(self, depth_m, X_WT: np.ndarray, rng: typing.Optional[np.random.Generator] = None):
+        """World points (n, 3) and their depth noise std (n,) for a trunk at X_WT (4x4)."""
+        index, depth, std = self._noisy_depths(depth_m, rng)
+        R = X_WT[:3, :3].astype(np.float32)
+        p = (X_WT[:3, :3] @ self.p_TC + X_WT[:3, 3]).astype(np.float32)
+        rays = self._rays_T[:, index]
+        points = np.empty((depth.size, 3), dtype=np.float32)
+        for k in range(3):
+            points[:, k] = (R[k, 0] * rays[0] + R[k, 1] * rays[1] + R[k, 2] * rays[2]) * depth + p[k]
+        return points, std
 
 
 def transform_points(X_AB: np.ndarray, p_B: np.ndarray) -> np.ndarray:
@@ -103,32 +149,23 @@ def transform_points(X_AB: np.ndarray, p_B: np.ndarray) -> np.ndarray:
     return p_B @ X_AB[:3, :3].T + X_AB[:3, 3]
 
 
-def depth_to_points_W(projector: DepthProjector, depth_m, X_WT: np.ndarray, X_TC_: np.ndarray,
-                      self_filter_box=None, point_noise_floor_m: float = 0.0,
+def depth_to_points_W(projector: DepthProjector, depth_m, X_WT: np.ndarray,
+                      point_noise_floor_m: float = 0.0,
                       rng: typing.Optional[np.random.Generator] = None):
     """World-frame points (n, 3) and their height variances (n,) from one depth image.
 
     Args:
-        projector: the camera's DepthProjector.
+        projector: the camera's DepthProjector (intrinsics, mount, self filter).
         depth_m: (height, width) depth image (m).
         X_WT: 4x4 pose of the trunk in the world; a non-finite pose gives no points.
-        X_TC_: 4x4 pose of the camera in the trunk frame.
-        self_filter_box: [x_min, x_max, y_min, y_max, z_min, z_max] in the trunk frame:
-            points inside are the robot itself and dropped.
         point_noise_floor_m: height std of a point when the depth noise is off (m).
         rng: draws the depth noise (None: no noise).
     """
     X_WT = np.asarray(X_WT, dtype=float)
     if not np.all(np.isfinite(X_WT)):
         return np.zeros((0, 3)), np.zeros(0)
-    p_C, std = projector.points_C(depth_m, rng)
-    p_T = transform_points(X_TC_, p_C)
-    if self_filter_box is not None and p_T.size:
-        b = self_filter_box
-        inside = ((p_T[:, 0] >= b[0]) & (p_T[:, 0] <= b[1]) & (p_T[:, 1] >= b[2])
-                  & (p_T[:, 1] <= b[3]) & (p_T[:, 2] >= b[4]) & (p_T[:, 2] <= b[5]))
-        p_T, std = p_T[~inside], std[~inside]
-    return transform_points(X_WT, p_T), np.square(std) + point_noise_floor_m ** 2
+    points, std = projector.points_W(depth_m, X_WT, rng)
+    return points, np.square(std, dtype=float) + point_noise_floor_m ** 2
 
 
 def _check_egl():

@@ -38,19 +38,32 @@ def fuse_points(grid: ElevationGrid, points_W: np.ndarray, variance_m2, config) 
         variance_m2: (n,) or scalar height variance of each point (m^2).
         config: a quadstep.scenario.ElevationMapConfig.
     """
-    points_W = np.asarray(points_W, dtype=float).reshape(-1, 3)
-    variance_m2 = np.broadcast_to(np.asarray(variance_m2, dtype=float), points_W.shape[:1])
-    finite = np.isfinite(points_W).all(axis=1) & np.isfinite(variance_m2) & (variance_m2 > 0)
-    ix, iy, inside = grid.geometry.index_of(points_W[:, :2])
-    keep = finite & inside
-    result = grid.copy()
-    if not keep.any():
-        return result
-    nx, ny = grid.geometry.shape
+    points_W = np.asarray(points_W)
+    if points_W.dtype not in (np.float32, np.float64):
+        points_W = points_W.astype(float)
+    points_W = points_W.reshape(-1, 3)
+    geometry = grid.geometry
+    nx, ny = geometry.shape
     n_cells = nx * ny
-    cell = (ix * ny + iy)[keep]
-    z = points_W[keep, 2]
-    var = np.maximum(variance_m2[keep], config.min_variance)
+    result = grid.copy()
+    # Cell of each point; NaN coordinates fail every comparison and drop out.
+    with np.errstate(invalid="ignore"):
+        fx = (points_W[:, 0] - geometry.origin_xy[0]) / geometry.resolution + 0.5
+        fy = (points_W[:, 1] - geometry.origin_xy[1]) / geometry.resolution + 0.5
+        keep = (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny) & np.isfinite(points_W[:, 2])
+    variance_m2 = np.asarray(variance_m2, dtype=float)
+    if variance_m2.ndim:
+        with np.errstate(invalid="ignore"):
+            keep &= np.isfinite(variance_m2) & (variance_m2 > 0)
+    elif not (np.isfinite(variance_m2) and variance_m2 > 0):
+        return result
+    index = np.flatnonzero(keep)
+    if not index.size:
+        return result
+    cell = fx[index].astype(np.intp) * ny + fy[index].astype(np.intp)
+    z = points_W[index, 2].astype(float)
+    var = np.maximum(variance_m2[index] if variance_m2.ndim else np.full(index.size, variance_m2),
+                     config.min_variance)
 
     # The frame's top surface per cell.
     top = np.full(n_cells, -np.inf)

@@ -13,7 +13,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
-from quadstep.perception.camera import DepthProjector, X_TC, depth_to_points_W
+from quadstep.perception.camera import DepthProjector, depth_to_points_W
 from quadstep.perception.costmap import build_costmap
 from quadstep.perception.elevation_map import update_elevation_map, window_geometry
 from quadstep.perception.grid import ElevationGrid, FootCostmap
@@ -66,8 +66,7 @@ class ElevationMapper(LeafSystem):
         self._camera_config = camera_config
         self._map_config = map_config
         self._seed = int(seed)
-        self._projector = DepthProjector(camera_config)
-        self._X_TC = X_TC(camera_config)
+        self._projector = DepthProjector(camera_config, map_config.self_filter_box)
         self._period_s = 1.0 / float(camera_config.rate_hz)
         self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self.DeclareAbstractInputPort("X_WB", AbstractValue.Make(RigidTransform()))
@@ -84,7 +83,7 @@ class ElevationMapper(LeafSystem):
         if not np.all(np.isfinite(X)):
             return EventStatus.DidNothing()
         image = self.get_input_port(0).Eval(context)
-        depth = np.asarray(image.data, dtype=float).reshape(image.height(), image.width())
+        depth = np.asarray(image.data).reshape(image.height(), image.width())
         if depth.size == 0:
             points, variances = np.zeros((0, 3)), np.zeros(0)
         else:
@@ -92,8 +91,7 @@ class ElevationMapper(LeafSystem):
             rng = (np.random.default_rng([self._seed, frame])
                    if self._camera_config.depth_noise_coefficient > 0 else None)
             points, variances = depth_to_points_W(
-                self._projector, depth, X, self._X_TC, self._map_config.self_filter_box,
-                self._map_config.point_noise_floor, rng)
+                self._projector, depth, X, self._map_config.point_noise_floor, rng)
         updated = update_elevation_map(grid, points, variances, xy, yaw, self._map_config)
         state.get_mutable_abstract_state(self._grid_index).set_value(updated)
         return EventStatus.Succeeded()
