@@ -15,6 +15,9 @@ from quadstep.errors import RunFailed, UsageError
 # command name -> (module providing add_arguments/run, one-line help)
 COMMANDS = {
     "diagram": ("quadstep.world_cli", "write the diagram as Graphviz DOT (and SVG where `dot` exists)"),
+    "simulate": ("quadstep.evaluation.cli:simulate", "one closed-loop traversal; prints a summary"),
+    "evaluate": ("quadstep.evaluation.cli:evaluate",
+                 "every scenario x horizon x attempt; prints a Table II style summary"),
     "stand": ("quadstep.stand", "stand the robot on a scenario's start and export a Meshcat replay"),
     "import-log": ("quadstep.motion_models.import_cli", "turn a robot's footstep log into a quadstep dataset"),
     "fit": ("quadstep.motion_models.fit_cli", "fit the motion models and their ablations; write coefficients and a Table I report"),
@@ -28,10 +31,17 @@ def build_parser() -> argparse.ArgumentParser:
         description="Perceptive footstep planning for a blind, velocity-commanded quadruped.")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module_name, help_text) in COMMANDS.items():
+        # "package.module" provides add_arguments/run; "package.module:x" provides
+        # add_x_arguments/run_x (several commands in one module).
+        module_name, _, prefix = module_name.partition(":")
         module = importlib.import_module(module_name)
         sub = subparsers.add_parser(name, help=help_text, description=help_text)
-        module.add_arguments(sub)
-        sub.set_defaults(_run=module.run)
+        if prefix:
+            getattr(module, f"add_{prefix}_arguments")(sub)
+            sub.set_defaults(_run=getattr(module, f"run_{prefix}"))
+        else:
+            module.add_arguments(sub)
+            sub.set_defaults(_run=module.run)
     return parser
 
 

@@ -1,0 +1,157 @@
+"""MakeTraversalDiagram: the paper's receding-horizon loop as one Drake Diagram.
+
+    plant (Aliengo on the scenario's terrain)
+      -> foot forces -> stance detector --full stance edge--> planner
+      -> high-level state (what the robot's API reports) ----> planner
+      -> elevation map (camera or ground truth) -> costmap --> planner
+    planner --velocity_command--> controller surrogate (the black box) -> plant
+
+Everything the metrics need is flattened into one vector and sampled by a
+VectorLogSink (evaluation/logging.py). The planner sees the robot only through
+the high-level state; only the controller surrogate reads the plant directly.
+"""
+
+import dataclasses as dc
+import typing
+
+import numpy as np
+
+from quadstep.scenario import Scenario
+
+PLANNERS = ("astar", "blind")
+MAP_SOURCES = ("truth", "camera")
+
+
+@dc.dataclass
+class Traversal:
+    """The diagram and the systems that a run reads."""
+    diagram: typing.Any
+    world: typing.Any  # quadstep.world.World
+    robot: typing.Any  # quadstep.controller.robot.BlindRobot
+    planner: typing.Any
+    log_sink: typing.Any  # VectorLogSink of evaluation.logging.LAYOUT
+    models: typing.Any = None  # the MotionModelSet that the planner uses
+    mapper: typing.Any = None
+    costmap_builder: typing.Any = None
+    camera: typing.Any = None
+
+
+def default_models_dir() -> str:
+    """The model set that the planner uses by default: the one learned from our surrogate,
+    or, until it exists, the one learned from the real robot's logs."""
+    import os
+
+    from quadstep import resource_path
+    for name in ("surrogate", "aliengo_real"):
+        path = resource_path("models", "motion", name)
+        if os.path.isdir(path):
+            return path
+    return resource_path("models", "motion", "surrogate")
+
+
+def _plan_stats(plan):
+    """(replans, planning_time_ms, first_step_cost, status code) of the planner's output."""
+    if plan is None:
+        return (0.0, 0.0, 0.0, 0.0)
+    return (float(getattr(plan, "replan_index", 0)), float(plan.planning_time_ms),
+            float(plan.first_step_cost), float(getattr(plan, "status_code", 0)))
+
+
+def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
+                         horizon: typing.Optional[int] = None, map_source: str = "truth",
+                         models=None, blind_speed: float = 0.5, seed: int = 0, meshcat=None,
+                         log_period_s: typing.Optional[float] = None) -> Traversal:
+    """Builds the closed loop of a scenario.
+
+    Args:
+        scenario: terrain, start, goal and every subsystem's configuration.
+        planner: "astar" (the paper's planner) or "blind" (constant forward command).
+        horizon: the planner's horizon in footsteps (default: scenario.planner.horizon).
+        map_source: "truth" (the exact terrain heights) or "camera" (the depth camera's
+            elevation map).
+        models: a MotionModelSet or a model-set folder (default: default_models_dir()).
+        blind_speed: the blind baseline's forward command (m/s).
+        seed: the run's seed (measurement noise).
+        meshcat: a Meshcat to visualise in, or None.
+        log_period_s: the log's sampling period (default: the sensing period).
+    """
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+    from quadstep.controller.robot import AddBlindRobot
+    from quadstep.evaluation.logging import LAYOUT, RunLogVectorizer
+    from quadstep.sensing.high_level_state import HighLevelState
+    from quadstep.world import MakeWorld
+
+    if planner not in PLANNERS:
+        raise ValueError(f"planner must be one of {PLANNERS}, got {planner!r}")
+    if map_source not in MAP_SOURCES:
+        raise ValueError(f"map_source must be one of {MAP_SOURCES}, got {map_source!r}")
+    builder = DiagramBuilder()
+    world = MakeWorld(builder, scenario, meshcat=meshcat)
+    robot = AddBlindRobot(builder, world, scenario, seed=seed)
+    state_port = robot.high_level_state.GetOutputPort("high_level_state")
+    detector = robot.stance_detector
+    goal = builder.AddNamedSystem(
+        "goal", ConstantVectorSource(np.array([scenario.goal.x, scenario.goal.y])))
+
+    traversal = Traversal(diagram=None, world=world, robot=robot, planner=None, log_sink=None)
+    if planner == "blind":
+        from quadstep.planning.blind import BlindPlannerSystem
+        system = builder.AddNamedSystem("planner", BlindPlannerSystem(
+            blind_speed, scenario.goal_tolerance, state_type=HighLevelState()))
+        builder.Connect(detector.GetOutputPort("touchdown_count"),
+                        system.GetInputPort("full_stance"))
+        vectorizer = builder.AddNamedSystem("run_log", RunLogVectorizer(HighLevelState()))
+    else:
+        system, vectorizer = _add_perceptive_planner(
+            builder, traversal, scenario, world, state_port, horizon, map_source, models)
+    builder.Connect(state_port, system.GetInputPort("high_level_state"))
+    builder.Connect(goal.get_output_port(), system.GetInputPort("goal"))
+    builder.Connect(system.GetOutputPort("velocity_command"), robot.velocity_command_input)
+    traversal.planner = system
+
+    builder.Connect(state_port, vectorizer.GetInputPort("high_level_state"))
+    builder.Connect(detector.GetOutputPort("touchdown_count"),
+                    vectorizer.GetInputPort("touchdown_count"))
+    builder.Connect(detector.GetOutputPort("full_stance"), vectorizer.GetInputPort("full_stance"))
+    builder.Connect(system.GetOutputPort("velocity_command"),
+                    vectorizer.GetInputPort("velocity_command"))
+    period = log_period_s or scenario.sensing.sensing_period_s
+    sink = builder.AddNamedSystem("log", VectorLogSink(LAYOUT.size, period))
+    builder.Connect(vectorizer.get_output_port(), sink.get_input_port())
+    traversal.log_sink = sink
+    traversal.diagram = builder.Build()
+    traversal.diagram.set_name("traversal")
+    return traversal
+
+
+def _add_perceptive_planner(builder, traversal, scenario, world, state_port, horizon,
+                            map_source, models):
+    """Adds the map, the costmap builder and the A* planner; returns (planner, log vectorizer)."""
+    from quadstep.evaluation.logging import RunLogVectorizer
+    from quadstep.motion_models import MotionModelSet
+    from quadstep.perception.systems import AddMapping
+    from quadstep.planning.system import PlannerSystem
+    from quadstep.sensing.high_level_state import HighLevelState
+
+    if models is None or isinstance(models, str):
+        models = MotionModelSet.load(models or default_models_dir())
+    planner_config = dc.replace(scenario.planner)
+    if horizon is not None:
+        planner_config.horizon = int(horizon)
+    mapping = AddMapping(builder, scenario, world, state_port, source=map_source)
+    system = builder.AddNamedSystem("planner", PlannerSystem(
+        models, planner_config, goal_tolerance_m=scenario.goal_tolerance))
+    builder.Connect(mapping.costmap_output, system.GetInputPort("foot_costmap"))
+    builder.Connect(traversal.robot.stance_detector.GetOutputPort("touchdown_count"),
+                    system.GetInputPort("full_stance"))
+    plan_type = system.GetOutputPort("plan").Allocate().get_value()
+    vectorizer = builder.AddNamedSystem(
+        "run_log", RunLogVectorizer(HighLevelState(), plan_type=plan_type, plan_stats=_plan_stats))
+    builder.Connect(system.GetOutputPort("plan"), vectorizer.GetInputPort("plan"))
+    traversal.models = models
+    traversal.mapper = mapping.mapper
+    traversal.costmap_builder = mapping.costmap_builder
+    traversal.camera = mapping.camera
+    return system, vectorizer

@@ -1,0 +1,166 @@
+"""What a run logs, and how touchdown records are read back from the log.
+
+The diagram flattens the robot's high-level state, the stance detector's
+touchdown count, the command in effect and the planner's latest statistics into
+one vector (`RunLogVectorizer`), which Drake's `VectorLogSink` samples at the
+sensing rate. After the run, `touchdown_records` finds every increment of the
+touchdown count and rebuilds the `TouchdownRecord`s that the motion-model
+samples and the metrics are computed from. Logging costs no Python per step.
+"""
+
+import dataclasses as dc
+import typing
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from quadstep.motion_models.touchdowns import TouchdownRecord
+
+
+class _Layout:
+    """Index ranges of the logged vector."""
+
+    def __init__(self):
+        self.fields = {}
+        self.size = 0
+
+    def add(self, name, width):
+        self.fields[name] = slice(self.size, self.size + width)
+        self.size += width
+        return self
+
+
+LAYOUT = (_Layout()
+          .add("p_com_W", 3).add("yaw", 1).add("v_com_B", 3).add("feet_rel_B", 12)
+          .add("R_WB", 9).add("last_swing_diagonal", 1).add("touchdown_count", 1)
+          .add("full_stance", 1).add("command", 3)
+          # The planner's latest replan: how many so far, its time and its first step's cost.
+          .add("replans", 1).add("planning_time_ms", 1).add("first_step_cost", 1)
+          .add("status", 1))
+
+
+class RunLogVectorizer(LeafSystem):
+    """Flattens what a run's metrics need into one vector for a VectorLogSink.
+
+    .. pydrake_system::
+
+        name: run_log
+        input_ports:
+        - high_level_state
+        - touchdown_count
+        - full_stance
+        - velocity_command
+        - plan (optional)
+        output_ports:
+        - log_vector
+
+    Args:
+        state_type: a default value of the high-level state's type.
+        plan_type: a default value of the plan port's type, or None for no plan port.
+        plan_stats: a function plan -> (replans, planning_time_ms, first_step_cost, status)
+            used with the plan port.
+    """
+
+    def __init__(self, state_type, plan_type=None, plan_stats=None):
+        super().__init__()
+        self._state = self.DeclareAbstractInputPort(
+            "high_level_state", AbstractValue.Make(state_type))
+        self._touchdowns = self.DeclareVectorInputPort("touchdown_count", 1)
+        self._full_stance = self.DeclareVectorInputPort("full_stance", 1)
+        self._command = self.DeclareVectorInputPort("velocity_command", 3)
+        self._plan = None
+        self._plan_stats = plan_stats
+        if plan_type is not None:
+            self._plan = self.DeclareAbstractInputPort("plan", AbstractValue.Make(plan_type))
+        self.DeclareVectorOutputPort("log_vector", LAYOUT.size, self._calc_log_vector)
+
+    def _calc_log_vector(self, context, output: BasicVector):
+        state = self._state.Eval(context)
+        v = np.zeros(LAYOUT.size)
+        f = LAYOUT.fields
+        v[f["p_com_W"]] = state.p_com_W
+        v[f["yaw"]] = state.yaw
+        v[f["v_com_B"]] = state.v_com_B
+        v[f["feet_rel_B"]] = np.asarray(state.feet_rel_B).reshape(12)
+        v[f["R_WB"]] = np.asarray(state.R_WB).reshape(9)
+        v[f["last_swing_diagonal"]] = state.last_swing_diagonal
+        v[f["touchdown_count"]] = self._touchdowns.Eval(context)[0]
+        v[f["full_stance"]] = self._full_stance.Eval(context)[0]
+        v[f["command"]] = self._command.Eval(context)
+        if self._plan is not None:
+            v[f["replans"]:f["status"].stop] = self._plan_stats(self._plan.Eval(context))
+        output.SetFromVector(v)
+
+
+@dc.dataclass
+class RunLog:
+    """A run's log as arrays: times (k,) and the named fields (k, width)."""
+    times: np.ndarray
+    data: np.ndarray  # (k, LAYOUT.size)
+
+    @staticmethod
+    def from_sink(log_sink, root_context) -> "RunLog":
+        log = log_sink.FindLog(root_context)
+        return RunLog(times=np.array(log.sample_times()), data=np.array(log.data()).T)
+
+    def field(self, name) -> np.ndarray:
+        return self.data[:, LAYOUT.fields[name]]
+
+
+def touchdown_indices(log: RunLog) -> np.ndarray:
+    """Log rows at which the touchdown count increased (the first row of each full stance)."""
+    count = log.field("touchdown_count")[:, 0]
+    return np.flatnonzero(np.diff(count) > 0) + 1
+
+
+def touchdown_records(log: RunLog) -> typing.List[TouchdownRecord]:
+    """The high-level state at every full-stance touchdown, with the command in effect during
+    the swing that ended there and whether that command changed mid-swing."""
+    rows = touchdown_indices(log)
+    command = log.field("command")
+    swinging = log.field("full_stance")[:, 0] < 0.5
+    records = []
+    previous = None
+    for row in rows:
+        before = command[max(row - 1, 0)]
+        changed = False
+        if previous is not None:
+            # Commands change during full stance (the planner replans then); a change
+            # while some foot was in the air means the step saw two commands.
+            window = slice(previous, row)
+            inside = command[window][swinging[window]]
+            changed = bool(np.any(np.abs(inside - before) > 1e-9))
+        records.append(TouchdownRecord(
+            time_s=float(log.times[row]),
+            p_com_W=log.field("p_com_W")[row].copy(),
+            yaw=float(log.field("yaw")[row, 0]),
+            v_com_B=log.field("v_com_B")[row].copy(),
+            feet_rel_B=log.field("feet_rel_B")[row].reshape(4, 3).copy(),
+            R_WB=log.field("R_WB")[row].reshape(3, 3).copy(),
+            swing_diagonal=int(round(log.field("last_swing_diagonal")[row, 0])),
+            command_before=before.copy(),
+            command_changed_mid_swing=changed))
+        previous = row
+    return records
+
+
+def touchdown_footholds_W(records: typing.Sequence[TouchdownRecord]) -> np.ndarray:
+    """(k, 2, 2) world xy of the two feet that touched down at each record (the swing pair)."""
+    from quadstep.motion_models.dataset import DIAGONAL_FEET
+    footholds = []
+    for record in records:
+        if record.swing_diagonal not in (0, 1):
+            continue
+        feet_W = record.p_com_W + (record.R_WB @ record.feet_rel_B.T).T
+        footholds.append(feet_W[list(DIAGONAL_FEET[record.swing_diagonal]), :2])
+    return np.array(footholds).reshape(-1, 2, 2)
+
+
+def replan_statistics(log: RunLog):
+    """(planning times in ms, first-step costs) of every replan in the log."""
+    replans = log.field("replans")[:, 0]
+    rows = np.flatnonzero(np.diff(replans) > 0) + 1
+    if len(replans) and replans[0] > 0:
+        rows = np.concatenate([[0], rows])
+    return log.field("planning_time_ms")[rows, 0], log.field("first_step_cost")[rows, 0]

@@ -1,0 +1,105 @@
+"""Footstep samples from a sequence of full-stance touchdowns of the robot's high-level state.
+
+This is how quadstep's own runs (data collection and closed-loop traversals)
+become samples of the footstep dataset (`dataset.py`): at every full-stance
+touchdown the high-level state is recorded, together with the command that was
+in effect during the swing that just ended. Consecutive records give a sample
+when they belong to one run and the command did not change mid-swing.
+
+Only the high-level state enters here (what the paper's planner reads from the
+robot's API), so the same function serves any robot whose state is logged this
+way.
+"""
+
+import dataclasses as dc
+import typing
+
+import numpy as np
+
+from quadstep.motion_models.dataset import make_samples
+
+
+@dc.dataclass
+class TouchdownRecord:
+    """The high-level state at one full-stance touchdown."""
+    time_s: float
+    p_com_W: np.ndarray  # (3,)
+    yaw: float
+    v_com_B: np.ndarray  # (3,) vx, vy, yaw rate
+    feet_rel_B: np.ndarray  # (4, 3) FL, FR, RL, RR relative to the CoM, base frame
+    R_WB: np.ndarray  # (3, 3)
+    # The diagonal whose touchdown began this full stance (0 FL+RR, 1 FR+RL, -1 unknown).
+    swing_diagonal: int
+    # The command in effect during the swing that ended here (v_ref(t-1) seen from here).
+    command_before: np.ndarray  # (3,)
+    # Whether the command changed strictly between the previous touchdown and this one.
+    command_changed_mid_swing: bool = False
+
+
+def _wrap(angle):
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def samples_from_touchdowns(records: typing.Sequence[TouchdownRecord], run_id: str,
+                            max_step_s: float = 0.6):
+    """Turns touchdown records into dataset samples (a column dict of `make_samples`).
+
+    Sample k describes the step from record k to record k + 1. Its command v_ref(t)
+    is the command in effect during that step (record k + 1's `command_before`) and
+    v_ref(t-1) the one before (record k's). A sample needs records k - 1, k and k + 1;
+    it is dropped when the step took longer than `max_step_s` (a stall, not a
+    footstep), when the command changed mid-swing, or when the swinging diagonal is
+    unknown.
+
+    Returns:
+        (samples, dropped) with dropped a dict reason -> count.
+    """
+    n = len(records)
+    dropped = {"no_history": 0, "command_changed_mid_swing": 0, "long_step": 0,
+               "unknown_diagonal": 0}
+    keep = []
+    for k in range(1, n - 1):
+        step_s = records[k + 1].time_s - records[k].time_s
+        if records[k + 1].command_changed_mid_swing or records[k].command_changed_mid_swing:
+            dropped["command_changed_mid_swing"] += 1
+        elif step_s > max_step_s or records[k].time_s - records[k - 1].time_s > max_step_s:
+            dropped["long_step"] += 1
+        elif records[k + 1].swing_diagonal not in (0, 1):
+            dropped["unknown_diagonal"] += 1
+        else:
+            keep.append(k)
+    dropped["no_history"] = min(n, 2)
+    if not keep:
+        return make_samples(
+            run_id=run_id, time_s=np.zeros(0), dt_s=np.zeros(0), swing_diagonal=np.zeros(0),
+            v_com_B=np.zeros((0, 3)), v_com_prev_B=np.zeros((0, 3)), v_ref=np.zeros((0, 3)),
+            v_ref_prev=np.zeros((0, 3)), feet_rel_B=np.zeros((0, 8)),
+            com_displacement_B=np.zeros((0, 3)), feet_displacement_B=np.zeros((0, 8)),
+            v_com_next_B=np.zeros((0, 3))), dropped
+    i = np.array(keep)
+
+    def stack(name, index):
+        return np.array([np.asarray(getattr(records[j], name), dtype=float) for j in index])
+
+    t = stack("time_s", i)
+    yaw, yaw_next = stack("yaw", i), stack("yaw", i + 1)
+    c, s = np.cos(yaw), np.sin(yaw)
+    R_yaw_T = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], -2)  # heading frame at t
+    p, p_next = stack("p_com_W", i)[:, :2], stack("p_com_W", i + 1)[:, :2]
+    com_displacement = np.concatenate(
+        [np.einsum("kij,kj->ki", R_yaw_T, p_next - p), _wrap(yaw_next - yaw)[:, None]], axis=1)
+
+    def feet_world(index):
+        R = stack("R_WB", index)
+        rel = stack("feet_rel_B", index)
+        return stack("p_com_W", index)[:, None, :2] + np.einsum("kij,kfj->kfi", R, rel)[:, :, :2]
+
+    feet_displacement = np.einsum("kij,kfj->kfi", R_yaw_T, feet_world(i + 1) - feet_world(i))
+    samples = make_samples(
+        run_id=run_id, time_s=t, dt_s=stack("time_s", i + 1) - t,
+        swing_diagonal=stack("swing_diagonal", i + 1).astype(int),
+        v_com_B=stack("v_com_B", i), v_com_prev_B=stack("v_com_B", i - 1),
+        v_ref=stack("command_before", i + 1), v_ref_prev=stack("command_before", i),
+        feet_rel_B=stack("feet_rel_B", i)[:, :, :2], com_displacement_B=com_displacement,
+        feet_displacement_B=feet_displacement, v_com_next_B=stack("v_com_B", i + 1))
+    return samples, dropped
