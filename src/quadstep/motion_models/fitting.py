@@ -126,10 +126,12 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
                                       "rmse_test_components": on_test["components"]["rmse"][name]}
             documents[name]["variants"][variant] = specs[name]
     input_range = {n: [float(X[:, k].min()), float(X[:, k].max())] for k, n in enumerate(INPUT_NAMES)}
+    test_runs = sorted(np.unique(test_data.run_id).tolist()) if test is None else None
     report = {"n_train": int(len(train_data)), "n_test": int(len(test_data)),
               "rmse": rmse, "mae": mae, "rmse_components": components, "rmse_train": train_rmse,
               "units": {"cdm": "m", "fdm": "m", "cvm": "m/s"},
-              "split": split, "train": _describe(train), "test": _describe(test if test is not None else train)}
+              "split": split, "test_runs": test_runs,
+              "train": _describe(train), "test": _describe(test if test is not None else train)}
     meta = {"format": "quadstep-motion-models", "format_version": 1,
             "dataset_sha256": train.sha256, "test_dataset_sha256": (test.sha256 if test is not None else train.sha256),
             "controller": train.meta.get("controller"), "source": train.meta.get("source"),
