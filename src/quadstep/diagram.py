@@ -76,10 +76,9 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
         log_period_s: the log's sampling period (default: the sensing period).
     """
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+    from pydrake.systems.primitives import ConstantVectorSource
 
     from quadstep.controller.robot import AddBlindRobot
-    from quadstep.evaluation.logging import LAYOUT, RunLogVectorizer
     from quadstep.sensing.high_level_state import HighLevelState
     from quadstep.world import MakeWorld
 
@@ -100,27 +99,19 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
         from quadstep.planning.blind import BlindPlannerSystem
         system = builder.AddNamedSystem("planner", BlindPlannerSystem(
             blind_speed, scenario.goal_tolerance, state_type=HighLevelState()))
-        builder.Connect(detector.GetOutputPort("touchdown_count"),
-                        system.GetInputPort("full_stance"))
-        vectorizer = builder.AddNamedSystem("run_log", RunLogVectorizer(HighLevelState()))
     else:
-        system, vectorizer = _add_perceptive_planner(
+        system = _add_perceptive_planner(
             builder, traversal, scenario, world, state_port, horizon, map_source, models)
     builder.Connect(state_port, system.GetInputPort("high_level_state"))
+    # Both planners decide at the rising edges of full stance (touchdown count increments).
+    builder.Connect(detector.GetOutputPort("touchdown_count"), system.GetInputPort("full_stance"))
     builder.Connect(goal.get_output_port(), system.GetInputPort("goal"))
     builder.Connect(system.GetOutputPort("velocity_command"), robot.velocity_command_input)
     traversal.planner = system
 
-    builder.Connect(state_port, vectorizer.GetInputPort("high_level_state"))
-    builder.Connect(detector.GetOutputPort("touchdown_count"),
-                    vectorizer.GetInputPort("touchdown_count"))
-    builder.Connect(detector.GetOutputPort("full_stance"), vectorizer.GetInputPort("full_stance"))
-    builder.Connect(system.GetOutputPort("velocity_command"),
-                    vectorizer.GetInputPort("velocity_command"))
-    period = log_period_s or scenario.sensing.sensing_period_s
-    sink = builder.AddNamedSystem("log", VectorLogSink(LAYOUT.size, period))
-    builder.Connect(vectorizer.get_output_port(), sink.get_input_port())
-    traversal.log_sink = sink
+    plan_port = system.GetOutputPort("plan") if planner == "astar" else None
+    traversal.log_sink = AddRunLog(builder, robot, system.GetOutputPort("velocity_command"),
+                                   scenario, plan_port=plan_port, period_s=log_period_s)
     traversal.diagram = builder.Build()
     traversal.diagram.set_name("traversal")
     return traversal
@@ -128,12 +119,10 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
 
 def _add_perceptive_planner(builder, traversal, scenario, world, state_port, horizon,
                             map_source, models):
-    """Adds the map, the costmap builder and the A* planner; returns (planner, log vectorizer)."""
-    from quadstep.evaluation.logging import RunLogVectorizer
+    """Adds the map, the costmap builder and the A* planner; returns the planner."""
     from quadstep.motion_models import MotionModelSet
     from quadstep.perception.systems import AddMapping
     from quadstep.planning.system import PlannerSystem
-    from quadstep.sensing.high_level_state import HighLevelState
 
     if models is None or isinstance(models, str):
         models = MotionModelSet.load(models or default_models_dir())
@@ -144,14 +133,44 @@ def _add_perceptive_planner(builder, traversal, scenario, world, state_port, hor
     system = builder.AddNamedSystem("planner", PlannerSystem(
         models, planner_config, goal_tolerance_m=scenario.goal_tolerance))
     builder.Connect(mapping.costmap_output, system.GetInputPort("foot_costmap"))
-    builder.Connect(traversal.robot.stance_detector.GetOutputPort("touchdown_count"),
-                    system.GetInputPort("full_stance"))
-    plan_type = system.GetOutputPort("plan").Allocate().get_value()
-    vectorizer = builder.AddNamedSystem(
-        "run_log", RunLogVectorizer(HighLevelState(), plan_type=plan_type, plan_stats=_plan_stats))
-    builder.Connect(system.GetOutputPort("plan"), vectorizer.GetInputPort("plan"))
     traversal.models = models
     traversal.mapper = mapping.mapper
     traversal.costmap_builder = mapping.costmap_builder
     traversal.camera = mapping.camera
-    return system, vectorizer
+    return system
+
+
+def AddRunLog(builder, robot, command_port, scenario: Scenario, plan_port=None,
+              period_s: typing.Optional[float] = None):
+    """Logs what a run's metrics need (evaluation/logging.py) at the sensing period.
+
+    Args:
+        builder: the DiagramBuilder.
+        robot: the BlindRobot (high-level state and stance detector).
+        command_port: the output port of the velocity command sent to the robot.
+        scenario: its sensing period is the default log period.
+        plan_port: the planner's "plan" output, or None.
+    Returns:
+        The VectorLogSink.
+    """
+    from pydrake.systems.primitives import VectorLogSink
+
+    from quadstep.evaluation.logging import LAYOUT, RunLogVectorizer
+    from quadstep.sensing.high_level_state import HighLevelState
+
+    plan_type = plan_port.Allocate().get_value() if plan_port is not None else None
+    vectorizer = builder.AddNamedSystem("run_log", RunLogVectorizer(
+        HighLevelState(), plan_type=plan_type, plan_stats=_plan_stats))
+    detector = robot.stance_detector
+    builder.Connect(robot.high_level_state.GetOutputPort("high_level_state"),
+                    vectorizer.GetInputPort("high_level_state"))
+    builder.Connect(detector.GetOutputPort("touchdown_count"),
+                    vectorizer.GetInputPort("touchdown_count"))
+    builder.Connect(detector.GetOutputPort("full_stance"), vectorizer.GetInputPort("full_stance"))
+    builder.Connect(command_port, vectorizer.GetInputPort("velocity_command"))
+    if plan_port is not None:
+        builder.Connect(plan_port, vectorizer.GetInputPort("plan"))
+    sink = builder.AddNamedSystem(
+        "log", VectorLogSink(LAYOUT.size, period_s or scenario.sensing.sensing_period_s))
+    builder.Connect(vectorizer.get_output_port(), sink.get_input_port())
+    return sink

@@ -1,0 +1,314 @@
+"""`quadstep collect`: the data-collection protocol on the controller surrogate.
+
+The protocol covers every behaviour that the planner will ask of the controller,
+as the paper's authors did on the real robot (original-implementation.md):
+
+- **steady**: each command held for a long run (steady trotting): every forward
+  speed of the action set, lateral speeds and yaw rates alone and with forward speed;
+- **transitions**: for every ordered pair (a, b) of the planner's forward speeds
+  (up and down), hold a for a random 0.6-0.9 s, switch at a touchdown, hold b for
+  0.6-0.9 s; repeated `--repetitions` times with a new order and seed each time;
+- **mixed**: random sequences over combined forward, lateral and yaw-rate commands
+  with the same random holds, so that the lateral and yaw models see transitions too.
+
+Commands change only at full-stance touchdowns (the `ScheduleCommander` waits
+for the stance detector's edge), so no sample sees a command change mid-swing;
+the rule is still enforced when the samples are extracted (a step whose swing saw
+two commands is dropped, see motion_models/touchdowns.py).
+
+Each episode is one simulation on open ground with its own seed, run in parallel
+over the machine's cores. A finished episode is saved at once under
+`<out>.parts/`; an interrupted collection resumes where it stopped, and the
+dataset is written (atomically) from all the episodes at the end.
+"""
+
+import dataclasses as dc
+import os
+import time
+import typing
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+FORWARD_SPEEDS = tuple(round(0.1 * k, 1) for k in range(11))  # the paper's action set
+LATERAL_SPEEDS = (-0.3, -0.2, -0.1, 0.1, 0.2, 0.3)
+YAW_RATES = (-0.6, -0.4, -0.2, 0.2, 0.4, 0.6)
+HOLD_RANGE_S = (0.6, 0.9)
+STEADY_HOLD_S = 12.0
+# Transitions per episode: episodes stay short so that the workers share the load.
+TRANSITION_PAIRS_PER_EPISODE = 22
+MIXED_SEGMENTS_PER_EPISODE = 60
+# Records dropped before a fall (the steps that led to it are not normal trotting).
+RECORDS_DROPPED_BEFORE_FALL = 3
+
+
+@dc.dataclass
+class Episode:
+    """One simulation of the protocol: a schedule of (command, hold) segments."""
+    episode_id: str
+    kind: str  # "steady", "transitions" or "mixed"
+    commands: np.ndarray  # (m, 3)
+    holds_s: np.ndarray  # (m,)
+    seed: int
+
+
+def _holds(rng, m):
+    return rng.uniform(*HOLD_RANGE_S, size=m)
+
+
+def MakeProtocol(repetitions: int = 5, mixed_episodes: int = 24, seed: int = 0,
+                 steady_hold_s: float = STEADY_HOLD_S) -> typing.List[Episode]:
+    """The whole protocol as a list of episodes (deterministic for a seed)."""
+    episodes = []
+    # Steady trotting: forward speeds, then lateral and yaw alone and with 0.5 m/s forward.
+    steady = [(vx, 0.0, 0.0) for vx in FORWARD_SPEEDS[1:]]
+    steady += [(vx, vy, 0.0) for vx in (0.0, 0.5) for vy in LATERAL_SPEEDS]
+    steady += [(vx, 0.0, w) for vx in (0.0, 0.5) for w in YAW_RATES]
+    for i, command in enumerate(steady):
+        # Start from standing, reach the command, hold it.
+        episodes.append(Episode(f"steady_{i:03d}", "steady", np.array([command]),
+                                np.array([steady_hold_s]), seed=1000 + i))
+    pairs = [(a, b) for a in FORWARD_SPEEDS for b in FORWARD_SPEEDS if a != b]
+    for r in range(repetitions):
+        rng = np.random.default_rng([seed, 1, r])
+        order = rng.permutation(len(pairs))
+        for j, start in enumerate(range(0, len(order), TRANSITION_PAIRS_PER_EPISODE)):
+            chunk = [pairs[k] for k in order[start:start + TRANSITION_PAIRS_PER_EPISODE]]
+            speeds = [speed for pair in chunk for speed in pair]
+            commands = np.array([(vx, 0.0, 0.0) for vx in speeds])
+            episodes.append(Episode(f"transitions_r{r}_{j:02d}", "transitions", commands,
+                                    _holds(rng, len(commands)), seed=2000 + 100 * r + j))
+    combined = [(vx, vy, w) for vx in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
+                for vy in (-0.2, 0.0, 0.2) for w in (-0.4, 0.0, 0.4)]
+    for e in range(mixed_episodes):
+        rng = np.random.default_rng([seed, 2, e])
+        picks = rng.integers(0, len(combined), size=MIXED_SEGMENTS_PER_EPISODE)
+        commands = np.array([combined[k] for k in picks])
+        episodes.append(Episode(f"mixed_{e:03d}", "mixed", commands,
+                                _holds(rng, len(commands)), seed=3000 + e))
+    return episodes
+
+
+class ScheduleCommander(LeafSystem):
+    """Plays a schedule of velocity commands, switching only at full-stance touchdowns.
+
+    .. pydrake_system::
+
+        name: schedule_commander
+        input_ports:
+        - touchdown_count
+        output_ports:
+        - velocity_command
+        - finished
+
+    A segment ends at the first touchdown after its hold time has passed; after the
+    last segment the command is zero and ``finished`` is 1.
+
+    Args:
+        commands: (m, 3) the segments' commands (vx, vy, yaw_rate).
+        holds_s: (m,) each segment's minimum duration.
+        period_s: how often the touchdown count is looked at.
+    """
+
+    def __init__(self, commands, holds_s, period_s: float = 0.002):
+        super().__init__()
+        self._commands = np.asarray(commands, dtype=float).reshape(-1, 3)
+        self._holds = np.asarray(holds_s, dtype=float).reshape(-1)
+        self._count = self.DeclareVectorInputPort("touchdown_count", 1)
+        # [segment index, segment start time, last touchdown count seen]
+        self._memory = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        ticket = {self.discrete_state_ticket(self._memory)}
+        self.DeclareVectorOutputPort("velocity_command", 3, self._calc_command,
+                                     prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("finished", 1, self._calc_finished,
+                                     prerequisites_of_calc=ticket)
+
+    def _update(self, context, discrete_state):
+        index, started, seen = context.get_discrete_state(self._memory).value()
+        count = float(self._count.Eval(context)[0])
+        if count <= seen:
+            return EventStatus.DidNothing()
+        t = context.get_time()
+        k = int(index)
+        if k < len(self._holds) and t - started >= self._holds[k]:
+            index, started = k + 1, t
+        discrete_state.get_mutable_vector(self._memory).SetFromVector([index, started, count])
+        return EventStatus.Succeeded()
+
+    def _segment(self, context):
+        return int(context.get_discrete_state(self._memory).value()[0])
+
+    def _calc_command(self, context, output: BasicVector):
+        k = self._segment(context)
+        output.SetFromVector(self._commands[k] if k < len(self._commands) else np.zeros(3))
+
+    def _calc_finished(self, context, output: BasicVector):
+        output.SetFromVector([1.0 if self._segment(context) >= len(self._commands) else 0.0])
+
+
+def RunEpisode(episode: Episode, scenario=None):
+    """Simulates one episode on open ground; returns (samples, info)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from quadstep.controller.robot import AddBlindRobot
+    from quadstep.diagram import AddRunLog
+    from quadstep.evaluation.logging import RunLog, touchdown_records
+    from quadstep.evaluation.metrics import fall_reason
+    from quadstep.motion_models.touchdowns import samples_from_touchdowns
+    from quadstep.scenario import OpenGroundScenario
+    from quadstep.world import MakeWorld
+
+    scenario = OpenGroundScenario(scenario)
+    builder = DiagramBuilder()
+    world = MakeWorld(builder, scenario)
+    robot = AddBlindRobot(builder, world, scenario, seed=episode.seed)
+    commander = builder.AddNamedSystem("commander", ScheduleCommander(
+        episode.commands, episode.holds_s, scenario.sensing.sensing_period_s))
+    builder.Connect(robot.stance_detector.GetOutputPort("touchdown_count"),
+                    commander.GetInputPort("touchdown_count"))
+    builder.Connect(commander.GetOutputPort("velocity_command"), robot.velocity_command_input)
+    sink = AddRunLog(builder, robot, commander.GetOutputPort("velocity_command"), scenario)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    commander_context = commander.GetMyContextFromRoot(context)
+    plant_context = world.plant.GetMyContextFromRoot(context)
+    trunk = world.plant.GetBodyByName("trunk", world.robot)
+    simulator.Initialize()
+    # Enough time for every segment plus slack for the last touchdowns.
+    t_end = float(np.sum(episode.holds_s)) + 0.4 * len(episode.holds_s) + 2.0
+    fell, t, wall_start = None, 0.0, time.perf_counter()
+    while t < t_end:
+        t += 0.1
+        simulator.AdvanceTo(t)
+        X_WB = trunk.EvalPoseInWorld(plant_context)
+        fell = fall_reason(X_WB.translation(), X_WB.rotation().matrix(), world.terrain)
+        if fell or commander.GetOutputPort("finished").Eval(commander_context)[0] > 0.5:
+            break
+    wall_s = time.perf_counter() - wall_start
+    records = touchdown_records(RunLog.from_sink(sink, context))
+    if fell:
+        records = records[:max(0, len(records) - RECORDS_DROPPED_BEFORE_FALL)]
+    samples, dropped = samples_from_touchdowns(records, run_id=episode.episode_id)
+    info = {"episode": episode.episode_id, "kind": episode.kind, "fell": fell,
+            "sim_time_s": float(context.get_time()), "wall_time_s": wall_s,
+            "samples": int(len(samples["time_s"])), "dropped": dropped}
+    return samples, info
+
+
+def _part_path(parts_dir, episode_id):
+    return os.path.join(parts_dir, f"{episode_id}.npz")
+
+
+def _run_and_save(job):
+    episode, parts_dir = job
+    samples, info = RunEpisode(episode)
+    path = _part_path(parts_dir, episode.episode_id)
+    tmp = path + ".tmp.npz"
+    np.savez(tmp, info=np.array(repr(info)), **{k: np.asarray(v) for k, v in samples.items()})
+    os.replace(tmp, path)
+    return info
+
+
+def _load_part(path):
+    import ast
+    with np.load(path, allow_pickle=False) as data:
+        info = ast.literal_eval(str(data["info"]))
+        samples = {k: data[k] for k in data.files if k != "info"}
+    return samples, info
+
+
+def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 24,
+            steady_hold_s: float = STEADY_HOLD_S, seed: int = 0, limit: int = None):
+    """Runs the protocol (resuming finished episodes) and writes the dataset to `out`."""
+    import multiprocessing
+
+    from tqdm import tqdm
+
+    from quadstep.motion_models.dataset import concatenate_samples, write_dataset
+    from quadstep.scenario import ControllerConfig, SensingConfig
+
+    episodes = MakeProtocol(repetitions, mixed_episodes, seed, steady_hold_s)
+    if limit is not None:
+        episodes = episodes[:limit]
+    parts_dir = os.path.abspath(out).rstrip("/") + ".parts"
+    os.makedirs(parts_dir, exist_ok=True)
+    todo = [e for e in episodes if not os.path.exists(_part_path(parts_dir, e.episode_id))]
+    print(f"collect: {len(episodes)} episodes, {len(episodes) - len(todo)} already done "
+          f"(in {parts_dir}), {len(todo)} to run on {workers} workers")
+    wall_start = time.perf_counter()
+    if todo:
+        jobs = [(e, parts_dir) for e in todo]
+        if workers > 1:
+            with multiprocessing.get_context("spawn").Pool(workers) as pool:
+                for _ in tqdm(pool.imap_unordered(_run_and_save, jobs), total=len(jobs),
+                              desc="episodes", unit="ep"):
+                    pass
+        else:
+            for job in tqdm(jobs, desc="episodes", unit="ep"):
+                _run_and_save(job)
+    wall_s = time.perf_counter() - wall_start
+    parts, infos = [], []
+    for e in episodes:
+        samples, info = _load_part(_part_path(parts_dir, e.episode_id))
+        parts.append(samples)
+        infos.append(info)
+    samples = concatenate_samples(parts)
+    dropped = {}
+    for info in infos:
+        for reason, count in info["dropped"].items():
+            dropped[reason] = dropped.get(reason, 0) + count
+    meta = {
+        "source": {"kind": "quadstep collect", "protocol": {
+            "repetitions": repetitions, "mixed_episodes": mixed_episodes,
+            "steady_hold_s": steady_hold_s, "hold_range_s": list(HOLD_RANGE_S), "seed": seed,
+            "episodes": len(episodes), "forward_speeds": list(FORWARD_SPEEDS),
+            "lateral_speeds": list(LATERAL_SPEEDS), "yaw_rates": list(YAW_RATES)},
+            "terrain": "open ground"},
+        "controller": {"id": "quadstep-surrogate",
+                       "config": dc.asdict(ControllerConfig()),
+                       "sensing": dc.asdict(SensingConfig())},
+        "dropped": dropped,
+        "falls": [i["episode"] for i in infos if i["fell"]],
+        "sim_time_s": float(sum(i["sim_time_s"] for i in infos)),
+        "collection_wall_time_s_this_run": wall_s,
+    }
+    write_dataset(out, samples, meta)
+    n = len(samples["time_s"])
+    print(f"collect: wrote {out}: {n} samples from {len(episodes)} episodes "
+          f"({meta['sim_time_s']:.0f} s simulated; this run {wall_s:.0f} s wall); dropped "
+          + ", ".join(f"{k} {v}" for k, v in dropped.items())
+          + (f"; falls in {meta['falls']}" if meta["falls"] else "; no falls"))
+    return n, meta
+
+
+def add_arguments(parser):
+    from quadstep import resource_path
+    parser.add_argument("--out", default=resource_path("data", "surrogate"), metavar="DIR",
+                        help="dataset folder to write (default: data/surrogate)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="K",
+                        help="parallel simulations (default: the machine's cores)")
+    parser.add_argument("--repetitions", type=int, default=5,
+                        help="repetitions of the forward-speed transitions (default: 5)")
+    parser.add_argument("--mixed-episodes", type=int, default=24,
+                        help="episodes of random combined forward/lateral/yaw commands (default: 24)")
+    parser.add_argument("--steady-hold", type=float, default=STEADY_HOLD_S, metavar="S",
+                        help=f"seconds each steady command is held (default: {STEADY_HOLD_S})")
+    parser.add_argument("--seed", type=int, default=0, help="protocol seed (default: 0)")
+    parser.add_argument("--limit", type=int, default=None, metavar="E",
+                        help="run only the first E episodes (for a quick look)")
+
+
+def run(args):
+    from quadstep.errors import UsageError
+    if args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    if args.repetitions < 0 or args.mixed_episodes < 0:
+        raise UsageError("--repetitions and --mixed-episodes must be non-negative")
+    if not args.steady_hold > 0:
+        raise UsageError(f"--steady-hold must be positive, got {args.steady_hold}")
+    Collect(args.out, args.workers, args.repetitions, args.mixed_episodes, args.steady_hold,
+            args.seed, args.limit)
+    return 0
