@@ -54,3 +54,20 @@ def test_committed_world_diagram_is_current():
     names = [s.get_name() for s in diagram.GetSystems()]
     for name in names:
         assert f"name={name}" in dot, name
+
+
+def test_every_joint_has_the_documented_limits():
+    _, world = MakeStandingDiagram(LoadScenario(None, "flat"))
+    plant = world.plant
+    actuator_of = {plant.get_joint_actuator(i).joint().name(): plant.get_joint_actuator(i)
+                   for i in plant.GetJointActuatorIndices(world.robot)}
+    for k, name in enumerate(aliengo.JOINT_NAMES):
+        joint = plant.GetJointByName(name, world.robot)
+        assert joint.position_lower_limits()[0] == pytest.approx(aliengo.JOINT_LOWER_LIMITS[k])
+        assert joint.position_upper_limits()[0] == pytest.approx(aliengo.JOINT_UPPER_LIMITS[k])
+        assert joint.velocity_upper_limits()[0] == pytest.approx(aliengo.JOINT_VELOCITY_LIMITS[k])
+        assert actuator_of[name].effort_limit() == pytest.approx(aliengo.JOINT_EFFORT_LIMITS[k])
+    # The documented figures themselves (aliengo.md): abad, thigh (SDK range), calf.
+    np.testing.assert_allclose(aliengo.JOINT_LOWER_LIMITS[:3], [-1.2217, -0.524, -2.7751])
+    np.testing.assert_allclose(aliengo.JOINT_UPPER_LIMITS[:3], [1.2217, 3.927, -0.6458])
+    np.testing.assert_allclose(aliengo.JOINT_EFFORT_LIMITS[:3], [35.278, 35.278, 44.4])

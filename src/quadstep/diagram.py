@@ -101,7 +101,7 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
             blind_speed, scenario.goal_tolerance, state_type=HighLevelState()))
     else:
         system = _add_perceptive_planner(
-            builder, traversal, scenario, world, state_port, horizon, map_source, models)
+            builder, traversal, scenario, world, horizon, map_source, models)
     builder.Connect(state_port, system.GetInputPort("high_level_state"))
     # Both planners decide at the rising edges of full stance (touchdown count increments).
     builder.Connect(detector.GetOutputPort("touchdown_count"), system.GetInputPort("full_stance"))
@@ -117,11 +117,11 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
     return traversal
 
 
-def _add_perceptive_planner(builder, traversal, scenario, world, state_port, horizon,
+def _add_perceptive_planner(builder, traversal, scenario, world, horizon,
                             map_source, models):
     """Adds the map, the costmap builder and the A* planner; returns the planner."""
     from quadstep.motion_models import MotionModelSet
-    from quadstep.perception.systems import AddMapping
+    from quadstep.perception.systems import AddPerception
     from quadstep.planning.system import PlannerSystem
 
     if models is None or isinstance(models, str):
@@ -129,14 +129,15 @@ def _add_perceptive_planner(builder, traversal, scenario, world, state_port, hor
     planner_config = dc.replace(scenario.planner)
     if horizon is not None:
         planner_config.horizon = int(horizon)
-    mapping = AddMapping(builder, scenario, world, state_port, source=map_source)
+    perception = AddPerception(builder, world, scenario, source=map_source)
     system = builder.AddNamedSystem("planner", PlannerSystem(
         models, planner_config, goal_tolerance_m=scenario.goal_tolerance))
-    builder.Connect(mapping.costmap_output, system.GetInputPort("foot_costmap"))
+    builder.Connect(perception["costmap"].GetOutputPort("foot_costmap"),
+                    system.GetInputPort("foot_costmap"))
     traversal.models = models
-    traversal.mapper = mapping.mapper
-    traversal.costmap_builder = mapping.costmap_builder
-    traversal.camera = mapping.camera
+    traversal.mapper = perception["mapper"]
+    traversal.costmap_builder = perception["costmap"]
+    traversal.camera = perception.get("camera")
     return system
 
 
