@@ -1,0 +1,42 @@
+"""Short closed-loop smoke tests of the whole diagram (a few simulated seconds each)."""
+
+import numpy as np
+import pytest
+
+from quadstep.evaluation.collect import Episode, RunEpisode
+from quadstep.evaluation.runs import PerturbedStart, RunTraversal
+from quadstep.scenario import LoadScenario
+
+
+def test_blind_walks_to_a_near_goal_on_flat():
+    scenario = LoadScenario(None, "flat")
+    scenario.goal.x = 0.6
+    scenario.time_limit = 5.0
+    outcome = RunTraversal(scenario, "flat", planner="blind", seed=0)
+    result = outcome.result
+    assert result["reached_goal"] and result["success"] and not result["fell"]
+    assert result["unsafe_footholds"] == 0
+    # About 0.3 s per footstep at 0.5 m/s after the response lag.
+    assert 4 <= result["footsteps"] <= 20
+    assert result["sim_time_s"] < 5.0
+
+
+def test_seed_perturbs_the_start_reproducibly():
+    scenario = LoadScenario(None, "scenario_1")
+    assert PerturbedStart(scenario, 0).start == scenario.start
+    a, b = PerturbedStart(scenario, 2).start, PerturbedStart(scenario, 2).start
+    assert a == b and a != scenario.start
+    assert abs(a.x) <= 0.03 and abs(a.y) <= 0.03 and abs(a.yaw) <= 0.03
+
+
+def test_a_collection_episode_yields_samples_with_one_command_per_step():
+    episode = Episode("test", "transitions", np.array([[0.3, 0, 0], [0.6, 0, 0]]),
+                      np.array([0.7, 0.7]), seed=1)
+    samples, info = RunEpisode(episode)
+    assert not info["fell"]
+    n = len(samples["time_s"])
+    assert n >= 3
+    assert info["dropped"]["command_changed_mid_swing"] == 0
+    assert set(np.round(samples["v_ref_vx_mps"], 3)) <= {0.3, 0.6, 0.0}
+    # The CoM moves forward in every step, less than a 0.6 m/s step could carry it.
+    assert np.all(samples["com_dx_m"] > 0) and np.all(samples["com_dx_m"] < 0.3)
