@@ -78,12 +78,12 @@ def inertial_xml(mass, com, inertia, indent):
             f"{pad}</inertial>\n")
 
 
-def shape_xml(name, pose, geometry, color, indent, collision=True):
+def shape_xml(name, pose, geometry, color, indent, collision=True, visual=True):
     pad = " " * indent
     out = ""
     kinds = (("collision", ""), ("visual", f"{pad}  <material><diffuse>{color}</diffuse></material>\n"))
     for kind, extra in kinds:
-        if kind == "collision" and not collision:
+        if (kind == "collision" and not collision) or (kind == "visual" and not visual):
             continue
         out += (f"{pad}<{kind} name=\"{name}_{kind}\">\n"
                 f"{pad}  <pose>{pose}</pose>\n"
@@ -163,7 +163,12 @@ def make_sdf() -> str:
         "    <link name=\"trunk\">\n"
         "      <pose>0 0 0 0 0 0</pose>\n"
         + inertial_xml(m, c, inertia_matrix(*i), 6)
-        + shape_xml("trunk", "0 0 0 0 0 0", box(TRUNK_BOX), "0.9 0.6 0.1 1", 6) +
+        # The trunk's box is its visual; its collision is the ellipsoid with the box's extents
+        # (box-vs-terrain-box point contact made the whole plant step 75 % slower: README).
+        + shape_xml("trunk", "0 0 0 0 0 0", box(TRUNK_BOX), "0.9 0.6 0.1 1", 6, collision=False)
+        + shape_xml("trunk", "0 0 0 0 0 0",
+                    f"<ellipsoid><radii>{fmt(np.array(TRUNK_BOX) / 2)}</radii></ellipsoid>",
+                    "0.9 0.6 0.1 1", 6, visual=False) +
         "    </link>\n")
     legs = "".join(leg_xml(leg, *signs) for leg, signs in LEGS.items())
     links = ["trunk"] + [f"{leg}_{part}" for leg in LEGS for part in ("hip", "thigh", "calf")]

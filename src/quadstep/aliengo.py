@@ -106,14 +106,52 @@ def leg_jacobians(q_legs: np.ndarray) -> np.ndarray:
     return J
 
 
-def leg_inverse_kinematics(p_BF: np.ndarray) -> np.ndarray:
-    """Joint angles (4, 3) that put each foot at p_BF (4, 3), knees bent backward (calf < 0).
+def leg_kinematics(q_legs: np.ndarray):
+    """(p_BF (4, 3), Jacobians (4, 3, 3)) at once: the controller's per-tick call."""
+    q = np.asarray(q_legs, dtype=float).reshape(4, 3)
+    angles = np.empty((4, 3))
+    angles[:, :2] = q[:, :2]
+    angles[:, 2] = q[:, 1] + q[:, 2]
+    sines, cosines = np.sin(angles), np.cos(angles)
+    s0, s1, s12 = sines.T
+    c0, c1, c12 = cosines.T
+    l1, l2 = THIGH_LENGTH_M, CALF_LENGTH_M
+    y = THIGH_OFFSET_M * MIRROR
+    x = -l1 * s1 - l2 * s12
+    z = -l1 * c1 - l2 * c12
+    p = np.empty((4, 3))
+    p[:, 0] = x
+    p[:, 1] = c0 * y - s0 * z
+    p[:, 2] = s0 * y + c0 * z
+    p += HIP_OFFSETS_B
+    dz2 = l2 * s12
+    dz1 = l1 * s1 + dz2
+    J = np.empty((4, 3, 3))
+    J[:, 0, 0] = 0.0
+    J[:, 0, 1] = z
+    J[:, 0, 2] = -l2 * c12
+    J[:, 1, 0] = -(p[:, 2] - HIP_OFFSETS_B[:, 2])
+    J[:, 1, 1] = -s0 * dz1
+    J[:, 1, 2] = -s0 * dz2
+    J[:, 2, 0] = p[:, 1] - HIP_OFFSETS_B[:, 1]
+    J[:, 2, 1] = c0 * dz1
+    J[:, 2, 2] = c0 * dz2
+    return p, J
+
+
+def leg_inverse_kinematics(p_BF: np.ndarray, legs=None) -> np.ndarray:
+    """Joint angles (n, 3) that put each foot at p_BF (n, 3), knees bent backward (calf < 0).
+
+    Args:
+        p_BF: (4, 3) foot targets in the trunk frame, or (n, 3) for the legs `legs`.
+        legs: indices (n,) of the legs in p_BF; None means all four in order.
 
     Targets out of reach are pulled onto the reachable shell, so the result is always finite.
     """
-    p = np.asarray(p_BF, dtype=float).reshape(4, 3) - HIP_OFFSETS_B
+    legs = np.arange(4) if legs is None else np.asarray(legs, dtype=int).reshape(-1)
+    p = np.asarray(p_BF, dtype=float).reshape(-1, 3) - HIP_OFFSETS_B[legs]
     l1, l2 = THIGH_LENGTH_M, CALF_LENGTH_M
-    d = _thigh_offsets()
+    d = _thigh_offsets()[legs]
     py, pz = p[:, 1], p[:, 2]
     r2 = py * py + pz * pz
     z_leg = -np.sqrt(np.maximum(r2 - d * d, 1e-6))

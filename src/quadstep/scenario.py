@@ -99,6 +99,49 @@ class ControllerConfig:
     """The black-box trot controller surrogate (see controller/)."""
     # Trunk height above the ground while trotting.
     stand_height: float = 0.38
+    # Period of the controller's update (s); the plant's PD actuators run every plant step.
+    control_period_s: float = 0.004
+    # Gait: duration of one diagonal's swing (s).
+    swing_duration_s: float = 0.28
+    # Gait: the full-stance phase between two diagonal swings (s), all four feet down.
+    full_stance_duration_s: float = 0.04
+    # A swing that has not touched down by its end keeps descending for at most this long (s).
+    max_swing_extension_s: float = 0.10
+    # Swing apex above the higher of lift-off and expected ground (m).
+    swing_clearance_m: float = 0.08
+    # The swing aims this far below the expected ground, so early or late touchdowns hold (m).
+    swing_target_below_ground_m: float = 0.03
+    # Raibert foothold feedback gain on the velocity error (s).
+    raibert_gain_s: float = 0.10
+    # A swing foot counts as down at or above this normal force (N) (after half its swing).
+    touchdown_force_n: float = 10.0
+    # Response model (like Aliengo's sport mode): first-order lag plus acceleration limit.
+    response_model: bool = True
+    # Time constant of the first-order lag on the command (s).
+    response_time_constant_s: float = 0.4
+    # Acceleration limit of the reference (vx m/s^2, vy m/s^2, yaw rad/s^2).
+    response_acceleration_limit: typing.List[float] = dc.field(
+        default_factory=lambda: [1.0, 1.0, 2.0])
+    # Command range (vx, vy, yaw_rate); commands outside are clamped (and flagged).
+    command_lower: typing.List[float] = dc.field(default_factory=lambda: [-0.5, -0.3, -0.6])
+    command_upper: typing.List[float] = dc.field(default_factory=lambda: [1.0, 0.3, 0.6])
+    # Trunk PD (accelerations per unit error): horizontal position (integral on velocity).
+    position_kp: float = 40.0
+    velocity_kd: float = 10.0
+    # Anti-windup: the integrated position reference stays within this of the trunk (m).
+    position_error_limit_m: float = 0.10
+    height_kp: float = 300.0
+    height_kd: float = 30.0
+    orientation_kp: float = 300.0
+    orientation_kd: float = 30.0
+    # Force distribution: weight of the rotational rows relative to the linear ones.
+    rotational_weight: float = 20.0
+    # Force distribution: Tikhonov regularisation of the foot forces.
+    force_regularisation: float = 1e-4
+    # Friction coefficient that the controller assumes (the force cone it clips to).
+    friction_coefficient: float = 0.6
+    # Smallest normal force that a stance foot is asked for (N).
+    min_normal_force_n: float = 25.0
 
 
 @dc.dataclass
@@ -108,6 +151,16 @@ class SensingConfig:
     velocity_noise_std: float = 0.0
     # Standard deviation of additive noise on the CoM position (m); 0 switches it off.
     position_noise_std: float = 0.0
+    # Stance detector: a foot lifts off at or below this normal force (N) ...
+    liftoff_force_n: float = 5.0
+    # ... and touches down at or above this one (N) (the paper authors' thresholds).
+    touchdown_force_n: float = 10.0
+    # Stance detector: the full-stance flag changes only after this long unchanged (s).
+    stance_hold_s: float = 0.010
+    # Period of the stance detector's and the high-level state's update (s).
+    sensing_period_s: float = 0.002
+    # Seed of the measurement noise (the run's seed is added to it).
+    noise_seed: int = 0
 
 
 @dc.dataclass

@@ -1,0 +1,40 @@
+"""The command path: clamping, the NaN/inf guard and the response model.
+
+Like Aliengo's sport mode, the surrogate does not follow a new command at once. The
+reference v_f it tracks follows the (clamped) command v_c through a first-order lag with
+an acceleration limit:
+
+    dv_f/dt = clip((v_c - v_f) / tau, -a_max, a_max)      (per axis: vx, vy, yaw_rate)
+
+integrated with the controller's period. With tau = 0.4 s and a_max = 1 m/s^2 a step from
+0 to 1 m/s takes about 1.5 s, five footsteps, to settle within 5 %. Switched off
+(ControllerConfig.response_model = False) the reference is the clamped command.
+"""
+
+import numpy as np
+
+
+def sanitise_command(command, lower, upper):
+    """(command to use (3,), clamped (bool), non_finite (bool)).
+
+    A command with any NaN or infinite entry becomes a stop (zeros) and is flagged; it is
+    never passed on. Finite commands are clamped to [lower, upper] per axis.
+    """
+    command = np.asarray(command, dtype=float)
+    if not np.all(np.isfinite(command)):
+        return np.zeros(3), False, True
+    clamped = np.clip(command, lower, upper)
+    return clamped, bool(np.any(clamped != command)), False
+
+
+def response_step(v_filtered, v_command, dt, time_constant_s, acceleration_limit, enabled=True):
+    """The reference one period `dt` later (3,)."""
+    v_filtered = np.asarray(v_filtered, dtype=float)
+    v_command = np.asarray(v_command, dtype=float)
+    if not enabled:
+        return v_command.copy()
+    # Exact discretisation of the lag, then the acceleration limit.
+    alpha = 1.0 - np.exp(-dt / time_constant_s)
+    delta = alpha * (v_command - v_filtered)
+    max_delta = np.asarray(acceleration_limit, dtype=float) * dt
+    return v_filtered + np.clip(delta, -max_delta, max_delta)

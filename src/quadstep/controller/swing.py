@@ -1,0 +1,110 @@
+"""Swing-foot trajectories: lift, travel, descend; and Raibert-style footholds.
+
+The swing profile in the swing phase s in [0, 1]:
+  - height: rises from the lift-off height to the apex over s in [0, LIFT_END]
+    (smooth, zero vertical velocity at both ends), holds the apex until DESCEND_START, and
+    descends to the target height (a few cm below the expected ground) by s = 1; after
+    s = 1 (late touchdown) it keeps descending at the final speed;
+  - horizontal: moves from the lift-off point to the foothold over s in
+    [TRAVEL_START, TRAVEL_END] with a minimum-jerk profile, so that the foot leaves and
+    reaches the ground nearly vertically.
+Lifting more gently than 35 % of the swing and the flat apex are what let the prototype
+trot at 1 m/s and over 6 cm steps.
+"""
+
+import numpy as np
+
+LIFT_END = 0.40
+DESCEND_START = 0.60
+TRAVEL_START = 0.10
+TRAVEL_END = 0.85
+
+
+def _min_jerk(u):
+    """Position and d/du of the minimum-jerk blend at scalar u (clipped to [0, 1])."""
+    u = min(max(u, 0.0), 1.0)
+    u2 = u * u
+    return u2 * u * (10 - 15 * u + 6 * u2), 30 * u2 * (1 - u) ** 2
+
+
+def swing_apex_z(liftoff_z, target_z, clearance_m):
+    """Apex height: clearance above the higher of the lift-off point and the expected ground."""
+    return np.maximum(liftoff_z, target_z) + clearance_m
+
+
+# Speed at which a late swing foot keeps descending below its target (m/s).
+LATE_DESCENT_SPEED = 0.3
+
+
+def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m):
+    """Swing-foot positions and velocities (world frame) at the swing phase s.
+
+    Args:
+        s: swing phase, a float shared by the swinging feet (above 1: a late touchdown,
+            the feet keep descending).
+        duration_s: the swing's duration (converts d/ds to d/dt).
+        p_liftoff: (n, 3) lift-off positions.
+        p_target: (n, 3) touchdown targets (xy the foothold, z below the expected ground).
+        clearance_m: apex height above max(lift-off z, target z).
+
+    Returns:
+        (p (n, 3), v (n, 3)).
+    """
+    s = float(s)
+    p0 = np.asarray(p_liftoff, dtype=float).reshape(-1, 3)
+    p1 = np.asarray(p_target, dtype=float).reshape(-1, 3)
+    delta = p1 - p0
+    p = np.empty_like(p0)
+    v = np.empty_like(p0)
+    # Horizontal travel.
+    width = TRAVEL_END - TRAVEL_START
+    blend, dblend = _min_jerk((s - TRAVEL_START) / width)
+    p[:, :2] = p0[:, :2] + blend * delta[:, :2]
+    v[:, :2] = (dblend / width / duration_s) * delta[:, :2]
+    # Height: lift, hold, descend (then continue down below the target).
+    apex = swing_apex_z(p0[:, 2], p1[:, 2], clearance_m)
+    if s > 1.0:
+        p[:, 2] = p1[:, 2] - LATE_DESCENT_SPEED * (s - 1.0) * duration_s
+        v[:, 2] = -LATE_DESCENT_SPEED
+    elif s < DESCEND_START:
+        up, dup = _min_jerk(s / LIFT_END)
+        p[:, 2] = p0[:, 2] + up * (apex - p0[:, 2])
+        v[:, 2] = (dup / LIFT_END / duration_s) * (apex - p0[:, 2])
+    else:
+        down_width = 1.0 - DESCEND_START
+        down, ddown = _min_jerk((s - DESCEND_START) / down_width)
+        p[:, 2] = apex + down * (p1[:, 2] - apex)
+        v[:, 2] = (ddown / down_width / duration_s) * (p1[:, 2] - apex)
+    return p, v
+
+
+def raibert_footholds(p_WB_xy, yaw, v_W_xy, v_ref_W_xy, yaw_rate_ref, nominal_B_xy,
+                      time_to_touchdown_s, stance_duration_s, gain_s):
+    """Raibert-style footholds (world xy) for feet that touch down in `time_to_touchdown_s`.
+
+    The hip's projection where it will be halfway through the coming stance (moving at the
+    measured velocity until touchdown, then at the reference), plus a feedback term on the
+    velocity error:  p = hip(t_td + T_st / 2) + k (v - v_ref).
+
+    Args:
+        p_WB_xy: (2,) trunk position; yaw: trunk heading.
+        v_W_xy, v_ref_W_xy: (2,) measured and reference horizontal velocity, world frame.
+        yaw_rate_ref: reference yaw rate.
+        nominal_B_xy: (n, 2) nominal foot positions in the trunk frame (under the hips).
+        time_to_touchdown_s: float or (n,).
+        stance_duration_s, gain_s: floats.
+
+    Returns:
+        (n, 2) world-frame footholds.
+    """
+    t_td = np.asarray(time_to_touchdown_s, dtype=float).reshape(-1, 1)
+    half_stance = 0.5 * stance_duration_s
+    yaw_at = yaw + yaw_rate_ref * (t_td[:, 0] + half_stance)
+    c, s = np.cos(yaw_at), np.sin(yaw_at)
+    nominal = np.asarray(nominal_B_xy, dtype=float).reshape(-1, 2)
+    offset = np.stack([c * nominal[:, 0] - s * nominal[:, 1],
+                       s * nominal[:, 0] + c * nominal[:, 1]], axis=1)
+    v = np.asarray(v_W_xy, dtype=float)
+    v_ref = np.asarray(v_ref_W_xy, dtype=float)
+    return (np.asarray(p_WB_xy, dtype=float) + offset + v * t_td + v_ref * half_stance
+            + gain_s * (v - v_ref))

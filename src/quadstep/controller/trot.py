@@ -1,0 +1,327 @@
+"""The trot controller's algorithm, one tick at a time (plain numpy, no Context).
+
+`TrotController.tick(memory, time_s, robot_state, foot_forces, command)` reads the
+controller's memory (a flat vector, the ControllerSurrogate's discrete state), the robot's
+state (trunk pose and twist, joint angles and rates: proprioception only, no terrain) and
+the foot normal forces, and returns the next memory, which holds the outputs: desired joint
+angles and rates for the plant's PD actuators and feed-forward joint torques.
+
+One tick:
+ 1. the command is sanitised (NaN/inf -> stop, flagged; clamped to the range, flagged) and
+    passed through the response model (first-order lag + acceleration limit);
+ 2. the gait scheduler advances (gait.py) from the feet's contact (hysteresis on force);
+ 3. swing feet follow lift/travel/descend trajectories (swing.py) to Raibert footholds,
+    aimed a few cm below the ground estimated from the feet at the last touchdowns;
+    joint targets by analytic inverse kinematics;
+ 4. stance feet get forces (stance.py) that realise the trunk wrench of a PD on height and
+    attitude and on an integrated horizontal position reference (an integral on velocity),
+    mapped to joint torques by -J^T f; their PD targets only damp towards the joint rates
+    that the reference twist implies.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+
+from quadstep import aliengo
+from quadstep.controller import gait as gait_lib
+from quadstep.controller.response import response_step, sanitise_command
+from quadstep.controller.stance import distribute_forces
+from quadstep.controller.swing import raibert_footholds, swing_trajectory
+from quadstep.scenario import ControllerConfig
+
+GRAVITY = 9.81
+# Rough whole-body rotational inertia about the CoM in the stand pose (trunk frame, kg m^2):
+# the trunk's plus the legs' masses at their hips.
+BODY_INERTIA_B = np.diag([0.35, 0.90, 1.00])
+
+
+class MemoryLayout:
+    """Named slices of the controller's memory vector (its discrete state)."""
+
+    def __init__(self):
+        fields = [
+            ("initialised", 1), ("gait_mode", 1), ("gait_diagonal", 1), ("gait_mode_start", 1),
+            ("footsteps", 1), ("reference", 3), ("p_ref_xy", 2), ("yaw_ref", 1),
+            ("ground_z", 1), ("foot_down", 4), ("liftoff_W", 12), ("touchdown_z", 4),
+            ("landed", 4), ("command", 3), ("command_clamped", 1), ("command_non_finite", 1),
+            ("q_desired", 12), ("v_desired", 12), ("tau_feedforward", 12), ("swing_phase", 1),
+        ]
+        self.slices = {}
+        start = 0
+        for name, size in fields:
+            self.slices[name] = slice(start, start + size)
+            setattr(self, name, self.slices[name])
+            start += size
+        self.size = start
+
+
+LAYOUT = MemoryLayout()
+
+
+def default_memory() -> np.ndarray:
+    """The memory before the first tick: standing, nothing known yet."""
+    memory = np.zeros(LAYOUT.size)
+    memory[LAYOUT.gait_diagonal] = -1
+    memory[LAYOUT.foot_down] = 1
+    memory[LAYOUT.q_desired] = aliengo.STAND_JOINT_ANGLES
+    return memory
+
+
+def quaternion_to_rotation(w, x, y, z) -> np.ndarray:
+    n = w * w + x * x + y * y + z * z
+    s = 2.0 / n
+    return np.array([
+        [1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+        [s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)],
+        [s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)]])
+
+
+@dc.dataclass
+class RobotState:
+    """The robot's proprioceptive state, as the controller reads it."""
+    p_WB: np.ndarray      # (3,) trunk origin
+    R_WB: np.ndarray      # (3, 3)
+    w_WB: np.ndarray      # (3,) angular velocity, world frame
+    v_WB: np.ndarray      # (3,) trunk origin velocity, world frame
+    q_joints: np.ndarray  # (12,) JOINT_NAMES order
+    v_joints: np.ndarray  # (12,)
+
+
+class StateIndices:
+    """Where the trunk's and joints' entries are in the robot's state vector [q; v].
+
+    The default is the layout of our model alone in a plant: q = (qw, qx, qy, qz, x, y, z,
+    12 joints), v = (w_WB, v_WB, 12 joint rates), joints in JOINT_NAMES order.
+    `from_plant` reads it from a finalised MultibodyPlant.
+    """
+
+    def __init__(self, quaternion=(0, 1, 2, 3), position=(4, 5, 6), angular=(19, 20, 21),
+                 linear=(22, 23, 24), joint_q=tuple(range(7, 19)), joint_v=tuple(range(25, 37))):
+        self.quaternion = np.array(quaternion)
+        self.position = np.array(position)
+        self.angular = np.array(angular)
+        self.linear = np.array(linear)
+        self.joint_q = np.array(joint_q)
+        self.joint_v = np.array(joint_v)
+
+    @staticmethod
+    def from_plant(plant, robot):
+        """The indices into `plant.get_state_output_port(robot)`'s vector."""
+        joints = [plant.get_joint(j) for j in plant.GetJointIndices(robot)]
+        q_global = sorted(i for j in joints for i in range(j.position_start(),
+                                                           j.position_start() + j.num_positions()))
+        v_global = sorted(i for j in joints for i in range(j.velocity_start(),
+                                                           j.velocity_start() + j.num_velocities()))
+        q_local = {g: k for k, g in enumerate(q_global)}
+        v_local = {g: len(q_global) + k for k, g in enumerate(v_global)}
+        trunk = plant.GetBodyByName("trunk", robot)
+        q0 = trunk.floating_positions_start()
+        v0 = trunk.floating_velocities_start_in_v()
+        return StateIndices(
+            quaternion=[q_local[q0 + i] for i in range(4)],
+            position=[q_local[q0 + 4 + i] for i in range(3)],
+            angular=[v_local[v0 + i] for i in range(3)],
+            linear=[v_local[v0 + 3 + i] for i in range(3)],
+            joint_q=[q_local[plant.GetJointByName(n, robot).position_start()]
+                     for n in aliengo.JOINT_NAMES],
+            joint_v=[v_local[plant.GetJointByName(n, robot).velocity_start()]
+                     for n in aliengo.JOINT_NAMES])
+
+    def parse(self, x) -> RobotState:
+        quaternion = x[self.quaternion]
+        return RobotState(p_WB=x[self.position], R_WB=quaternion_to_rotation(*quaternion),
+                          w_WB=x[self.angular], v_WB=x[self.linear],
+                          q_joints=x[self.joint_q], v_joints=x[self.joint_v])
+
+
+def _rotz(yaw):
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _yaw_of(R):
+    return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def _wrap(angle):
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+class TrotController:
+    """The surrogate's algorithm; all that changes between ticks is in `memory`.
+
+    Args:
+        config: the scenario's ControllerConfig.
+        indices: where to find the trunk and joints in the robot state vector.
+    """
+
+    def __init__(self, config: ControllerConfig, indices: StateIndices = None):
+        self.config = config
+        self.indices = indices or StateIndices()
+        self.timing = gait_lib.GaitTiming(config.swing_duration_s, config.full_stance_duration_s,
+                                          config.max_swing_extension_s)
+        self.dt = config.control_period_s
+        self.lower = np.asarray(config.command_lower, dtype=float)
+        self.upper = np.asarray(config.command_upper, dtype=float)
+        self.accel = np.asarray(config.response_acceleration_limit, dtype=float)
+        self.mass = aliengo.TOTAL_MASS_KG
+        self.nominal_B_xy = aliengo.STAND_FEET_B[:, :2].copy()
+        self.liftoff_force = min(5.0, 0.5 * config.touchdown_force_n)
+
+    def tick(self, memory, time_s, robot_state, foot_forces, command) -> np.ndarray:
+        """The memory after one tick at `time_s` (a new array)."""
+        c = self.config
+        L = LAYOUT
+        out = np.array(memory, dtype=float)
+        state = self.indices.parse(np.asarray(robot_state, dtype=float))
+        p_WB, R_WB, w_WB, v_WB = state.p_WB, state.R_WB, state.w_WB, state.v_WB
+        forces = np.asarray(foot_forces, dtype=float)
+
+        # Feet (proprioception: forward kinematics).
+        p_BF, J = aliengo.leg_kinematics(state.q_joints)
+        p_WF = p_WB + p_BF @ R_WB.T
+        yaw = _yaw_of(R_WB)
+
+        if out[L.initialised][0] == 0:
+            out[L.initialised] = 1
+            out[L.p_ref_xy] = p_WB[:2]
+            out[L.yaw_ref] = yaw
+            out[L.touchdown_z] = p_WF[:, 2]
+            out[L.ground_z] = np.mean(p_WF[:, 2]) - aliengo.FOOT_RADIUS_M
+            out[L.liftoff_W] = p_WF.ravel()
+            out[L.gait_mode_start] = time_s
+
+        # 1. Command path.
+        used, clamped, non_finite = sanitise_command(command, self.lower, self.upper)
+        out[L.command] = used
+        out[L.command_clamped] = float(clamped)
+        out[L.command_non_finite] = float(non_finite)
+        reference = response_step(out[L.reference], used, self.dt, c.response_time_constant_s,
+                                  self.accel, c.response_model)
+        out[L.reference] = reference
+
+        # 2. Contact (hysteresis) and gait.
+        down = out[L.foot_down] > 0.5
+        down = np.where(forces >= c.touchdown_force_n, True,
+                        np.where(forces <= self.liftoff_force, False, down))
+        out[L.foot_down] = down
+        before = gait_lib.GaitState(int(out[L.gait_mode][0]), int(out[L.gait_diagonal][0]),
+                                    float(out[L.gait_mode_start][0]), int(out[L.footsteps][0]))
+        landed = out[L.landed] > 0.5
+        if before.mode == gait_lib.SWING:
+            s_now = gait_lib.swing_phase(before, time_s, self.timing)
+            landed = landed | (down & (s_now > 0.5) & gait_lib.DIAGONAL_LEGS[before.diagonal])
+        after = gait_lib.gait_step(before, time_s, down | landed, self.timing)
+        if after.mode != before.mode:
+            if after.mode == gait_lib.SWING:
+                legs = gait_lib.DIAGONAL_LEGS[after.diagonal]
+                liftoff = out[L.liftoff_W].reshape(4, 3)
+                liftoff[legs] = p_WF[legs]
+                out[L.liftoff_W] = liftoff.ravel()
+                landed = np.zeros(4, dtype=bool)
+            else:
+                legs = gait_lib.DIAGONAL_LEGS[after.diagonal]
+                touchdown_z = out[L.touchdown_z].copy()
+                touchdown_z[legs] = p_WF[legs, 2]
+                out[L.touchdown_z] = touchdown_z
+                out[L.ground_z] = np.mean(touchdown_z) - aliengo.FOOT_RADIUS_M
+                landed = np.zeros(4, dtype=bool)
+        out[L.gait_mode] = after.mode
+        out[L.gait_diagonal] = after.diagonal
+        out[L.gait_mode_start] = after.mode_start_s
+        out[L.footsteps] = after.footsteps
+        out[L.landed] = landed
+        swinging = gait_lib.swing_legs(after) & ~landed
+        s = gait_lib.swing_phase(after, time_s + 0.5 * self.dt, self.timing)
+        out[L.swing_phase] = s
+
+        # Reference twist and the integrated position reference (integral on velocity).
+        R_yaw = _rotz(yaw)
+        v_ref_W = R_yaw @ np.array([reference[0], reference[1], 0.0])
+        w_ref_W = np.array([0.0, 0.0, reference[2]])
+        p_ref = out[L.p_ref_xy] + v_ref_W[:2] * self.dt
+        p_ref = p_WB[:2] + np.clip(p_ref - p_WB[:2], -c.position_error_limit_m,
+                                   c.position_error_limit_m)
+        out[L.p_ref_xy] = p_ref
+        yaw_ref = float(out[L.yaw_ref][0]) + reference[2] * self.dt
+        yaw_ref = yaw + float(np.clip(_wrap(yaw_ref - yaw), -0.3, 0.3))
+        out[L.yaw_ref] = yaw_ref
+        ground_z = float(out[L.ground_z][0])
+
+        q_des = state.q_joints.reshape(4, 3).copy()
+        v_des = np.zeros((4, 3))
+        tau = np.zeros((4, 3))
+
+        # 3. Swing feet.
+        if np.any(swinging):
+            legs = np.flatnonzero(swinging)
+            time_to_touchdown = max(0.0, (1.0 - s) * c.swing_duration_s)
+            footholds = raibert_footholds(
+                p_WB[:2], yaw, v_WB[:2], v_ref_W[:2], reference[2], self.nominal_B_xy[legs],
+                time_to_touchdown, self.timing.stance_duration_s, c.raibert_gain_s)
+            # Keep footholds reachable: within 0.18 m of the nominal foothold at touchdown.
+            target = np.empty((len(legs), 3))
+            target[:, :2] = footholds
+            target[:, 2] = ground_z + aliengo.FOOT_RADIUS_M - c.swing_target_below_ground_m
+            liftoff = out[L.liftoff_W].reshape(4, 3)[legs]
+            p_sw, v_sw = swing_trajectory(s, c.swing_duration_s, liftoff, target,
+                                          c.swing_clearance_m)
+            p_des_B = (p_sw - p_WB) @ R_WB
+            w_B = R_WB.T @ w_WB
+            v_des_B = (v_sw - v_WB) @ R_WB - _cross(w_B, p_des_B)
+            q_des[legs] = aliengo.leg_inverse_kinematics(p_des_B, legs)
+            v_des[legs] = _solve_legs(J[legs], v_des_B)
+
+        # 4. Stance feet: trunk wrench -> foot forces -> joint torques.
+        stance = ~swinging
+        a = np.empty(3)
+        a[:2] = (c.position_kp * (p_ref - p_WB[:2]) + c.velocity_kd * (v_ref_W[:2] - v_WB[:2]))
+        a[2] = c.height_kp * (ground_z + c.stand_height - p_WB[2]) - c.height_kd * v_WB[2]
+        force = self.mass * (a + np.array([0.0, 0.0, GRAVITY]))
+        R_err = _rotz(yaw_ref) @ R_WB.T
+        e_W = 0.5 * np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0],
+                              R_err[1, 0] - R_err[0, 1]])
+        alpha = c.orientation_kp * e_W + c.orientation_kd * (w_ref_W - w_WB)
+        moment = R_WB @ (BODY_INERTIA_B @ (R_WB.T @ alpha))
+        wrench = np.concatenate([force, moment])
+        f_W = distribute_forces(p_WF - p_WB, stance, wrench, c.rotational_weight,
+                                c.force_regularisation, c.friction_coefficient,
+                                c.min_normal_force_n)
+        f_B = f_W @ R_WB                       # (4, 3) forces in the trunk frame
+        # tau = -J^T f on the stance legs; their PD targets follow the measured motion (the
+        # force distribution does the work; the PD only damps within a control period).
+        tau[stance] = -np.einsum("nji,nj->ni", J[stance], f_B[stance])
+        v_joints = state.v_joints.reshape(4, 3)
+        v_des[stance] = v_joints[stance]
+        q_des[stance] += 0.5 * self.dt * v_joints[stance]
+
+        q_flat = np.clip(q_des.ravel(), aliengo.JOINT_LOWER_LIMITS, aliengo.JOINT_UPPER_LIMITS)
+        v_flat = np.clip(v_des.ravel(), -aliengo.JOINT_VELOCITY_LIMITS,
+                         aliengo.JOINT_VELOCITY_LIMITS)
+        tau_flat = tau.ravel()
+        if not (np.all(np.isfinite(q_flat)) and np.all(np.isfinite(v_flat))
+                and np.all(np.isfinite(tau_flat))):
+            # A broken state (never from a finite one): hold the stand pose, no torque.
+            q_flat, v_flat, tau_flat = aliengo.STAND_JOINT_ANGLES.copy(), np.zeros(12), np.zeros(12)
+        out[L.q_desired] = q_flat
+        out[L.v_desired] = v_flat
+        out[L.tau_feedforward] = tau_flat
+        return out
+
+
+def _cross(a, b):
+    """a x b for a (3,) and rows b (n, 3)."""
+    out = np.empty_like(b)
+    out[:, 0] = a[1] * b[:, 2] - a[2] * b[:, 1]
+    out[:, 1] = a[2] * b[:, 0] - a[0] * b[:, 2]
+    out[:, 2] = a[0] * b[:, 1] - a[1] * b[:, 0]
+    return out
+
+
+def _solve_legs(J, v):
+    """Joint rates (n, 3) with J q_dot = v per leg, damped near a straight knee."""
+    JT = np.transpose(J, (0, 2, 1))
+    A = J @ JT
+    A[:, [0, 1, 2], [0, 1, 2]] += 1e-6
+    return (JT @ np.linalg.solve(A, v[:, :, None]))[:, :, 0]

@@ -1,0 +1,170 @@
+"""The robot's high-level state: what the paper's planner reads from Aliengo's API.
+
+`HighLevelState` (a dataclass, carried as an AbstractValue on the port
+"high_level_state") holds the CoM position (world), the CoM velocity (base frame: vx, vy,
+yaw rate), the feet relative to the CoM (base frame), the foot contact forces, R_WB, the
+current and previous commanded references and the previous CoM velocity.
+
+As on Aliengo, whose state estimator reports the base's position, the "CoM" is the trunk
+frame's origin (the whole-body CoM is within about 1 cm of it in the stand pose).
+"v_com_prev_B" and "v_ref_prev" are latched at the previous full-stance touchdown: at the
+touchdown k (when the planner reads) they hold the values seen at touchdown k - 1. The
+latch runs at the sensing period, one period after the detector's edge.
+
+Measurement noise (SensingConfig.position_noise_std, velocity_noise_std; default off) is
+drawn from a generator seeded with (seed, tick index): reproducible, no hidden state.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from quadstep import aliengo
+from quadstep.scenario import SensingConfig
+
+
+@dc.dataclass
+class HighLevelState:
+    time_s: float = 0.0
+    p_com_W: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
+    yaw: float = 0.0
+    R_WB: np.ndarray = dc.field(default_factory=lambda: np.eye(3))
+    v_com_B: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))       # vx, vy, yaw_rate
+    v_com_prev_B: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
+    feet_rel_B: np.ndarray = dc.field(default_factory=lambda: np.zeros((4, 3)))  # FL,FR,RL,RR
+    foot_forces: np.ndarray = dc.field(default_factory=lambda: np.zeros(4))
+    v_ref: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
+    v_ref_prev: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
+    last_swing_diagonal: int = -1
+
+
+def rotation_from_quaternion(quaternion_wxyz) -> np.ndarray:
+    w, x, y, z = quaternion_wxyz
+    n = w * w + x * x + y * y + z * z
+    s = 2.0 / n
+    return np.array([
+        [1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+        [s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)],
+        [s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)]])
+
+
+def compute_high_level_state(time_s, p_WB, quaternion_wxyz, w_WB, v_WB, q_joints, foot_forces,
+                             v_ref, v_ref_prev, v_com_prev_B, last_swing_diagonal,
+                             position_noise=np.zeros(3), velocity_noise=np.zeros(3)):
+    """The HighLevelState of a robot state (plain numpy)."""
+    R_WB = rotation_from_quaternion(quaternion_wxyz)
+    v_B = R_WB.T @ np.asarray(v_WB, dtype=float)
+    w_B = R_WB.T @ np.asarray(w_WB, dtype=float)
+    v_com_B = np.array([v_B[0], v_B[1], w_B[2]]) + velocity_noise
+    feet = aliengo.leg_forward_kinematics(np.asarray(q_joints, dtype=float).reshape(4, 3))
+    return HighLevelState(
+        time_s=float(time_s), p_com_W=np.asarray(p_WB, dtype=float) + position_noise,
+        yaw=float(np.arctan2(R_WB[1, 0], R_WB[0, 0])), R_WB=R_WB, v_com_B=v_com_B,
+        v_com_prev_B=np.array(v_com_prev_B, dtype=float), feet_rel_B=feet,
+        foot_forces=np.array(foot_forces, dtype=float), v_ref=np.array(v_ref, dtype=float),
+        v_ref_prev=np.array(v_ref_prev, dtype=float),
+        last_swing_diagonal=int(last_swing_diagonal))
+
+
+class HighLevelStateSystem(LeafSystem):
+    """The robot's API state (HighLevelState) from the plant state, forces and command.
+
+    .. pydrake_system::
+
+        name: HighLevelStateSystem
+        input_ports:
+        - robot_state
+        - foot_forces
+        - velocity_command
+        - touchdown_count
+        - last_swing_diagonal
+        output_ports:
+        - high_level_state
+        - v_com_B
+        - p_com_W
+
+    Args:
+        indices: a quadstep.controller.trot.StateIndices-like object with `quaternion`,
+            `position`, `angular`, `linear`, `joint_q` index arrays into robot_state.
+        config: the scenario's SensingConfig (noise, period).
+        seed: the run's seed (added to config.noise_seed).
+    """
+
+    # Discrete state: [last touchdown count, v_com at it (3), v_ref at it (3),
+    #                  v_com at the one before (3), v_ref at the one before (3)].
+    _SIZE = 13
+
+    def __init__(self, indices, config: SensingConfig = None, seed: int = 0):
+        super().__init__()
+        self._config = config or SensingConfig()
+        self._indices = indices
+        self._seed = int(seed) + int(self._config.noise_seed)
+        self._robot_state = self.DeclareVectorInputPort("robot_state", 37)
+        self._forces = self.DeclareVectorInputPort("foot_forces", 4)
+        self._command = self.DeclareVectorInputPort("velocity_command", 3)
+        self._count = self.DeclareVectorInputPort("touchdown_count", 1)
+        self._diagonal = self.DeclareVectorInputPort("last_swing_diagonal", 1)
+        self._latch = self.DeclareDiscreteState(self._SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._config.sensing_period_s, 0.0, self._update)
+        self.DeclareAbstractOutputPort("high_level_state", lambda: AbstractValue.Make(HighLevelState()),
+                                       self._calc_state)
+        self.DeclareVectorOutputPort("v_com_B", 3, self._calc_v_com)
+        self.DeclareVectorOutputPort("p_com_W", 3, self._calc_p_com)
+
+    def _noise(self, time_s):
+        c = self._config
+        if c.position_noise_std <= 0 and c.velocity_noise_std <= 0:
+            return np.zeros(3), np.zeros(3)
+        tick = int(round(time_s / c.sensing_period_s))
+        rng = np.random.default_rng([self._seed, tick])
+        return (rng.normal(0.0, c.position_noise_std, 3) * (c.position_noise_std > 0),
+                rng.normal(0.0, c.velocity_noise_std, 3) * (c.velocity_noise_std > 0))
+
+    def _state(self, context) -> HighLevelState:
+        x = self._robot_state.Eval(context)
+        i = self._indices
+        latch = context.get_discrete_state(self._latch).value()
+        command = self._command.Eval(context)
+        v_ref = np.where(np.isfinite(command), command, 0.0)
+        position_noise, velocity_noise = self._noise(context.get_time())
+        # A touchdown that the latch has not seen yet (same-tick updates): its "previous"
+        # values are the ones latched at the touchdown before it.
+        if self._count.Eval(context)[0] != latch[0]:
+            v_com_prev, v_ref_prev = latch[1:4], latch[4:7]
+        else:
+            v_com_prev, v_ref_prev = latch[7:10], latch[10:13]
+        return compute_high_level_state(
+            context.get_time(), x[i.position], x[i.quaternion], x[i.angular], x[i.linear],
+            x[i.joint_q], self._forces.Eval(context), v_ref, v_ref_prev, v_com_prev,
+            self._diagonal.Eval(context)[0], position_noise, velocity_noise)
+
+    def _calc_state(self, context, output):
+        output.set_value(self._state(context))
+
+    def _calc_v_com(self, context, output: BasicVector):
+        x = self._robot_state.Eval(context)
+        i = self._indices
+        R_WB = rotation_from_quaternion(x[i.quaternion])
+        v_B = R_WB.T @ x[i.linear]
+        w_B = R_WB.T @ x[i.angular]
+        output.SetFromVector([v_B[0], v_B[1], w_B[2]])
+
+    def _calc_p_com(self, context, output: BasicVector):
+        output.SetFromVector(self._robot_state.Eval(context)[self._indices.position])
+
+    def _update(self, context, discrete_state):
+        latch = context.get_discrete_state(self._latch).value()
+        count = self._count.Eval(context)[0]
+        if count == latch[0]:
+            return EventStatus.DidNothing()
+        state = self._state(context)
+        new = np.empty(self._SIZE)
+        new[0] = count
+        new[1:4] = state.v_com_B
+        new[4:7] = state.v_ref
+        new[7:10] = latch[1:4]
+        new[10:13] = latch[4:7]
+        discrete_state.get_mutable_vector(self._latch).SetFromVector(new)
+        return EventStatus.Succeeded()

@@ -1,0 +1,129 @@
+"""The full-stance detector: foot contact from force with hysteresis, and a short hold.
+
+A foot is in contact from the moment its force reaches `touchdown_force_n` (10 N) until it
+falls to `liftoff_force_n` (5 N) or below (the thresholds the paper's authors used on
+Aliengo). Full stance is all four feet in contact; the full-stance flag changes only after
+the four-feet condition has held its new value for `stance_hold_s` (10 ms), so that impact
+bounces (forces of 1-2 kN, then a few ms of near zero) and the single-tick zero reading of
+the contact forces before the first plant step neither end nor start a full stance. Each
+rising edge of the flag increments the touchdown count: one per footstep.
+
+Other systems act on the rising edge by comparing `touchdown_count` with the last value
+they saw (for example in a periodic or per-step discrete update that returns
+EventStatus.DidNothing() when it is unchanged).
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from quadstep.aliengo import DIAGONAL_OF_LEG
+from quadstep.scenario import SensingConfig
+
+
+class DetectorLayout:
+    CONTACT = slice(0, 4)
+    CANDIDATE = 4          # all four in contact, unfiltered
+    CANDIDATE_SINCE = 5    # time at which CANDIDATE took its value (s)
+    FULL_STANCE = 6
+    TOUCHDOWN_COUNT = 7
+    LAST_SWING_DIAGONAL = 8
+    PENDING_DIAGONAL = 9   # the diagonal of the foot that lifted off last
+    LAST_TOUCHDOWN_TIME = 10
+    SIZE = 11
+
+
+def initial_detector_state() -> np.ndarray:
+    """Standing: all feet in contact, in full stance, no touchdown counted yet."""
+    x = np.zeros(DetectorLayout.SIZE)
+    x[DetectorLayout.CONTACT] = 1.0
+    x[DetectorLayout.CANDIDATE] = 1.0
+    x[DetectorLayout.FULL_STANCE] = 1.0
+    x[DetectorLayout.LAST_SWING_DIAGONAL] = -1.0
+    x[DetectorLayout.PENDING_DIAGONAL] = -1.0
+    x[DetectorLayout.LAST_TOUCHDOWN_TIME] = -1.0
+    return x
+
+
+def detector_step(x, foot_forces, time_s, liftoff_force_n=5.0, touchdown_force_n=10.0,
+                  hold_s=0.010) -> np.ndarray:
+    """The detector's state after reading `foot_forces` (4,) at `time_s` (a new array)."""
+    L = DetectorLayout
+    x = np.array(x, dtype=float)
+    forces = np.asarray(foot_forces, dtype=float)
+    was = x[L.CONTACT] > 0.5
+    contact = np.where(forces >= touchdown_force_n, True,
+                       np.where(forces <= liftoff_force_n, False, was))
+    lifted = np.flatnonzero(was & ~contact)
+    if len(lifted):
+        x[L.PENDING_DIAGONAL] = DIAGONAL_OF_LEG[lifted[0]]
+    x[L.CONTACT] = contact
+    candidate = float(np.all(contact))
+    if candidate != x[L.CANDIDATE]:
+        x[L.CANDIDATE] = candidate
+        x[L.CANDIDATE_SINCE] = time_s
+    if candidate != x[L.FULL_STANCE] and time_s - x[L.CANDIDATE_SINCE] >= hold_s - 1e-9:
+        x[L.FULL_STANCE] = candidate
+        if candidate:
+            x[L.TOUCHDOWN_COUNT] += 1
+            x[L.LAST_SWING_DIAGONAL] = x[L.PENDING_DIAGONAL]
+            x[L.LAST_TOUCHDOWN_TIME] = time_s
+    return x
+
+
+class StanceDetector(LeafSystem):
+    """Full stance from the foot forces, with hysteresis and a hold; all state in the Context.
+
+    .. pydrake_system::
+
+        name: StanceDetector
+        input_ports:
+        - foot_forces
+        output_ports:
+        - full_stance
+        - touchdown_count
+        - last_swing_diagonal
+        - foot_contact
+        - last_touchdown_time
+
+    ``full_stance`` is 1 or 0; ``touchdown_count`` increments once per rising edge of full
+    stance; ``last_swing_diagonal`` is the diagonal (0 = FL+RR, 1 = FR+RL) whose feet lifted
+    before that edge (-1 before the first); ``foot_contact`` (4) the per-foot hysteresis;
+    ``last_touchdown_time`` the time of the last rising edge (-1 before the first).
+
+    Args:
+        config: the scenario's SensingConfig (thresholds, hold, update period).
+    """
+
+    def __init__(self, config: SensingConfig = None):
+        super().__init__()
+        config = config or SensingConfig()
+        self._liftoff = config.liftoff_force_n
+        self._touchdown = config.touchdown_force_n
+        self._hold = config.stance_hold_s
+        self._forces = self.DeclareVectorInputPort("foot_forces", 4)
+        self._state = self.DeclareDiscreteState(initial_detector_state())
+        self.DeclarePeriodicDiscreteUpdateEvent(config.sensing_period_s, 0.0, self._update)
+        L = DetectorLayout
+        for name, start, size in (("full_stance", L.FULL_STANCE, 1),
+                                  ("touchdown_count", L.TOUCHDOWN_COUNT, 1),
+                                  ("last_swing_diagonal", L.LAST_SWING_DIAGONAL, 1),
+                                  ("foot_contact", 0, 4),
+                                  ("last_touchdown_time", L.LAST_TOUCHDOWN_TIME, 1)):
+            self.DeclareVectorOutputPort(
+                name, size, self._make_calc(start, size),
+                prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+
+    def _make_calc(self, start, size):
+        def calc(context, output: BasicVector):
+            output.SetFromVector(context.get_discrete_state(self._state).value()[start:start + size])
+        return calc
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).value()
+        forces = self._forces.Eval(context)
+        new = detector_step(x, forces, context.get_time(), self._liftoff, self._touchdown,
+                            self._hold)
+        discrete_state.get_mutable_vector(self._state).SetFromVector(new)
+        return EventStatus.Succeeded()
