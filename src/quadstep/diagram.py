@@ -131,7 +131,8 @@ def _add_perceptive_planner(builder, traversal, scenario, world, horizon,
         planner_config.horizon = int(horizon)
     perception = AddPerception(builder, world, scenario, source=map_source)
     system = builder.AddNamedSystem("planner", PlannerSystem(
-        models, planner_config, goal_tolerance_m=scenario.goal_tolerance))
+        models, planner_config, goal_tolerance_m=scenario.goal_tolerance,
+        d_max_m=scenario.costmap.d_max))
     builder.Connect(perception["costmap"].GetOutputPort("foot_costmap"),
                     system.GetInputPort("foot_costmap"))
     traversal.models = models

@@ -89,7 +89,7 @@ class RunLogVectorizer(LeafSystem):
         v[f["full_stance"]] = self._full_stance.Eval(context)[0]
         v[f["command"]] = self._command.Eval(context)
         if self._plan is not None:
-            v[f["replans"]:f["status"].stop] = self._plan_stats(self._plan.Eval(context))
+            v[f["replans"].start:f["status"].stop] = self._plan_stats(self._plan.Eval(context))
         output.SetFromVector(v)
 
 
