@@ -20,6 +20,7 @@ COMMANDS = {
                  "every scenario x horizon x attempt; prints a Table II style summary"),
     "collect": ("quadstep.evaluation.collect",
                 "run the data-collection protocol on the controller surrogate; write a dataset"),
+    "track": ("quadstep.controller.track", "the blind controller alone, holding one command (default terrain: open ground)"),
     "stand": ("quadstep.stand", "stand the robot on a scenario's start and export a Meshcat replay"),
     "import-log": ("quadstep.motion_models.import_cli", "turn a robot's footstep log into a quadstep dataset"),
     "fit": ("quadstep.motion_models.fit_cli", "fit the motion models and their ablations; write coefficients and a Table I report"),

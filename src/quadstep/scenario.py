@@ -100,7 +100,7 @@ class ControllerConfig:
     # Trunk height above the ground while trotting.
     stand_height: float = 0.38
     # Period of the controller's update (s); the plant's PD actuators run every plant step.
-    control_period_s: float = 0.004
+    control_period_s: float = 0.005
     # Gait: duration of one diagonal's swing (s).
     swing_duration_s: float = 0.28
     # Gait: the full-stance phase between two diagonal swings (s), all four feet down.
@@ -158,7 +158,7 @@ class SensingConfig:
     # Stance detector: the full-stance flag changes only after this long unchanged (s).
     stance_hold_s: float = 0.010
     # Period of the stance detector's and the high-level state's update (s).
-    sensing_period_s: float = 0.002
+    sensing_period_s: float = 0.005
     # Seed of the measurement noise (the run's seed is added to it).
     noise_seed: int = 0
 
