@@ -2,8 +2,7 @@
 
 import os
 
-from quadstep.cli_common import (add_scenario_arguments, check_writable, write_json_atomic,
-                                 write_text_atomic)
+from quadstep.cli_common import add_scenario_arguments, check_writable, write_json_atomic
 from quadstep.errors import UsageError
 
 
@@ -91,11 +90,13 @@ def run_simulate(args):
     print(_summary_line(outcome.result))
     if args.json:
         write_json_atomic(args.json, outcome.result)
+    visualizer = outcome.traversal.world.visualizer
     if args.html:
-        from quadstep.evaluation.replay import AddReplayOverlays
-        AddReplayOverlays(meshcat, outcome)
-        write_text_atomic(args.html, meshcat.StaticHtml())
+        from quadstep.evaluation.replay import WriteReplay
+        WriteReplay(meshcat, visualizer, outcome, args.html)
         print(f"wrote {args.html}")
+    elif visualizer is not None:
+        visualizer.PublishRecording()
     return 0 if outcome.result["success"] else 1
 
 

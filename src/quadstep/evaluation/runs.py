@@ -33,6 +33,7 @@ class RunOutcome:
     records: list = dc.field(default_factory=list)
     log: typing.Any = None
     plans: list = dc.field(default_factory=list)
+    costmaps: list = dc.field(default_factory=list)  # the costmap each plan was made on
     traversal: typing.Any = None
 
 
@@ -64,7 +65,9 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar", horiz
     planner_context = traversal.planner.GetMyContextFromRoot(context)
     trunk = plant.GetBodyByName("trunk", robot_model)
     goal = np.array([scenario.goal.x, scenario.goal.y])
-    plans, last_plan_id = [], None
+    plans, costmaps, last_replan = [], [], 0
+    costmap_context = (traversal.costmap_builder.GetMyContextFromRoot(context)
+                       if traversal.costmap_builder is not None else None)
     if traversal.world.visualizer is not None:
         traversal.world.visualizer.StartRecording()
     simulator.Initialize()
@@ -78,9 +81,11 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar", horiz
         p = X_WB.translation()
         if keep_plans and planner == "astar":
             plan = traversal.planner.GetOutputPort("plan").Eval(planner_context)
-            if plan is not None and id(plan) != last_plan_id:
+            if plan.replan_index > last_replan:
                 plans.append(plan)
-                last_plan_id = id(plan)
+                last_replan = plan.replan_index
+                costmaps.append(traversal.costmap_builder.GetOutputPort("foot_costmap").Eval(
+                    costmap_context) if costmap_context is not None else None)
         why = metrics.fall_reason(p, X_WB.rotation().matrix(), terrain)
         if why is not None:
             reason, fell = f"fell: {why}", True
@@ -90,8 +95,8 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar", horiz
             break
     wall_s = time.perf_counter() - wall_start
     if traversal.world.visualizer is not None:
+        # The caller publishes it (evaluation/replay.py adds the overlays first).
         traversal.world.visualizer.StopRecording()
-        traversal.world.visualizer.PublishRecording()
 
     log = RunLog.from_sink(traversal.log_sink, context)
     records = touchdown_records(log)
@@ -128,4 +133,5 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar", horiz
         "realtime_factor": float(context.get_time() / wall_s) if wall_s > 0 else None,
         "final_com_W": [float(v) for v in p],
     }
-    return RunOutcome(result=result, records=records, log=log, plans=plans, traversal=traversal)
+    return RunOutcome(result=result, records=records, log=log, plans=plans, costmaps=costmaps,
+                      traversal=traversal)
