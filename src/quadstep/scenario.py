@@ -250,6 +250,33 @@ class Scenario:
     start: Pose2 = dc.field(default_factory=Pose2)
     # CoM goal in the world frame.
     goal: Point2 = dc.field(default_factory=Point2)
+    # Forward speeds of the action set: min..max in steps of step (the paper: 0.0..1.0 by 0.1).
+    forward_speed_min_mps: float = 0.0
+    forward_speed_max_mps: float = 1.0
+    forward_speed_step_mps: float = 0.1
+    # Extra lateral speeds (m/s) and yaw rates (rad/s); the action set is
+    # forward x ({0} + lateral) x ({0} + yaw). Both empty: the paper's forward-only set.
+    lateral_speeds_mps: typing.List[float] = dc.field(default_factory=list)
+    yaw_rates_radps: typing.List[float] = dc.field(default_factory=list)
+    # The original implementation's rule: from a zero command the next one is at most one
+    # action step in each component (0.1 m/s forward).
+    limit_start_from_rest: bool = False
+    # Duplicate detection: CoM cell size, and yaw cell size (0: yaw not in the key, the paper).
+    com_resolution_m: float = 0.01
+    yaw_resolution_rad: float = 0.0
+    # A swing foothold must be known, safe, at least this far from an unsafe cell ...
+    min_foot_clearance_m: float = 0.025
+    # ... and at most this much higher or lower than where that foot was (inf: no check).
+    max_foot_height_change_m: float = 0.15
+    # Cost weights: g adds step_cost per footstep plus foot_weight * sum over the swing feet
+    # of max(0, d_max - d); h = goal_weight * |CoM - goal| (the original's 1 and 100).
+    step_cost: float = 1.0
+    goal_weight_per_m: float = 100.0
+    foot_weight_per_m: float = 500.0
+    # The search returns the best plan found so far after this wall-clock time.
+    time_budget_s: float = 0.008
+    # How often the planner system checks its full-stance input for a rising edge.
+    poll_period_s: float = 0.001
     # Success radius around the goal.
     goal_tolerance: float = 0.05
     # Simulated seconds before the run fails.

@@ -1,0 +1,591 @@
+"""The paper's A* variant over discrete velocity commands (Section III-B, Algorithm 1).
+
+Plain numpy, no Drake. A node is the state of equation (1) (`PlannerState`) at a
+touchdown plus its depth (footsteps from the start). Expanding a node predicts all M
+successors at once, one per action of the action set, with the learned models
+(equations (3)-(5)): one vectorised `models.predict` call and one vectorised
+`costmap.query` call per expansion.
+
+Successors
+    The CoM and the swinging diagonal's feet move by the predicted base-frame
+    displacements rotated into the world with the node's yaw (eqs. (3), (4)); the
+    stance diagonal stays; the new feet relative to the CoM come from eq. (5) with the
+    new yaw. A successor is kept only if both predicted swing footholds are known, safe,
+    at least `min_foot_clearance_m` from the nearest unsafe cell and at most
+    `max_foot_height_change_m` above or below where that foot was. Nothing unsafe is
+    ever returned: when the start has no safe successor the plan is empty, its
+    `first_command` is zero and its status "no_safe_step".
+
+Duplicates
+    The key is (CoM cell at `com_resolution_m`, [yaw cell], command). A successor whose
+    key was already expanded (the visited set V) is dropped; one whose key is in the
+    open list is pushed only if its f is lower (the older entry is then skipped when
+    popped). Dicts and a heapq priority queue: no linear scans.
+
+Cost (the weights are PlannerConfig fields)
+    g(n) = sum over its footsteps of  step_cost + foot_weight_per_m * sum over the two
+           swing feet of max(0, d_max - d)            (d: distance to the nearest unsafe cell)
+    h(n) = goal_weight_per_m * |p_com(n) - goal|       (xy, metres)
+    f = g + h; the open list is ordered by f.
+    Defaults: step_cost 1, goal_weight 100 /m (the original implementation's G and H),
+    foot_weight 500 /m with d_max 0.12 m (the paper's foot term, which the original's
+    final experiments had switched off).
+
+Admissibility, honestly
+    h is not admissible. An admissible h for "reach the goal in the fewest footsteps"
+    would be step_cost * |p - goal| / s_max with s_max the longest CoM displacement per
+    step (about 0.3 m at 1 m/s), i.e. about 3 per metre; h uses 100 per metre, about 30
+    times more. The search is therefore a strongly greedy weighted A*: it dives towards
+    the goal at the speed that makes most progress and backtracks only when footholds
+    are unsafe or costly. That is what makes it fast (about N + a few expansions on open
+    ground) and what the paper's replanning times imply; the price is that the plan
+    returned is not guaranteed to minimise f among all safe N-step sequences. Within
+    that greedy order the foot term still trades progress against margin: 1 cm of
+    margin deficit on one foot costs 5, as much as 5 cm of progress. The horizon also
+    makes this a bounded-depth search: a depth-N node is a "goal" of the search.
+
+Stopping and "best"
+    - status "goal": a popped node's CoM is within `goal_tolerance_m` of the goal (or the
+      start already is: then the plan is empty and `first_command` zero);
+    - status "horizon": a node of depth N is popped: the plan leads to it (the lowest f
+      among the open nodes at that moment);
+    - status "time_budget": `time_budget_s` ran out, and status "exhausted": the open
+      list emptied before depth N (every branch reached an unsafe step or a duplicate).
+      In both the plan leads to the best node generated: the deepest one, ties broken by
+      the lowest f (the longest sequence of footholds known to be safe);
+    - status "no_safe_step": the start has no safe successor: empty plan, zero command.
+
+Faster path
+    `linearize(models)` probes a model set once; when its predictions are affine in its
+    inputs (the paper's multivariate linear regression) it returns `AffineMotionModels`,
+    whose per-expansion prediction is one (17 x 8) product plus a precomputed (M x 8)
+    table of the actions' terms, exact to rounding. astar_plan uses it when it is given
+    one; any other object with `.predict` takes the generic path.
+"""
+
+import dataclasses as dc
+import functools
+import heapq
+import math
+import time
+import typing
+import weakref
+
+import numpy as np
+
+from quadstep.planning.actions import ActionSet, action_set_from_config
+from quadstep.planning.state import DIAGONAL_FEET, PlannerState
+
+DIAGONAL_FEET_LIST = DIAGONAL_FEET.tolist()
+
+STATUSES = ("goal", "horizon", "time_budget", "exhausted", "no_safe_step")
+# Plan.status_code: 0 for "none" (no plan yet: PlannerSystem's initial value), else 1 + index.
+NO_PLAN = "none"
+
+
+@dc.dataclass
+class Plan:
+    """The result of one search.
+
+    Attributes:
+        commands: (k, 3) velocity commands (vx, vy, yaw_rate), one per planned footstep;
+            only commands[0] is sent (k = 0: send `first_command`, a stop).
+        com_poses_W: (k, 3) predicted CoM x, y, yaw after each footstep.
+        footholds_W: (k, 2, 2) predicted world x, y of the swing pair's feet per footstep.
+        swing_diagonals: (k,) the diagonal that swings at each footstep (0: FL+RR, 1: FR+RL).
+        com_velocities_B: (k, 3) predicted CoM velocity at each touchdown (base frame).
+        step_costs: (k,) each footstep's contribution to g.
+        first_step_cost: step_costs[0] (0 when k = 0): the paper's per-replan cost.
+        cost: f = g + h of the node that the plan leads to.
+        expansions: nodes expanded.
+        planning_time_ms: wall-clock time of the search.
+        status: one of STATUSES (see the module docstring), or "none" (no plan yet).
+        replan_index: PlannerSystem's count of replans (1 for the first; 0: no plan yet).
+        time_s: the simulation time of the replan (PlannerSystem; NaN otherwise).
+    """
+    commands: np.ndarray
+    com_poses_W: np.ndarray
+    footholds_W: np.ndarray
+    swing_diagonals: np.ndarray
+    com_velocities_B: np.ndarray
+    step_costs: np.ndarray
+    first_step_cost: float
+    cost: float
+    expansions: int
+    planning_time_ms: float
+    status: str
+    replan_index: int = 0
+    time_s: float = math.nan
+
+    @property
+    def status_code(self) -> int:
+        """0 for "none", else 1 + the status's index in STATUSES (for numeric logs)."""
+        return 0 if self.status == NO_PLAN else 1 + STATUSES.index(self.status)
+
+    @classmethod
+    def empty(cls, status: str = NO_PLAN) -> "Plan":
+        """A plan without footsteps (its first_command is a stop)."""
+        return _empty_plan(status, 0, time.perf_counter())
+
+    @property
+    def first_command(self) -> np.ndarray:
+        """The command to send now: commands[0], or zero for an empty plan."""
+        return self.commands[0].copy() if len(self.commands) else np.zeros(3)
+
+    @property
+    def depth(self) -> int:
+        return len(self.commands)
+
+
+# ----------------------------------------------------------------------------------------
+# Affine fast path
+
+@dc.dataclass
+class AffineMotionModels:
+    """A motion model set whose prediction is affine: y = b + z @ W (see linearize).
+
+    z = (v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B) (20,), y = (com
+    displacement (3), foot displacement (2), com velocity (3)) (8,).
+    """
+    source: typing.Any
+    weights: np.ndarray   # (20, 8)
+    bias: np.ndarray      # (8,)
+    # Memo of the search's per-action-set maps (see _affine_maps); not part of the value.
+    _maps: dict = dc.field(default_factory=dict, repr=False, compare=False)
+
+    def predict(self, v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B):
+        return self.source.predict(v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B)
+
+
+_INPUT_SLICES = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 20))
+
+
+def _predict_stacked(models, z: np.ndarray) -> np.ndarray:
+    pred = models.predict(*(z[:, s] for s in _INPUT_SLICES))
+    return np.concatenate([np.asarray(pred.com_displacement_B, float).reshape(len(z), 3),
+                           np.asarray(pred.foot_displacement_B, float).reshape(len(z), 2),
+                           np.asarray(pred.com_velocity_B, float).reshape(len(z), 3)], axis=1)
+
+
+def linearize(models, seed: int = 0, tolerance: float = 1e-9):
+    """`AffineMotionModels` if `models.predict` is affine in its inputs, else `models`.
+
+    Two predict calls: the 21 points 0, e_1..e_20 identify b and W; 64 random points
+    (drawn from a generator seeded with `seed`) check them.
+    """
+    if isinstance(models, AffineMotionModels):
+        return models
+    try:
+        basis = np.vstack([np.zeros(20), np.eye(20)])
+        y = _predict_stacked(models, basis)
+        bias, weights = y[0], y[1:] - y[0]
+        z = np.random.default_rng(seed).uniform(-1.0, 1.0, (64, 20))
+        error = np.max(np.abs(_predict_stacked(models, z) - (bias + z @ weights)))
+    except Exception:
+        return models
+    scale = 1.0 + np.max(np.abs(weights)) + np.max(np.abs(bias))
+    if not np.isfinite(error) or error > tolerance * scale:
+        return models
+    return AffineMotionModels(source=models, weights=weights, bias=bias)
+
+
+# ----------------------------------------------------------------------------------------
+# Costmap look-up
+
+@dc.dataclass
+class _RawCostmap:
+    """A FootCostmap's grids flattened (views, no copies) for vectorised look-ups."""
+    origin_xy: typing.Tuple[float, float]
+    inv_resolution: float
+    shape: typing.Tuple[int, int]
+    usable_distance_m: np.ndarray   # flat: distance where known and safe, <= 0 elsewhere
+    height_m: np.ndarray            # flat heights
+    grid_size: np.ndarray           # (4,) uint64: nx, ny, nx, ny
+    grid_last: np.ndarray           # (4,) uint64: nx - 1, ny - 1, nx - 1, ny - 1
+    flatten: np.ndarray             # (4, 2) int64: cells (A x, A y, B x, B y) -> flat A, B
+    height_grid: np.ndarray         # (nx, ny), for scalar look-ups
+
+    def height_at(self, x: float, y: float) -> float:
+        """One point's height (NaN outside the window)."""
+        ix = math.floor((x - self.origin_xy[0]) * self.inv_resolution + 0.5)
+        iy = math.floor((y - self.origin_xy[1]) * self.inv_resolution + 0.5)
+        if 0 <= ix < self.shape[0] and 0 <= iy < self.shape[1]:
+            return float(self.height_grid[ix, iy])
+        return math.nan
+
+
+def _distance_implies_safe(costmap) -> bool:
+    """True for costmaps whose distance_m is 0 on unsafe cells, unknown cells being unsafe
+    (quadstep's FootCostmap, GridFootCostmap): there distance > 0 means known and safe."""
+    if getattr(costmap, "distance_implies_safe", False):
+        return True
+    try:
+        from quadstep.perception.grid import FootCostmap
+    except ImportError:  # pragma: no cover
+        return False
+    return isinstance(costmap, FootCostmap)
+
+
+_RAW_MEMO = [None, None]   # [weak reference to the last costmap seen, its _RawCostmap]
+
+
+def _raw_costmap(costmap) -> typing.Optional[_RawCostmap]:
+    """The grids of a FootCostmap (duck-typed: geometry (or the costmap itself) with
+    origin_xy, resolution; known, unsafe, distance_m, height_m (nx, ny)); None for objects
+    that offer only `.query` (the search then calls `.query` once per expansion).
+    Memoised for the last costmap seen: consecutive plans often share one. A FootCostmap
+    must not be changed in place after it was planned on (perception makes new ones)."""
+    ref = _RAW_MEMO[0]
+    if ref is not None and ref() is costmap:
+        return _RAW_MEMO[1]
+    geometry = getattr(costmap, "geometry", costmap)
+    try:
+        origin = (float(geometry.origin_xy[0]), float(geometry.origin_xy[1]))
+        inv_resolution = 1.0 / float(geometry.resolution)
+        distance = np.asarray(costmap.distance_m, float)
+        height = np.asarray(costmap.height_m, float)
+        if _distance_implies_safe(costmap):
+            usable = distance
+        else:
+            known = np.asarray(costmap.known, bool)
+            unsafe = np.asarray(costmap.unsafe, bool)
+            usable = np.where(known & ~unsafe & (distance > 0), distance, -1.0)
+    except (AttributeError, TypeError):
+        return None
+    if distance.ndim != 2 or height.shape != distance.shape or usable.shape != distance.shape:
+        return None
+    nx, ny = distance.shape
+    size = np.array([nx, ny, nx, ny], dtype=np.uint64)
+    raw = _RawCostmap(origin, inv_resolution, (int(nx), int(ny)),
+                      np.ascontiguousarray(usable).reshape(-1),
+                      np.ascontiguousarray(height).reshape(-1), size, size - np.uint64(1),
+                      np.array([[ny, 0], [1, 0], [0, ny], [0, 1]], dtype=np.int64), height)
+    try:
+        _RAW_MEMO[:] = [weakref.ref(costmap), raw]
+    except TypeError:
+        pass
+    return raw
+
+
+# ----------------------------------------------------------------------------------------
+# The search
+
+# Duplicate keys: CoM cells and yaw cells offset to be positive, packed in one int64:
+# x cell 20 bits, y cell 20 bits, yaw cell 14 bits, action 9 bits.
+_XY_OFFSET = float(1 << 19)
+_YAW_OFFSET = float(1 << 13)
+_KEY_WEIGHTS = np.array([1 << 43, 1 << 23, 1 << 9], dtype=np.int64)
+_MAX_ACTIONS = 1 << 9
+
+# Each expansion builds one successor table (M, 19), a row per action:
+_X, _Y, _YAW = 0, 1, 2    # new CoM pose, world (eq. (4))
+_AX, _BX = 3, 5           # the swing pair's new footholds A, B (x, y), world (eq. (3))
+_V = 7                    # 7..9: CoM velocity at the next touchdown (CVM)
+_GA, _GB = 10, 12         # footholds A, B in grid cells + 1.5 (truncation: nearest cell + 1)
+_KEY = 14                 # 14..16: CoM x, y and yaw in key cells (+ offsets)
+_GOAL = 17                # 17, 18: CoM minus goal
+_COLUMNS = 19
+# The table is linear in the predictions Y = (com dx, dy, dyaw, foot dx, dy, v_next (3))
+# (base frame) through T(yaw) = T0 + cos(yaw) Tc + sin(yaw) Ts, plus a part linear in the
+# node's z_off = (1, px, py, yaw, ax, ay, bx, by, ax - ox, ay - oy, bx - ox, by - oy,
+# px - gx, py - gy) (o: the grid's origin, g: the goal).
+_N_OFF = 14
+
+
+@functools.lru_cache(maxsize=64)
+def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float):
+    """(T (3, 8 * 19): T0, Tc, Ts flattened; Q_off (14, 19)), read-only."""
+    t0, tc, ts = (np.zeros((8, _COLUMNS)) for _ in range(3))
+    for col, scale in ((_X, 1.0), (_KEY, inv_com), (_GOAL, 1.0)):      # CoM xy: rows 0, 1
+        tc[0, col], tc[1, col + 1] = scale, scale
+        ts[1, col], ts[0, col + 1] = -scale, scale
+    for col, scale in ((_AX, 1.0), (_BX, 1.0), (_GA, inv_grid), (_GB, inv_grid)):  # feet: 3, 4
+        tc[3, col], tc[4, col + 1] = scale, scale
+        ts[4, col], ts[3, col + 1] = -scale, scale
+    t0[2, _YAW] = 1.0
+    t0[2, _KEY + 2] = inv_yaw
+    t0[5, _V], t0[6, _V + 1], t0[7, _V + 2] = 1.0, 1.0, 1.0
+    q = np.zeros((_N_OFF, _COLUMNS))
+    q[0, _GA:_GB + 2] = 1.5
+    q[0, _KEY:_KEY + 2] = _XY_OFFSET
+    q[0, _KEY + 2] = _YAW_OFFSET
+    q[1, _X], q[1, _KEY] = 1.0, inv_com
+    q[2, _Y], q[2, _KEY + 1] = 1.0, inv_com
+    q[3, _YAW], q[3, _KEY + 2] = 1.0, inv_yaw
+    for i in range(4):
+        q[4 + i, _AX + i] = 1.0
+        q[8 + i, _GA + i] = inv_grid
+    q[12, _GOAL], q[13, _GOAL + 1] = 1.0, 1.0
+    t = np.stack([t0.ravel(), tc.ravel(), ts.ravel()])
+    for a in (t, q):
+        a.setflags(write=False)
+    return t, q
+
+
+def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv_com, inv_yaw):
+    """For an affine model: P (3, M * 19) and Q (3, 31 * 19) with, for z_all = (v_com,
+    v_com_prev, v_ref_prev, feet_rel (17), z_off (14)), the table
+    = (P0 + c Pc + s Ps) + z_all @ (Q0 + c Qc + s Qs). Memoised on the model object."""
+    key = (id(commands), inv_grid, inv_com, inv_yaw)
+    cached = models._maps.get(key)
+    if cached is not None and cached[0] is commands:
+        return cached[1], cached[2]
+    t, q_off = _table_maps(inv_grid, inv_com, inv_yaw)
+    weights = models.weights
+    w_rest = np.concatenate([weights[0:6], weights[9:20]], axis=0)    # (17, 8)
+    action_terms = models.bias + commands @ weights[6:9]              # (M, 8): incl. bias
+    m = len(commands)
+    p = np.stack([(action_terms @ t[i].reshape(8, _COLUMNS)).ravel() for i in range(3)])
+    q = np.stack([np.vstack([w_rest @ t[i].reshape(8, _COLUMNS),
+                             q_off if i == 0 else np.zeros_like(q_off)]).ravel()
+                  for i in range(3)])
+    if len(models._maps) > 16:
+        models._maps.clear()
+    models._maps[key] = (commands, p, q)
+    assert p.shape == (3, m * _COLUMNS)
+    return p, q
+
+
+def _empty_plan(status, expansions, t0) -> Plan:
+    return Plan(commands=np.zeros((0, 3)), com_poses_W=np.zeros((0, 3)),
+                footholds_W=np.zeros((0, 2, 2)), swing_diagonals=np.zeros(0, int),
+                com_velocities_B=np.zeros((0, 3)), step_costs=np.zeros(0),
+                first_step_cost=0.0, cost=0.0, expansions=expansions,
+                planning_time_ms=(time.perf_counter() - t0) * 1e3, status=status)
+
+
+def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
+               goal_tolerance_m: float = 0.05, d_max_m: float = 0.12,
+               actions: typing.Optional[ActionSet] = None) -> Plan:
+    """Plans up to `config.horizon` footsteps of velocity commands from `start` to `goal_xy`.
+
+    Args:
+        start: the robot's state at this full-stance touchdown.
+        goal_xy: (2,) CoM goal in the world frame.
+        models: a MotionModelSet (or anything with its `.predict`), or the
+            `AffineMotionModels` that `linearize(models)` returns (faster).
+        costmap: a FootCostmap (its grids are read directly), or anything with
+            FootCostmap's `.query` (called once per expansion).
+        config: a PlannerConfig (horizon, weights, thresholds, time budget, actions).
+        goal_tolerance_m: a CoM this close to the goal has reached it (the scenario's).
+        d_max_m: the foot term's margin (the costmap config's d_max).
+        actions: the action set; default `action_set_from_config(config)`.
+
+    Returns:
+        A Plan; see the module docstring for its status and what "best" means.
+    """
+    t0 = time.perf_counter()
+    deadline = t0 + config.time_budget_s
+    if actions is None:
+        actions = action_set_from_config(config)
+    commands, commands_list = actions.commands, actions.commands_list
+    n_actions = len(commands_list)
+    if n_actions > _MAX_ACTIONS:
+        raise ValueError(f"at most {_MAX_ACTIONS} actions, got {n_actions}")
+    action_ids = actions.ids
+    goal_x, goal_y = float(goal_xy[0]), float(goal_xy[1])
+    horizon = int(config.horizon)
+    clearance = float(config.min_foot_clearance_m)
+    max_dh = float(config.max_foot_height_change_m)
+    check_height = max_dh < math.inf
+    step_cost = float(config.step_cost)
+    w_goal = float(config.goal_weight_per_m)
+    w_foot = float(config.foot_weight_per_m)
+    limit_from_rest = bool(config.limit_start_from_rest)
+    foot_weights = np.array([-w_foot, -w_foot])
+    foot_cost_zero = step_cost + 2.0 * w_foot * d_max_m
+
+    x0, y0, yaw0 = float(start.p_com_W[0]), float(start.p_com_W[1]), float(start.yaw)
+    if math.hypot(x0 - goal_x, y0 - goal_y) <= goal_tolerance_m:
+        return _empty_plan("goal", 0, t0)
+
+    raw = _raw_costmap(costmap)
+    inv_com = 1.0 / float(config.com_resolution_m)
+    inv_yaw = 1.0 / config.yaw_resolution_rad if config.yaw_resolution_rad > 0 else 0.0
+    # Usable distances are > 0 exactly on known safe cells (<= 0 elsewhere).
+    clearance = max(clearance, 1e-12)
+    if raw is not None:
+        inv_grid, (ox, oy) = raw.inv_resolution, raw.origin_xy
+        grid_size, grid_last, grid_flatten = raw.grid_size, raw.grid_last, raw.flatten
+        grid_distance, grid_height = raw.usable_distance_m, raw.height_m
+    else:
+        inv_grid, ox, oy = 0.0, 0.0, 0.0
+    affine = isinstance(models, AffineMotionModels)
+    if affine:
+        p_maps, q_maps = _affine_maps(models, commands, inv_grid, inv_com, inv_yaw)
+        n_z = 17 + _N_OFF
+    else:
+        t_maps, q_off = _table_maps(inv_grid, inv_com, inv_yaw)
+
+    feet0 = start.feet_W.ravel().tolist()
+    feet_h0 = [math.nan] * 4
+    if check_height:
+        if raw is not None:
+            feet_h0 = [raw.height_at(feet0[i], feet0[i + 1]) for i in range(0, 8, 2)]
+        else:
+            feet_h0 = np.asarray(costmap.query(start.feet_W).height_m, float).tolist()
+    v_ref0 = start.v_ref.tolist()
+    try:
+        start_action = commands_list.index(v_ref0)
+    except ValueError:
+        start_action = 0  # not an action: the key only has to differ in position or yaw
+    start_key = ((int(math.floor(x0 * inv_com + _XY_OFFSET)) << 43)
+                 + (int(math.floor(y0 * inv_com + _XY_OFFSET)) << 23)
+                 + (int(math.floor(yaw0 * inv_yaw + _YAW_OFFSET)) << 9) + start_action)
+
+    # An expanded node: (batch, row, g, feet_W (8 floats), feet heights (4), v_com (3),
+    # v_com_prev (3), v_ref (3), swing diagonal NEXT, depth, x, y, yaw).
+    nodes = [(-1, -1, 0.0, feet0, feet_h0, start.v_com_B.tolist(), start.v_com_prev_B.tolist(),
+              v_ref0, int(start.next_swing_diagonal), 0, x0, y0, yaw0)]
+    # A batch: the safe successors of one expansion, sorted by f:
+    # (table rows, clearance (m, 2), heights (m, 2), step costs, g, f list, keys list,
+    #  action ids, parent node, depth, swing diagonal that moved, order, parent's key).
+    batches = []
+    closed = {start_key}
+    # Heap entries (f, batch, rank): a batch sits in the heap through its cheapest
+    # not-yet-popped member only; popping rank r pushes rank r + 1. A popped key already in
+    # `closed` is a duplicate and is skipped: an open-list duplicate survives only if it is
+    # popped first, i.e. only if it is cheaper.
+    heap = []
+    expansions = 0
+    status = "exhausted"
+    result = None                 # (batch, rank) of the node the plan leads to
+    best = (0, math.inf, None)    # the deepest generated node: (depth, f, (batch, rank))
+    node, node_id, node_key = nodes[0], 0, start_key
+
+    while True:
+        # ---- expand `node`: all M successors at once ----------------------------------
+        expansions += 1
+        _, _, g, feet, feet_h, v_com, v_com_prev, v_ref, swing, depth, px, py, yaw = node
+        c, s = math.cos(yaw), math.sin(yaw)
+        a, b = DIAGONAL_FEET_LIST[swing]
+        ax, ay, bx, by = feet[2 * a], feet[2 * a + 1], feet[2 * b], feet[2 * b + 1]
+        # Eq. (5): the feet relative to the CoM in the base frame.
+        feet_rel = []
+        for i in (0, 2, 4, 6):
+            dx, dy = feet[i] - px, feet[i + 1] - py
+            feet_rel += (c * dx + s * dy, c * dy - s * dx)
+        z_off = [1.0, px, py, yaw, ax, ay, bx, by, ax - ox, ay - oy, bx - ox, by - oy,
+                 px - goal_x, py - goal_y]
+        coefficients = (1.0, c, s)
+        if affine:
+            table = (np.dot(coefficients, p_maps).reshape(n_actions, _COLUMNS)
+                     + np.array(v_com + v_com_prev + v_ref + feet_rel + z_off)
+                     @ np.dot(coefficients, q_maps).reshape(n_z, _COLUMNS))
+        else:
+            pred = models.predict(np.array(v_com), np.array(v_com_prev), commands,
+                                  np.array(v_ref), np.array(feet_rel))
+            prediction = np.concatenate([
+                np.asarray(pred.com_displacement_B, float).reshape(n_actions, 3),
+                np.asarray(pred.foot_displacement_B, float).reshape(n_actions, 2),
+                np.asarray(pred.com_velocity_B, float).reshape(n_actions, 3)], axis=1)
+            table = (prediction @ np.dot(coefficients, t_maps).reshape(8, _COLUMNS)
+                     + np.array(z_off) @ q_off)
+        # The swing pair's footholds: known, safe, clear of unsafe cells, no big jump.
+        if raw is not None:
+            # Cells as unsigned: a point below the window wraps to a huge index, so one
+            # comparison tests "inside" and one minimum clips.
+            cells = (table[:, _GA:_GB + 2].astype(np.int64) - 1).view(np.uint64)
+            inside = cells < grid_size                                    # (M, 4)
+            flat = np.minimum(cells, grid_last).view(np.int64) @ grid_flatten  # (M, 2)
+            clear = np.where(inside[:, 0::2] & inside[:, 1::2], grid_distance.take(flat), -1.0)
+            height = grid_height.take(flat)
+        else:
+            q = costmap.query(table[:, _AX:_BX + 2].reshape(-1, 2))
+            clear = np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
+                             np.asarray(q.distance_m, float), -1.0).reshape(n_actions, 2)
+            height = np.asarray(q.height_m, float).reshape(n_actions, 2)
+        ok = np.minimum(clear[:, 0], clear[:, 1]) >= clearance
+        if check_height:
+            # NaN (a height unknown) passes: only a known jump rejects.
+            ok &= ~(np.maximum(np.abs(height[:, 0] - feet_h[a]),
+                               np.abs(height[:, 1] - feet_h[b])) > max_dh)
+        if limit_from_rest and not any(v_ref):
+            ok &= actions.from_rest
+        ids = action_ids
+        if not ok.all():
+            rows = np.flatnonzero(ok)
+            table, clear, height, ids = table[rows], clear[rows], height[rows], ids[rows]
+        if len(ids):
+            keys = table[:, _KEY:_KEY + 3].astype(np.int64) @ _KEY_WEIGHTS + ids
+            # step_cost + w_foot * sum over the pair of max(0, d_max - d)
+            costs = np.minimum(clear, d_max_m) @ foot_weights + foot_cost_zero
+            g_new = g + costs
+            f_new = g_new + w_goal * np.hypot(table[:, _GOAL], table[:, _GOAL + 1])
+            order = np.argsort(f_new, kind="stable")
+            f_sorted = f_new[order].tolist()
+            batch_id = len(batches)
+            batches.append((table, clear, height, costs, g_new, f_sorted, keys[order].tolist(),
+                            ids, node_id, depth + 1, swing, order.tolist(), node_key))
+            heapq.heappush(heap, (f_sorted[0], batch_id, 0))
+            if depth + 1 > best[0] or (depth + 1 == best[0] and f_sorted[0] < best[1]):
+                best = (depth + 1, f_sorted[0], (batch_id, 0))
+
+        # ---- pop the next node -----------------------------------------------------------
+        node = None
+        while heap:
+            _, batch_id, rank = heapq.heappop(heap)
+            batch = batches[batch_id]
+            f_sorted = batch[5]
+            if rank + 1 < len(f_sorted):
+                heapq.heappush(heap, (f_sorted[rank + 1], batch_id, rank + 1))
+            key = batch[6][rank]
+            if key in closed:
+                if key == batch[12]:
+                    # Stepping in place: same cell and command as its parent, which could
+                    # repeat this step up to the horizon. A terminal, like depth N.
+                    status, result = "horizon", (batch_id, rank)
+                    break
+                continue
+            row = batch[11][rank]
+            values = batch[0][row].tolist()
+            depth = batch[9]
+            if math.hypot(values[_GOAL], values[_GOAL + 1]) <= goal_tolerance_m:
+                status, result = "goal", (batch_id, rank)
+                break
+            if depth >= horizon:
+                status, result = "horizon", (batch_id, rank)
+                break
+            closed.add(key)
+            parent = nodes[batch[8]]
+            moved_a, moved_b = DIAGONAL_FEET_LIST[batch[10]]
+            feet = list(parent[3])
+            feet[2 * moved_a], feet[2 * moved_a + 1] = values[_AX], values[_AX + 1]
+            feet[2 * moved_b], feet[2 * moved_b + 1] = values[_BX], values[_BX + 1]
+            feet_h = list(parent[4])
+            feet_h[moved_a], feet_h[moved_b] = batch[2][row].tolist()
+            node = (batch_id, row, batch[4][row], feet, feet_h, values[_V:_V + 3], parent[5],
+                    commands_list[batch[7][row]], 1 - batch[10], depth,
+                    values[_X], values[_Y], values[_YAW])
+            node_id, node_key = len(nodes), key
+            nodes.append(node)
+            break
+        if result is not None or node is None:
+            break
+        if time.perf_counter() > deadline:
+            status = "time_budget"
+            break
+
+    if result is None:
+        if best[2] is None:
+            return _empty_plan("no_safe_step", expansions, t0)
+        result = best[2]
+
+    # Walk back from the result through the expanded parents.
+    batch_id, rank = result
+    cost = batches[batch_id][5][rank]
+    chain = [(batch_id, batches[batch_id][11][rank])]
+    while batches[batch_id][8] != 0:
+        batch_id, row = nodes[batches[batch_id][8]][:2]
+        chain.append((batch_id, row))
+    chain.reverse()
+    values = np.array([batches[b][0][r] for b, r in chain])
+    k = len(chain)
+    step_costs = np.array([batches[b][3][r] for b, r in chain])
+    return Plan(commands=commands[[int(batches[b][7][r]) for b, r in chain]],
+                com_poses_W=values[:, _X:_YAW + 1],
+                footholds_W=values[:, _AX:_BX + 2].reshape(k, 2, 2),
+                swing_diagonals=np.array([batches[b][10] for b, _ in chain]),
+                com_velocities_B=values[:, _V:_V + 3], step_costs=step_costs,
+                first_step_cost=float(step_costs[0]), cost=float(cost), expansions=expansions,
+                planning_time_ms=(time.perf_counter() - t0) * 1e3, status=status)

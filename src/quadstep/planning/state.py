@@ -1,0 +1,81 @@
+"""The planner's state at a full-stance touchdown: the paper's equation (1).
+
+s_t = (p_com, v_com_B(t), v_com_B(t-1), v_ref(t), v_ref(t-1), feet relative to the CoM),
+plus which trot diagonal swings next. The planner keeps the feet in the world frame
+(they stay put while in stance) and derives the base-frame relative positions that the
+motion models take, with equation (5).
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+# Feet order everywhere: FL, FR, RL, RR. Diagonal 0 = FL + RR, diagonal 1 = FR + RL.
+DIAGONAL_FEET = np.array([[0, 3], [1, 2]])
+
+
+def rotation_2d(yaw: float) -> np.ndarray:
+    """R_WB restricted to the plane: base-frame xy to world-frame xy."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+@dc.dataclass
+class PlannerState:
+    """One search node's robot state (equation (1) of the paper) at a touchdown.
+
+    Attributes:
+        p_com_W: (2,) CoM x, y in the world frame (m).
+        yaw: heading of the base in the world frame (rad).
+        v_com_B: (3,) CoM velocity (vx, vy, yaw_rate) in the base frame at this touchdown.
+        v_com_prev_B: (3,) the same at the previous touchdown.
+        v_ref: (3,) the command being executed (sent at the previous touchdown).
+        v_ref_prev: (3,) the command before it.
+        feet_W: (4, 2) feet x, y in the world frame, order FL, FR, RL, RR.
+        next_swing_diagonal: 0 (FL+RR) or 1 (FR+RL): the pair that swings next.
+    """
+    p_com_W: np.ndarray
+    yaw: float
+    v_com_B: np.ndarray
+    v_com_prev_B: np.ndarray
+    v_ref: np.ndarray
+    v_ref_prev: np.ndarray
+    feet_W: np.ndarray
+    next_swing_diagonal: int = 0
+
+    def __post_init__(self):
+        self.p_com_W = np.asarray(self.p_com_W, float).reshape(2)
+        self.yaw = float(self.yaw)
+        for name in ("v_com_B", "v_com_prev_B", "v_ref", "v_ref_prev"):
+            setattr(self, name, np.asarray(getattr(self, name), float).reshape(3))
+        self.feet_W = np.asarray(self.feet_W, float).reshape(4, 2)
+        if self.next_swing_diagonal not in (0, 1):
+            raise ValueError(f"next_swing_diagonal must be 0 or 1, got {self.next_swing_diagonal}")
+
+    @property
+    def feet_rel_B(self) -> np.ndarray:
+        """(8,) feet x, y relative to the CoM in the base frame (the models' input)."""
+        return ((self.feet_W - self.p_com_W) @ rotation_2d(self.yaw)).reshape(8)
+
+    @classmethod
+    def from_feet_rel_B(cls, p_com_W, yaw, feet_rel_B, v_com_B=(0, 0, 0), v_com_prev_B=(0, 0, 0),
+                        v_ref=(0, 0, 0), v_ref_prev=(0, 0, 0), next_swing_diagonal=0):
+        """A state from feet given relative to the CoM in the base frame ((4, 2), (4, 3) or (8,))."""
+        feet = np.asarray(feet_rel_B, float)
+        feet = feet.reshape(4, -1)[:, :2]
+        p = np.asarray(p_com_W, float).reshape(-1)[:2]
+        feet_W = p + feet @ rotation_2d(float(yaw)).T
+        return cls(p_com_W=p, yaw=yaw, v_com_B=v_com_B, v_com_prev_B=v_com_prev_B, v_ref=v_ref,
+                   v_ref_prev=v_ref_prev, feet_W=feet_W, next_swing_diagonal=next_swing_diagonal)
+
+    @classmethod
+    def from_high_level_state(cls, state) -> "PlannerState":
+        """From a HighLevelState (duck-typed: p_com_W, yaw, v_com_B, v_com_prev_B, v_ref,
+        v_ref_prev, feet_rel_B (4, 3), last_swing_diagonal (0/1, or -1 unknown: then 0
+        swings next))."""
+        last = int(getattr(state, "last_swing_diagonal", -1))
+        return cls.from_feet_rel_B(
+            p_com_W=state.p_com_W, yaw=state.yaw, feet_rel_B=state.feet_rel_B,
+            v_com_B=state.v_com_B, v_com_prev_B=state.v_com_prev_B, v_ref=state.v_ref,
+            v_ref_prev=state.v_ref_prev, next_swing_diagonal=1 - last if last in (0, 1) else 0)

@@ -1,0 +1,317 @@
+"""The A* planner core on synthetic models and costmaps whose answers are known by hand."""
+
+import dataclasses as dc
+import itertools
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from quadstep.motion_models import MotionModelSet
+from quadstep.perception.costmap import distance_to_unsafe_m
+from quadstep.perception.grid import FootCostmap, GridGeometry
+from quadstep.planning import (DIAGONAL_FEET, AffineMotionModels, PlannerState, astar_plan,
+                               linearize, make_action_set)
+from quadstep.planning.synthetic import GridFootCostmap, SyntheticMotionModels
+from quadstep.scenario import PlannerConfig
+
+STEP_S = 0.3
+# Feet relative to the CoM (FL, FR, RL, RR), about Aliengo's.
+FEET = np.array([[0.25, 0.13], [0.25, -0.13], [-0.25, 0.13], [-0.25, -0.13]])
+
+
+def linear_models(momentum: float = 0.0) -> MotionModelSet:
+    """Per footstep the CoM moves STEP_S * v and the swing feet 2 STEP_S * v, where
+    v = momentum * v_com + (1 - momentum) * v_ref is also the next CoM velocity."""
+    def rows(n_out, scale):
+        coef = np.zeros((n_out, 20))
+        for i in range(n_out):
+            coef[i, i] = scale * momentum          # v_com
+            coef[i, 6 + i] = scale * (1 - momentum)  # v_ref
+        return coef, np.zeros(n_out)
+    return MotionModelSet.from_coefficients(rows(3, STEP_S), rows(2, 2 * STEP_S), rows(3, 1.0))
+
+
+def costmap(unsafe_fn, x_range=(-1.0, 4.0), y_range=(-0.6, 0.6), resolution=0.01):
+    """A FootCostmap with unsafe_fn(x, y) -> bool at the cell centres, flat at height 0."""
+    nx = int(round((x_range[1] - x_range[0]) / resolution)) + 1
+    ny = int(round((y_range[1] - y_range[0]) / resolution)) + 1
+    geometry = GridGeometry((x_range[0], y_range[0]), resolution, (nx, ny))
+    centres = geometry.cell_centers()
+    unsafe = np.asarray(unsafe_fn(centres[..., 0], centres[..., 1]), bool)
+    return FootCostmap(geometry, np.zeros((nx, ny)), np.ones((nx, ny), bool), unsafe,
+                       distance_to_unsafe_m(unsafe, resolution))
+
+
+def Config(**fields) -> PlannerConfig:
+    """A PlannerConfig without a time budget (results must not depend on the machine)."""
+    return PlannerConfig(**{"time_budget_s": 10.0, **fields})
+
+
+def corridor(x, y):
+    return np.abs(y) > 0.5
+
+
+def start_state(x=0.0, y=0.0, yaw=0.0, speed=1.0, swing=0):
+    v = [speed, 0.0, 0.0]
+    return PlannerState.from_feet_rel_B([x, y], yaw, FEET, v_com_B=v, v_com_prev_B=v, v_ref=v,
+                                        v_ref_prev=v, next_swing_diagonal=swing)
+
+
+def clearance_of(costmap_, footholds):
+    q = costmap_.query(np.asarray(footholds).reshape(-1, 2))
+    return np.where(q.known & ~q.unsafe, q.distance_m, -1.0)
+
+
+def test_straight_corridor_goes_straight_at_top_speed():
+    models = linearize(linear_models())
+    assert isinstance(models, AffineMotionModels)
+    plan = astar_plan(start_state(), (3.0, 0.0), models, costmap(corridor), Config(horizon=5))
+    assert plan.status == "horizon"
+    assert_allclose(plan.commands, [[1.0, 0.0, 0.0]] * 5)
+    assert_allclose(plan.com_poses_W[:, 0], STEP_S * np.arange(1, 6), atol=1e-12)
+    assert_allclose(plan.com_poses_W[:, 1:], 0.0, atol=1e-12)
+    # Diagonal 0 (FL, RR) then 1 (FR, RL), alternating; each swing moves a foot 0.6 m.
+    assert_allclose(plan.swing_diagonals, [0, 1, 0, 1, 0])
+    assert_allclose(plan.footholds_W[0], [[0.85, 0.13], [0.35, -0.13]], atol=1e-12)
+    assert_allclose(plan.footholds_W[1], [[0.85, -0.13], [0.35, 0.13]], atol=1e-12)
+    assert_allclose(plan.step_costs, 1.0)   # 0.37 m from the walls: no foot term
+    assert plan.first_step_cost == 1.0
+    assert plan.expansions == 5
+    assert_allclose(plan.cost, 5.0 + 100.0 * (3.0 - 1.5), atol=1e-9)
+
+
+def test_heading_rotates_base_frame_displacements_into_the_world():
+    models = linearize(linear_models())
+    along_y = costmap(lambda x, y: np.abs(x) > 0.5, x_range=(-0.6, 0.6), y_range=(-1.0, 4.0))
+    plan = astar_plan(start_state(yaw=math.pi / 2), (0.0, 3.0), models, along_y,
+                      Config(horizon=3))
+    assert_allclose(plan.commands[:, 0], 1.0)
+    assert_allclose(plan.com_poses_W[:, :2], [[0, 0.3], [0, 0.6], [0, 0.9]], atol=1e-12)
+    # FL is at base (0.25, 0.13): world (-0.13, 0.25), then moves 0.6 along +y.
+    assert_allclose(plan.footholds_W[0, 0], [-0.13, 0.85], atol=1e-12)
+
+
+def test_gap_forces_a_speed_change_and_the_footholds_avoid_it():
+    gap = lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90))  # noqa: E731
+    cm = costmap(gap)
+    models = linearize(linear_models())
+    config = Config(horizon=5)
+    # At constant 1 m/s the first swing puts FL at x = 0.85: in the gap.
+    assert clearance_of(cm, [[0.85, 0.13]])[0] < 0
+    plan = astar_plan(start_state(), (3.0, 0.0), models, cm, config)
+    assert plan.status == "horizon"
+    assert plan.commands[0, 0] < 1.0
+    assert np.all(clearance_of(cm, plan.footholds_W) >= config.min_foot_clearance_m)
+    # The foot term pushes the feet beyond d_max of the gap where that is cheap.
+    assert plan.com_poses_W[-1, 0] > 1.0
+
+
+def test_wall_within_reach_of_every_command_returns_a_stop():
+    # With momentum the swing feet move 0.3 m even when 0 is commanded at 1 m/s:
+    # FL lands in [0.55, 0.85] whatever the command, all inside the wall.
+    wall = lambda x, y: corridor(x, y) | ((x >= 0.30) & (x <= 1.20))  # noqa: E731
+    plan = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models(momentum=0.5)),
+                      costmap(wall), Config(horizon=5))
+    assert plan.status == "no_safe_step"
+    assert plan.depth == 0
+    assert_allclose(plan.first_command, np.zeros(3))
+
+
+def advance(state: PlannerState, plan) -> PlannerState:
+    """The state after the plan's first footstep, as the planner predicted it."""
+    feet = state.feet_W.copy()
+    feet[list(DIAGONAL_FEET[plan.swing_diagonals[0]])] = plan.footholds_W[0]
+    return PlannerState(p_com_W=plan.com_poses_W[0, :2], yaw=plan.com_poses_W[0, 2],
+                        v_com_B=plan.com_velocities_B[0], v_com_prev_B=state.v_com_B,
+                        v_ref=plan.commands[0], v_ref_prev=state.v_ref, feet_W=feet,
+                        next_swing_diagonal=1 - plan.swing_diagonals[0])
+
+
+def test_receding_horizon_stops_before_a_wall_without_an_unsafe_step():
+    # A perfect model with momentum: replanning at every footstep and executing the
+    # first command, the robot brakes in time and then steps in place.
+    wall = lambda x, y: corridor(x, y) | (x >= 1.20)  # noqa: E731
+    cm = costmap(wall)
+    models = linearize(linear_models(momentum=0.5))
+    config = Config(horizon=5)
+    state = start_state()
+    for _ in range(15):
+        plan = astar_plan(state, (3.0, 0.0), models, cm, config)
+        assert plan.depth > 0, plan.status
+        assert np.all(clearance_of(cm, plan.footholds_W) >= config.min_foot_clearance_m)
+        state = advance(state, plan)
+    assert state.p_com_W[0] < 1.2
+    assert np.all(state.feet_W[:, 0] < 1.2)
+    assert abs(state.v_com_B[0]) < 0.2
+
+
+def test_unreachable_goal_returns_the_best_partial_plan_at_the_horizon():
+    # The goal lies inside a wide unsafe band: never reachable; the plan walks towards it.
+    band = lambda x, y: corridor(x, y) | (x >= 2.0)  # noqa: E731
+    cm = costmap(band)
+    config = Config(horizon=3)
+    plan = astar_plan(start_state(speed=0.5), (3.0, 0.0), linearize(linear_models()), cm, config)
+    assert plan.status == "horizon"
+    assert plan.depth == 3
+    assert np.all(clearance_of(cm, plan.footholds_W) >= config.min_foot_clearance_m)
+    assert_allclose(plan.commands[:, 0], 1.0)
+
+
+def test_exhausted_search_returns_the_deepest_safe_sequence():
+    # Every branch dead-ends within 5 steps: the plan leads to the deepest node found.
+    band = lambda x, y: corridor(x, y) | (x >= 1.0)  # noqa: E731
+    cm = costmap(band)
+    config = Config(horizon=12)
+    plan = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models(momentum=0.5)), cm, config)
+    assert plan.status in ("exhausted", "horizon")
+    assert plan.depth >= 2
+    assert np.all(clearance_of(cm, plan.footholds_W) >= config.min_foot_clearance_m)
+
+
+def test_duplicates_are_expanded_once():
+    # Uniform cost (no heuristic): the search expands every key of depth 0..3 before it
+    # pops a depth-4 node, so its expansions are exactly the distinct (CoM cell, command)
+    # keys; without duplicate detection they would be 1 + 10 + 100 + 1000 = 1111.
+    # Speeds 0.1..1.0 (the original implementation's set): no stepping in place.
+    config = Config(horizon=4, goal_weight_per_m=0.0, forward_speed_min_mps=0.1)
+    x0 = 0.005   # CoM positions at the centre of 1 cm cells: no rounding at cell borders
+    plan = astar_plan(start_state(x=x0, speed=0.1), (30.0, 0.0), linearize(linear_models()),
+                      GridFootCostmap.from_function(lambda x, y: np.zeros_like(x, bool),
+                                                    (-1, 4), (-1, 1), 0.01),
+                      config)
+    speeds = np.round(0.1 + np.arange(10) * 0.1, 9)
+    keys = {(0, 0)}   # the start: (cell, index of its command 0.1)
+    for depth in (1, 2, 3):
+        for sequence in itertools.product(range(10), repeat=depth):
+            x = x0 + STEP_S * speeds[list(sequence)].sum()
+            keys.add((math.floor(round(x / 0.01, 6)), sequence[-1]))
+    assert plan.status == "horizon" and plan.depth == 4
+    assert plan.expansions == len(keys)
+    assert plan.expansions < 1111 / 4
+
+
+def test_stepping_in_place_counts_as_reaching_the_horizon():
+    # Nothing ahead is safe, but standing (0 at rest: nothing moves) is: a stop.
+    wall = lambda x, y: corridor(x, y) | (x >= 0.30)  # noqa: E731
+    plan = astar_plan(start_state(speed=0.0), (3.0, 0.0), linearize(linear_models()),
+                      costmap(wall), Config(horizon=5))
+    assert plan.status == "horizon"
+    assert_allclose(plan.commands, [[0.0, 0.0, 0.0]])
+
+
+def test_at_the_goal_the_plan_is_a_stop():
+    plan = astar_plan(start_state(x=2.98), (3.0, 0.0), linearize(linear_models()),
+                      costmap(corridor), Config())
+    assert plan.status == "goal"
+    assert_allclose(plan.first_command, np.zeros(3))
+
+
+def test_reaching_the_goal_ends_the_search():
+    plan = astar_plan(start_state(x=2.0), (3.0, 0.0), linearize(linear_models()),
+                      costmap(corridor), Config(horizon=7))
+    assert plan.status == "goal"
+    assert np.hypot(*(plan.com_poses_W[-1, :2] - [3.0, 0.0])) <= 0.05
+    assert plan.depth < 7
+
+
+def test_from_rest_rule_of_the_original_implementation():
+    config = Config(horizon=3, limit_start_from_rest=True)
+    plan = astar_plan(start_state(speed=0.0), (3.0, 0.0), linearize(linear_models()),
+                      costmap(corridor), config)
+    assert_allclose(plan.commands[:, 0], [0.1, 1.0, 1.0])
+    free = astar_plan(start_state(speed=0.0), (3.0, 0.0), linearize(linear_models()),
+                      costmap(corridor), dc.replace(config, limit_start_from_rest=False))
+    assert_allclose(free.commands[:, 0], [1.0, 1.0, 1.0])
+
+
+def test_time_budget_returns_the_deepest_node_after_one_expansion():
+    plan = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models()), costmap(corridor),
+                      PlannerConfig(horizon=5, time_budget_s=0.0))
+    assert plan.status == "time_budget"
+    assert plan.expansions == 1 and plan.depth == 1
+    assert_allclose(plan.first_command, [1.0, 0.0, 0.0])
+
+
+def test_generic_predict_and_query_paths_give_the_same_plan():
+    gap = lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90))  # noqa: E731
+    cm = costmap(gap)
+
+    class QueryOnly:   # only FootCostmap's .query: the generic path
+        def query(self, xy):
+            return cm.query(xy)
+
+    models = linear_models(momentum=0.3)
+    config = Config(horizon=5)
+    fast = astar_plan(start_state(), (3.0, 0.0), linearize(models), cm, config)
+    for m, c in ((models, cm), (linearize(models), QueryOnly()), (SyntheticMotionModels(), cm)):
+        slow = astar_plan(start_state(), (3.0, 0.0), m, c, config)
+        if isinstance(m, SyntheticMotionModels):   # the same model as momentum 0
+            reference = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models()), cm, config)
+            assert_allclose(slow.commands, reference.commands)
+            continue
+        assert_allclose(slow.commands, fast.commands)
+        assert_allclose(slow.footholds_W, fast.footholds_W, atol=1e-12)
+        assert slow.expansions == fast.expansions
+
+
+def test_linearize_keeps_a_nonlinear_model_as_it_is():
+    class Quadratic(SyntheticMotionModels):
+        def predict(self, *args):
+            p = super().predict(*args)
+            p.com_displacement_B = p.com_displacement_B ** 2
+            return p
+    models = Quadratic()
+    assert linearize(models) is models
+
+
+def test_widened_action_set_turns_and_steps_sideways_towards_an_offset_goal():
+    config = Config(horizon=5, lateral_speeds_mps=[-0.2, 0.2], yaw_rates_radps=[-0.5, 0.5],
+                           yaw_resolution_rad=0.02)
+    plan = astar_plan(start_state(speed=0.5), (1.0, 0.6), linearize(linear_models()),
+                      costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2)), config)
+    assert plan.status in ("horizon", "goal")
+    assert np.any(plan.commands[:, 1:] != 0.0)
+    forward = astar_plan(start_state(speed=0.5), (1.0, 0.6), linearize(linear_models()),
+                         costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2)),
+                         Config(horizon=5))
+    assert np.all(forward.commands[:, 1:] == 0.0)
+    # Forward only, the CoM stays on y = 0: at least 0.6 m from the goal.
+    assert math.hypot(*(plan.com_poses_W[-1, :2] - [1.0, 0.6])) < 0.6 - 0.1
+
+
+def test_action_sets():
+    paper = make_action_set(np.round(np.arange(11) * 0.1, 9))
+    assert len(paper) == 11
+    assert_allclose(paper.commands[:, 0], np.arange(11) * 0.1)
+    assert_allclose(paper.from_rest, np.arange(11) <= 1)
+    wide = make_action_set([0.0, 0.5, 1.0], [-0.1, 0.1], [0.3])
+    assert len(wide) == 3 * 3 * 2
+    assert {tuple(c) for c in wide.commands} >= {(0.5, -0.1, 0.3), (1.0, 0.0, 0.0)}
+
+
+def test_planner_state_from_high_level_state():
+    class HLS:
+        p_com_W = np.array([1.0, 2.0, 0.4])
+        yaw = math.pi / 2
+        v_com_B = np.array([0.3, 0, 0])
+        v_com_prev_B = np.array([0.2, 0, 0])
+        v_ref = np.array([0.4, 0, 0])
+        v_ref_prev = np.array([0.3, 0, 0])
+        feet_rel_B = np.c_[FEET, -0.38 * np.ones(4)]
+        last_swing_diagonal = 0
+    state = PlannerState.from_high_level_state(HLS())
+    assert state.next_swing_diagonal == 1
+    assert_allclose(state.feet_W[0], [1.0 - 0.13, 2.0 + 0.25])
+    assert_allclose(state.feet_rel_B, FEET.ravel(), atol=1e-12)
+
+
+@pytest.mark.parametrize("outside", [(-2.0, 0.0), (10.0, 0.0), (0.5, 5.0), (0.5, -5.0)])
+def test_footholds_outside_the_map_are_unsafe(outside):
+    # A tiny map around the start only: every step that leaves it is rejected.
+    tiny = costmap(lambda x, y: np.zeros_like(x, bool), x_range=(-0.5, 0.5), y_range=(-0.3, 0.3))
+    plan = astar_plan(start_state(speed=0.0), outside, linearize(linear_models()), tiny,
+                      Config(horizon=3))
+    if len(plan.footholds_W):
+        assert np.all(clearance_of(tiny, plan.footholds_W) >= 0.025)

@@ -1,0 +1,76 @@
+"""PlannerSystem: replans only on rising edges of full stance, holds the first command."""
+
+import numpy as np
+from numpy.testing import assert_allclose
+from pydrake.systems.analysis import Simulator
+
+from quadstep.planning import Plan, PlannerSystem
+from quadstep.scenario import PlannerConfig
+from quadstep.sensing.high_level_state import HighLevelState
+
+from test_planning import FEET, corridor, costmap, linear_models
+
+
+def high_level_state(x=0.0, speed=0.5):
+    v = np.array([speed, 0.0, 0.0])
+    return HighLevelState(p_com_W=np.array([x, 0.0, 0.38]), yaw=0.0, v_com_B=v, v_com_prev_B=v,
+                          feet_rel_B=np.c_[FEET, -0.38 * np.ones(4)], v_ref=v, v_ref_prev=v,
+                          last_swing_diagonal=1)
+
+
+def make_dut(x=0.0):
+    dut = PlannerSystem(linear_models(), PlannerConfig(horizon=3, time_budget_s=1.0),
+                        goal_tolerance_m=0.05)
+    simulator = Simulator(dut)
+    context = simulator.get_mutable_context()
+    dut.GetInputPort("high_level_state").FixValue(context, high_level_state(x))
+    dut.GetInputPort("foot_costmap").FixValue(context, costmap(corridor))
+    dut.GetInputPort("goal").FixValue(context, [3.0, 0.0])
+    return dut, simulator, context
+
+
+def test_ports_and_initial_outputs():
+    dut = PlannerSystem(linear_models(), PlannerConfig())
+    context = dut.CreateDefaultContext()
+    assert [dut.get_input_port(i).get_name() for i in range(dut.num_input_ports())] == [
+        "high_level_state", "foot_costmap", "goal", "full_stance"]
+    assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), np.zeros(3))
+    plan = dut.GetOutputPort("plan").Eval(context)
+    assert isinstance(plan, Plan) and plan.replan_index == 0 and plan.status_code == 0
+
+
+def test_replans_only_on_rising_edges_and_holds_the_command():
+    dut, simulator, context = make_dut()
+    stance = dut.GetInputPort("full_stance")
+    # (full-stance input, then simulate 10 ms): expected replans so far.
+    script = [(0, 1),          # the first update plans
+              (0, 1), (1, 2), (1, 2), (0, 2), (0, 2), (1, 3),   # 0/1 flag: 0 -> 1 edges
+              (5, 4), (5, 4), (6, 5)]                           # a touchdown count
+    t = 0.0
+    for value, expected in script:
+        stance.FixValue(context, [value])
+        t += 0.01
+        simulator.AdvanceTo(t)
+        plan = dut.GetOutputPort("plan").Eval(context)
+        assert plan.replan_index == expected, (value, plan.replan_index)
+        assert plan.status == "horizon"
+        assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), plan.first_command)
+    assert_allclose(plan.first_command, [1.0, 0.0, 0.0])
+    assert plan.time_s < t and plan.planning_time_ms > 0
+
+
+def test_holds_the_command_between_edges_when_the_state_changes():
+    dut, simulator, context = make_dut()
+    dut.GetInputPort("full_stance").FixValue(context, [1])
+    simulator.AdvanceTo(0.01)
+    first = dut.GetOutputPort("plan").Eval(context)
+    # The robot moves on, close to the goal: no edge, so neither plan nor command change.
+    dut.GetInputPort("high_level_state").FixValue(context, high_level_state(x=2.99))
+    simulator.AdvanceTo(0.05)
+    assert dut.GetOutputPort("plan").Eval(context) is first
+    assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [1.0, 0.0, 0.0])
+    # The next touchdown: at the goal, the command is zero.
+    dut.GetInputPort("full_stance").FixValue(context, [2])
+    simulator.AdvanceTo(0.06)
+    assert dut.GetOutputPort("plan").Eval(context).status == "goal"
+    assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), np.zeros(3))
