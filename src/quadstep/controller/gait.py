@@ -53,7 +53,8 @@ class GaitState:
 def gait_step(state: GaitState, time_s: float, feet_down: np.ndarray,
               timing: GaitTiming) -> GaitState:
     """The gait state at `time_s` given which feet are down (4 bools); a new GaitState."""
-    elapsed = time_s - state.mode_start_s
+    # (A tolerance, so that a period that is a whole number of ticks is not one tick late.)
+    elapsed = time_s - state.mode_start_s + 1e-9
     if state.mode == FULL_STANCE:
         if elapsed >= timing.full_stance_duration_s and bool(np.all(feet_down)):
             next_diagonal = 0 if state.diagonal != 0 else 1

@@ -1,0 +1,65 @@
+"""A 3 s closed-loop smoke test: the surrogate trots forward on open ground within bounds."""
+
+import numpy as np
+import pytest
+
+from quadstep import aliengo
+
+pytest.importorskip("pydrake")
+
+
+@pytest.fixture(scope="module")
+def trot_run():
+    from quadstep.controller.track import RunTracking, Summarise
+    from quadstep.scenario import OpenGroundScenario
+    run = RunTracking(OpenGroundScenario(), [(0.0, (0.5, 0.0, 0.0))], 3.0)
+    return run, Summarise(run, (0.5, 0.0, 0.0), 3.0)
+
+
+def test_trots_forward_between_expected_bounds(trot_run):
+    run, summary = trot_run
+    assert not summary["fell"]
+    # The response model ramps the reference from 0 to 0.5 m/s in about 1 s.
+    x_final = run.p_WB[-1, 0]
+    assert 0.9 < x_final < 1.4
+    assert abs(run.p_WB[-1, 1]) < 0.05
+    assert np.all(np.abs(run.height_above_terrain_m - aliengo.STAND_TRUNK_HEIGHT_M) < 0.03)
+    assert np.max(np.abs(np.degrees(run.rpy[:, :2]))) < 6.0
+    late = run.time_s > 2.0
+    assert abs(run.velocity_B[late, 0].mean() - 0.5) < 0.05
+    # Trotting: about 3 footsteps per second, each one full-stance edge.
+    assert 7 <= summary["touchdowns"] <= 10
+    assert abs(summary["full_stance_events"] - summary["touchdowns"]) <= 1
+    # The reference lags the command (the response model).
+    k = np.searchsorted(run.time_s, 0.3)
+    assert 0.0 < run.reference[k, 0] < 0.4
+
+
+def test_foot_forces_carry_the_weight_while_standing():
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from quadstep.controller.robot import AddBlindRobot
+    from quadstep.scenario import OpenGroundScenario
+    from quadstep.world import MakeWorld
+
+    scenario = OpenGroundScenario()
+    scenario.controller.full_stance_duration_s = 10.0   # stand still, all four feet down
+    builder = DiagramBuilder()
+    world = MakeWorld(builder, scenario)
+    robot = AddBlindRobot(builder, world, scenario)
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(3)))
+    builder.Connect(zero.get_output_port(), robot.velocity_command_input)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.3)
+    context = simulator.get_context()
+    forces = robot.foot_forces.get_output_port().Eval(
+        robot.foot_forces.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(forces.sum(), aliengo.TOTAL_MASS_KG * 9.81, rtol=0.05)
+    np.testing.assert_allclose(forces, forces.mean(), rtol=0.25)
+    detector = robot.stance_detector
+    assert detector.GetOutputPort("full_stance").Eval(detector.GetMyContextFromRoot(context))[0] == 1
+    assert detector.GetOutputPort("touchdown_count").Eval(
+        detector.GetMyContextFromRoot(context))[0] == 0
