@@ -8,10 +8,12 @@ import pytest
 
 from quadstep.perception.camera import DepthProjector, X_TC, depth_to_points_W
 from quadstep.perception.costmap import build_costmap
-from quadstep.perception.elevation_map import fuse_points, update_elevation_map, window_geometry
+from quadstep.perception.elevation_map import (assume_footprint, fuse_points, mark_in_view,
+                                              update_elevation_map, window_geometry)
+from quadstep.perception.map_metrics import compare_to_truth
 from quadstep.perception.grid import ElevationGrid, GridGeometry
 from quadstep.perception.truth_map import TruthMapCache, truth_elevation_grid
-from quadstep.scenario import CameraConfig, CostmapConfig, ElevationMapConfig
+from quadstep.scenario import CameraConfig, CostmapConfig, ElevationMapConfig, Gap
 
 RES = 0.02
 
@@ -294,7 +296,9 @@ def test_truth_grid_reads_the_top_surface_and_no_ground_as_unknown():
     assert grid.geometry.shape == (100, 50)
     centers = grid.geometry.cell_centers()
     x, y = centers[..., 0], centers[..., 1]
-    assert np.isnan(grid.height_m[np.abs(y) > 0.41]).all()
+    # A cell is known when it touches the walkway (|y| <= 0.4).
+    touches = (y - RES / 2 <= 0.4) & (y + RES / 2 >= -0.4)
+    assert_array_equal(np.isfinite(grid.height_m), touches)
     walkway = np.abs(y) < 0.39
     assert_allclose(grid.height_m[walkway & (x > 0.52) & (x < 0.58)], -0.30)
     assert_allclose(grid.height_m[walkway & (x > 1.02) & (x < 1.28)], 0.06)
@@ -307,3 +311,75 @@ def test_truth_grid_reads_the_top_surface_and_no_ground_as_unknown():
     assert_allclose(cache.window(grid.geometry).height_m, grid.height_m)
     far = GridGeometry.centered((10.0, 0.0), RES, 1.0, 0.6)
     assert_allclose(cache.window(far).height_m, 0.0)
+
+
+# ---------------------------------------------------------------- unexplored vs no ground
+
+
+def test_unexplored_cells_do_not_make_their_neighbours_unsafe():
+    grid = flat_grid()
+    grid.height_m[20:, :] = np.nan
+    grid.in_view = np.zeros(grid.height_m.shape, dtype=bool)
+    # Cells 20-24 were looked at and are empty (a gap); 25 and beyond never in view.
+    grid.in_view[20:25, :15] = True
+    costmap = build_costmap(grid, CostmapConfig())
+    assert costmap.unsafe[19, :14].all()        # beside the looked-at empty cells: an edge
+    assert not costmap.unsafe[18, :].any()
+    assert not costmap.unsafe[19, 16:].any()    # beside unexplored cells: just unknown
+    assert costmap.unsafe[20:].all()            # unknown cells are unsafe either way
+
+
+def test_mark_in_view_sees_the_floor_ahead_but_not_far_away_or_behind():
+    camera, config = CameraConfig(), ElevationMapConfig()
+    projector = DepthProjector(camera, config.self_filter_box)
+    grid = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, config), track_view=True)
+    X_WT = np.eye(4)
+    X_WT[2, 3] = 0.38
+    mark_in_view(grid, projector, X_WT, config)
+    q = grid.geometry.index_of([[1.0, 0.0], [-0.3, 0.0], [0.1, 0.0], [1.0, 0.9]])
+    assert_array_equal(grid.in_view[q[0], q[1]], [True, False, False, False])
+    # A pixel that sees the robot itself hides what lies behind it.
+    index = np.arange(camera.width * camera.height)
+    everything_blocked = np.ones(index.size, dtype=bool)
+    p_W = np.array([[1.0, 0.0, 0.0]])
+    assert projector.expected_points(p_W, X_WT, 4e-4) > 1
+    assert projector.expected_points(p_W, X_WT, 4e-4, everything_blocked) == 0
+
+
+def test_footprint_is_assumed_until_observed():
+    config = ElevationMapConfig()
+    grid = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, config), track_view=True)
+    ix, iy, _ = grid.geometry.index_of([[0.2, 0.0]])
+    grid.in_view[ix, iy] = True  # looked at and empty: stays unknown
+    X_WT = np.eye(4)
+    X_WT[2, 3] = 0.40
+    assume_footprint(grid, X_WT, config)
+    q = grid.geometry.index_of([[0.0, 0.0], [0.5, 0.2], [0.2, 0.0], [1.0, 0.0], [0.0, 0.4]])
+    assert_array_equal(grid.assumed[q[0], q[1]], [True, True, False, False, False])
+    assert_allclose(grid.height_m[q[0][0], q[1][0]], 0.02)
+    assert not grid.observed.any()
+    seen = fuse_points(grid, [[0.0, 0.0, 0.03]], 1e-4, config)
+    assert_allclose(seen.height_m[q[0][0], q[1][0]], 0.03)
+    assert seen.observed.sum() == 1 and seen.assumed.sum() == grid.assumed.sum() - 1
+
+
+# ---------------------------------------------------------------- map metrics
+
+
+def test_compare_to_truth_perfect_and_shifted_maps():
+    config = ElevationMapConfig(length_x=2.0, length_y=0.8)
+    truth = truth_elevation_grid(stand_in_height, (0.8, 0.0), config)
+    gaps = [Gap(x=0.5, width=0.1)]
+    perfect = compare_to_truth(truth.copy(), truth, CostmapConfig(), gaps, 0.4)
+    assert perfect["cells_observed"] == np.isfinite(truth.height_m).sum()
+    assert perfect["height_error_m"]["p95"] == 0.0 and perfect["fraction_within_1cm"] == 1.0
+    assert perfect["unsafe_iou"] == 1.0
+    assert perfect["gap_edges"]["rows"] > 0 and perfect["gap_edges"]["max_offset_cells"] == 0
+    # The same terrain two cells further along x: the edges are found two cells late.
+    shifted = truth.copy()
+    shifted.height_m[2:] = truth.height_m[:-2]
+    shifted.height_m[:2] = np.nan
+    worse = compare_to_truth(shifted, truth, CostmapConfig(), gaps, 0.4)
+    assert worse["gap_edges"]["max_offset_cells"] == 2
+    assert worse["gap_edges"]["fraction_within_one_cell"] == 0.0
+    assert worse["unsafe_iou"] < 0.7 and worse["fraction_within_1cm"] < 0.99

@@ -73,8 +73,9 @@ def test_truth_mapper_follows_the_pose():
     x0, x1, y0, y1 = grid.geometry.extent_xy
     assert_allclose([x0, x1, y0, y1], [-0.3, 2.7, -1.0, 1.0], atol=0.011)
     centers = grid.geometry.cell_centers()
-    expected = stand_in_height(centers[..., 0], centers[..., 1])
-    known = np.isfinite(expected)
+    # A cell is known when it touches the walkway (|y| <= 0.6).
+    y = centers[..., 1]
+    known = (y - 0.01 <= 0.6) & (y + 0.01 >= -0.6)
     assert_allclose(grid.height_m[known & (np.abs(centers[..., 0] - 1.15) < 0.1)], 0.06)
     assert_array_equal(np.isfinite(grid.height_m), known)
     # A NaN pose keeps the last map.
@@ -97,13 +98,18 @@ def test_elevation_mapper_maps_the_floor_and_survives_bad_input():
     simulator = initialized(dut, fix)
     grid = dut.GetOutputPort("elevation_map").Eval(simulator.get_context())
     known = np.isfinite(grid.height_m)
-    assert known.sum() > 1500
+    observed = grid.observed
+    assert observed.sum() > 1500
     assert_allclose(grid.height_m[known], 0.0, atol=1e-4)
-    assert (grid.variance_m2[known] <= config.point_noise_floor ** 2).all()
+    assert (grid.variance_m2[observed] <= config.point_noise_floor ** 2).all()
     # The observed cells lie ahead of the trunk, along its heading (yaw 0.3).
-    centers = grid.geometry.cell_centers()[known] - [0.5, 0.1]
-    ahead = centers @ [math.cos(0.3), math.sin(0.3)]
+    centers = grid.geometry.cell_centers() - [0.5, 0.1]
+    ahead = centers[observed] @ [math.cos(0.3), math.sin(0.3)]
     assert ahead.min() > 0.3 and ahead.max() < 2.8
+    # The ground under the trunk, which the camera cannot see, is assumed level.
+    under = np.linalg.norm(centers, axis=-1) < 0.2
+    assert grid.assumed[under].all() and not grid.observed[under].any()
+    assert_allclose(grid.height_m[under], 0.0, atol=1e-9)
     # An empty image and a NaN pose leave the map as it is.
     context = simulator.get_mutable_context()
     empty = ImageDepth32F(camera.width, camera.height)
@@ -112,6 +118,7 @@ def test_elevation_mapper_maps_the_floor_and_survives_bad_input():
     simulator.AdvanceTo(0.05)
     same = dut.GetOutputPort("elevation_map").Eval(simulator.get_context())
     assert_array_equal(np.isfinite(same.height_m), known)
+    assert_array_equal(same.height_m[known], grid.height_m[known])
     dut.GetInputPort("depth_image").FixValue(context, image)
     dut.GetInputPort("X_WB").FixValue(context, RigidTransform(p=[np.nan, 0.0, 0.0]))
     simulator.AdvanceTo(0.1)

@@ -194,6 +194,10 @@ class ElevationMapConfig:
     length_y: float = 2.0
     # How far ahead of the trunk (along its heading) the window's centre lies (m).
     forward_offset: float = 1.0
+    # Cell centres lie at (k + lattice_offset) * resolution. A quarter cell keeps edges
+    # given in whole centimetres off the cell borders, where an edge would belong to
+    # either cell depending on rounding.
+    lattice_offset: float = 0.25
     # Height standard deviation of one depth point when the camera noise is off (m).
     point_noise_floor: float = 0.004
     # A cell's estimate and a new observation further apart than this many standard
@@ -211,7 +215,21 @@ class ElevationMapConfig:
     # [x_min, x_max, y_min, y_max, z_min, z_max] (m).
     self_filter_box: typing.List[float] = dc.field(
         default_factory=lambda: [-0.45, 0.40, -0.30, 0.30, -0.60, 0.25])
-    # Ground-truth map: the height of a cell is the highest of n x n samples within it.
+    # An unknown cell on which at least this many pixels would land were it level floor
+    # counts as looked at: no ground there (a hole, or hidden behind an edge), so its
+    # neighbours are at an edge. Unknown cells never looked at are merely unexplored.
+    view_min_points: float = 0.5
+    # Floor height below the trunk assumed for that test before any cell is known, and
+    # for the footprint below (m).
+    floor_below_trunk: float = 0.38
+    # The robot stands on ground the camera cannot see: unknown cells inside this box
+    # (trunk frame, [x_min, x_max, y_min, y_max], m) that were never in view are assumed
+    # level at floor_below_trunk under the trunk, with this variance (m^2); the first
+    # observation replaces them. None switches this off.
+    footprint_box: typing.Optional[typing.List[float]] = dc.field(
+        default_factory=lambda: [-0.45, 0.55, -0.25, 0.25])
+    footprint_variance: float = 1.0e-3
+    # Ground-truth map: the height of a cell is the highest of n x n samples over it.
     truth_subsamples: int = 4
 
 

@@ -76,7 +76,9 @@ class DepthProjector:
         # Point in C per metre of depth, (height * width, 3).
         self._rays_C = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u, dtype=float)],
                                 axis=-1).reshape(-1, 3)
+        self._fx, self._fy, self._cx, self._cy = fx, fy, cx, cy
         X = X_TC(config)
+        self.X_TC = X
         self.p_TC = X[:3, 3].copy()
         # (3, n) float32: a frame's arithmetic is memory-bound, and 1e-7 relative is plenty.
         self._rays_T = np.ascontiguousarray((self._rays_C @ X[:3, :3].T).T, dtype=np.float32)
@@ -142,6 +144,39 @@ class DepthProjector:
         for k in range(3):
             points[:, k] = (R[k, 0] * rays[0] + R[k, 1] * rays[1] + R[k, 2] * rays[2]) * depth + p[k]
         return points, std
+
+
+    def self_pixels(self, depth_m) -> np.ndarray:
+        """(height * width,) bool: pixels that see the robot itself (or are too near)."""
+        depth = np.asarray(depth_m, dtype=np.float32).reshape(-1)
+        with np.errstate(invalid="ignore"):
+            return (depth < self.near_m) | ((depth >= self._self_in) & (depth <= self._self_out))
+
+    def expected_points(self, p_W: np.ndarray, X_WT: np.ndarray, cell_area_m2: float,
+                        blocked_pixels: typing.Optional[np.ndarray] = None) -> np.ndarray:
+        """How many pixels would land on a level cell of area cell_area_m2 centred at each
+        of the (n, 3) points p_W, for a trunk at X_WT; 0 outside the view or where the
+        cell's centre falls on a blocked pixel (the robot itself).
+
+        A pixel subtends 1/(fx fy) sr, so a level patch at range r seen at an angle of
+        incidence i (from the vertical) catches area * cos(i) * fx * fy / r^2 pixels.
+        """
+        X_WC = X_WT @ self.X_TC
+        d_W = p_W - X_WC[:3, 3]
+        p_C = d_W @ X_WC[:3, :3]
+        z = p_C[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = self._fx * p_C[:, 0] / z + self._cx
+            v = self._fy * p_C[:, 1] / z + self._cy
+            r2 = np.einsum("ij,ij->i", d_W, d_W)
+            count = cell_area_m2 * np.abs(d_W[:, 2]) / np.sqrt(r2) * self._fx * self._fy / r2
+            visible = ((z >= self.near_m) & (z <= self.far_m) & (u >= -0.5) & (u <= self.width - 0.5)
+                       & (v >= -0.5) & (v <= self.height - 0.5))
+        if blocked_pixels is not None and visible.any():
+            pixel = (np.clip(np.round(v[visible]), 0, self.height - 1).astype(np.intp) * self.width
+                     + np.clip(np.round(u[visible]), 0, self.width - 1).astype(np.intp))
+            visible[np.flatnonzero(visible)[blocked_pixels[pixel]]] = False
+        return np.where(visible, count, 0.0)
 
 
 def transform_points(X_AB: np.ndarray, p_B: np.ndarray) -> np.ndarray:

@@ -6,6 +6,8 @@ direction were seen, the height variation is taken over a square neighbourhood,
 so edges in every direction count.
 """
 
+import typing
+
 import numpy as np
 from scipy import ndimage
 
@@ -36,19 +38,27 @@ def fill_sampling_holes(height_m: np.ndarray, min_known_neighbours: int) -> np.n
     return filled
 
 
-def unsafe_mask(height_m: np.ndarray, resolution: float, config) -> np.ndarray:
-    """Unsafe cells of a height array (NaN = unknown); see build_costmap."""
+def unsafe_mask(height_m: np.ndarray, resolution: float, config,
+                no_ground: typing.Optional[np.ndarray] = None) -> np.ndarray:
+    """Unsafe cells of a height array (NaN = unknown); see build_costmap.
+
+    no_ground: the unknown cells that count as a drop for their neighbours (None: all
+    unknown cells); the other unknown cells are unsafe but leave their neighbours alone.
+    """
     known = np.isfinite(height_m)
-    low = np.where(known, height_m, _UNKNOWN_HEIGHT_M)
+    drop = ~known if no_ground is None else no_ground & ~known
+    # Unknown cells that are not a drop are left out of the max and the min.
+    for_max = np.where(known, height_m, np.where(drop, _UNKNOWN_HEIGHT_M, -np.inf))
+    for_min = np.where(known, height_m, np.where(drop, _UNKNOWN_HEIGHT_M, np.inf))
     size = 2 * int(config.neighbourhood_radius_cells) + 1
     # mode="nearest": the window's border is not an edge.
-    variation = (ndimage.maximum_filter(low, size=size, mode="nearest")
-                 - ndimage.minimum_filter(low, size=size, mode="nearest"))
+    variation = (ndimage.maximum_filter(for_max, size=size, mode="nearest")
+                 - ndimage.minimum_filter(for_min, size=size, mode="nearest"))
     unsafe = ~known | (variation > config.gradient_threshold)
     hole_size = 2 * int(round(config.hole_radius / resolution)) + 1
     if hole_size > 1:
-        highest = ndimage.maximum_filter(low, size=hole_size, mode="nearest")
-        unsafe |= known & (highest - low > config.hole_depth)
+        highest = ndimage.maximum_filter(for_max, size=hole_size, mode="nearest")
+        unsafe |= known & (highest - height_m > config.hole_depth)
     return unsafe
 
 
@@ -68,7 +78,8 @@ def build_costmap(grid: ElevationGrid, config) -> FootCostmap:
 
     A cell is unsafe when it is unknown (after filling single sampling holes), when the
     heights within its (2 r + 1)^2 neighbourhood differ by more than
-    `config.gradient_threshold` (unknown neighbours count as a drop), or when it lies
+    `config.gradient_threshold` (unknown neighbours with no ground, see
+    ElevationGrid.in_view, count as a drop), or when it lies
     more than `config.hole_depth` below the highest cell within `config.hole_radius` (a
     gap's pit floor). distance_m is the Euclidean distance transform of the safe cells
     (scipy), in metres.
@@ -80,6 +91,6 @@ def build_costmap(grid: ElevationGrid, config) -> FootCostmap:
     resolution = grid.geometry.resolution
     height_m = fill_sampling_holes(grid.height_m, int(config.fill_min_known_neighbours))
     known = np.isfinite(height_m)
-    unsafe = unsafe_mask(height_m, resolution, config)
+    unsafe = unsafe_mask(height_m, resolution, config, grid.no_ground())
     return FootCostmap(geometry=grid.geometry, height_m=height_m, known=known, unsafe=unsafe,
                        distance_m=distance_to_unsafe_m(unsafe, resolution))

@@ -25,7 +25,8 @@ def window_geometry(p_WB_xy, yaw: float, config) -> GridGeometry:
     """
     center = (p_WB_xy[0] + config.forward_offset * math.cos(yaw),
               p_WB_xy[1] + config.forward_offset * math.sin(yaw))
-    return GridGeometry.centered(center, config.resolution, config.length_x, config.length_y)
+    return GridGeometry.centered(center, config.resolution, config.length_x, config.length_y,
+                                 config.lattice_offset)
 
 
 def fuse_points(grid: ElevationGrid, points_W: np.ndarray, variance_m2, config) -> ElevationGrid:
@@ -83,6 +84,11 @@ def fuse_points(grid: ElevationGrid, points_W: np.ndarray, variance_m2, config) 
     height = result.height_m.reshape(-1)
     variance = result.variance_m2.reshape(-1)
     prior_known = np.isfinite(height)
+    if result.assumed is not None:
+        # An assumed height gives way to the first observation.
+        assumed = result.assumed.reshape(-1)
+        prior_known &= ~assumed
+        assumed[observed] = False
     with np.errstate(invalid="ignore"):
         gap = z_obs - height
         limit = config.mahalanobis_threshold * np.sqrt(var_obs + variance)
@@ -111,3 +117,68 @@ def update_elevation_map(grid: ElevationGrid, points_W, variance_m2, p_WB_xy, ya
         return grid
     moved = grid.moved_to(window_geometry(p_WB_xy, yaw, config))
     return fuse_points(moved, points_W, variance_m2, config)
+
+
+def mark_in_view(grid: ElevationGrid, projector, X_WT: np.ndarray, config,
+                 depth_m=None) -> ElevationGrid:
+    """Marks the unknown cells that the camera looks at closely enough to see a floor there.
+
+    Such a cell (at least config.view_min_points pixels would land on it, were it level at
+    the map's ground height) is unknown because nothing is there to see (a hole, the
+    space past an edge) or because something occludes it: either way its neighbours
+    stand at an edge. Cells never in view are merely unexplored. Modifies grid.in_view.
+
+    Args:
+        grid: a grid with in_view (a camera map).
+        projector: the camera's DepthProjector.
+        X_WT: 4x4 trunk pose.
+        config: a quadstep.scenario.ElevationMapConfig.
+        depth_m: the frame's depth image: cells behind the robot's own body (pixels
+            that see the robot) are not in view.
+    """
+    if grid.in_view is None or not np.all(np.isfinite(X_WT)):
+        return grid
+    candidates = ~np.isfinite(grid.height_m) & ~grid.in_view
+    if not candidates.any():
+        return grid
+    known = np.isfinite(grid.height_m)
+    ground_z = float(np.median(grid.height_m[known])) if known.any() else \
+        float(X_WT[2, 3]) - config.floor_below_trunk
+    centers = grid.geometry.cell_centers()[candidates]
+    p_W = np.column_stack([centers, np.full(len(centers), ground_z)])
+    blocked = None if depth_m is None else projector.self_pixels(depth_m)
+    count = projector.expected_points(p_W, X_WT, grid.geometry.resolution ** 2, blocked)
+    grid.in_view[candidates] = count >= config.view_min_points
+    return grid
+
+
+def assume_footprint(grid: ElevationGrid, X_WT: np.ndarray, config) -> ElevationGrid:
+    """Assumes level ground under the robot where the camera has never looked.
+
+    The camera cannot see the ground under and just ahead of the trunk, yet the robot
+    stands there: cells inside config.footprint_box (trunk frame) that are unknown and
+    were never in view get the height config.floor_below_trunk under the trunk, marked
+    as assumed (the first real observation replaces them). Cells that the camera looked
+    at and found empty (a gap the robot now straddles) stay unknown. Modifies grid.
+    """
+    if grid.assumed is None or config.footprint_box is None or not np.all(np.isfinite(X_WT)):
+        return grid
+    unknown = ~np.isfinite(grid.height_m)
+    if grid.in_view is not None:
+        unknown &= ~grid.in_view
+    if not unknown.any():
+        return grid
+    centers = grid.geometry.cell_centers()[unknown]
+    yaw = math.atan2(X_WT[1, 0], X_WT[0, 0])
+    d = centers - X_WT[:2, 3]
+    c, s = math.cos(yaw), math.sin(yaw)
+    x_T, y_T = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
+    b = config.footprint_box
+    inside = (x_T >= b[0]) & (x_T <= b[1]) & (y_T >= b[2]) & (y_T <= b[3])
+    if not inside.any():
+        return grid
+    index = tuple(i[inside] for i in np.nonzero(unknown))
+    grid.height_m[index] = float(X_WT[2, 3]) - config.floor_below_trunk
+    grid.variance_m2[index] = config.footprint_variance
+    grid.assumed[index] = True
+    return grid

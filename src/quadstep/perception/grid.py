@@ -2,8 +2,8 @@
 
 Both live on a `GridGeometry`: an axis-aligned window of square cells in the world
 xy plane. The window moves with the robot, but its cells stay on one global lattice
-(cell centres at (k + 1/2) * resolution), so overlapping cells of two windows are
-the same cells. Everything here is plain numpy; LeafSystem ports carry these
+(cell centres at (k + lattice_offset) * resolution), so overlapping cells of two
+windows are the same cells. Everything here is plain numpy; LeafSystem ports carry these
 objects as AbstractValue.
 """
 
@@ -34,23 +34,35 @@ class GridGeometry:
             raise ValueError(f"GridGeometry: resolution must be positive, got {self.resolution}")
 
     @staticmethod
-    def centered(center_xy, resolution: float, length_x: float, length_y: float) -> "GridGeometry":
+    def centered(center_xy, resolution: float, length_x: float, length_y: float,
+                 lattice_offset: float = 0.5) -> "GridGeometry":
         """The window of about length_x by length_y around center_xy, snapped to the lattice.
 
-        Cell centres lie at (k + 1/2) * resolution, so windows centred anywhere share cells.
+        Cell centres lie at (k + lattice_offset) * resolution for integers k, so windows
+        centred anywhere share cells.
         """
         nx = max(1, int(round(length_x / resolution)))
         ny = max(1, int(round(length_y / resolution)))
         # Lattice index of the first cell: the window's low corner rounded to the lattice.
-        kx = int(math.floor((center_xy[0] - 0.5 * nx * resolution) / resolution + 0.5))
-        ky = int(math.floor((center_xy[1] - 0.5 * ny * resolution) / resolution + 0.5))
-        return GridGeometry(((kx + 0.5) * resolution, (ky + 0.5) * resolution), resolution, (nx, ny))
+        kx = int(round((center_xy[0] - 0.5 * (nx - 1) * resolution) / resolution - lattice_offset))
+        ky = int(round((center_xy[1] - 0.5 * (ny - 1) * resolution) / resolution - lattice_offset))
+        return GridGeometry(((kx + lattice_offset) * resolution, (ky + lattice_offset) * resolution),
+                            resolution, (nx, ny))
+
+    def _lattice(self) -> typing.Tuple[typing.Tuple[int, int], typing.Tuple[float, float]]:
+        """(lattice index of cell (0, 0), lattice offset in cells) per axis."""
+        index, offset = [], []
+        for o in self.origin_xy:
+            u = o / self.resolution
+            k = math.floor(u + 1e-9)
+            index.append(int(k))
+            offset.append(u - k if u - k > 1e-9 else 0.0)
+        return tuple(index), tuple(offset)
 
     @property
     def lattice_index(self) -> typing.Tuple[int, int]:
         """The global lattice index (kx, ky) of cell (0, 0)."""
-        return (int(round(self.origin_xy[0] / self.resolution - 0.5)),
-                int(round(self.origin_xy[1] / self.resolution - 0.5)))
+        return self._lattice()[0]
 
     @property
     def extent_xy(self) -> typing.Tuple[float, float, float, float]:
@@ -88,7 +100,10 @@ class GridGeometry:
         """
         if not math.isclose(self.resolution, other.resolution):
             return None
-        (ax, ay), (bx, by) = self.lattice_index, other.lattice_index
+        (ax, ay), offset_a = self._lattice()
+        (bx, by), offset_b = other._lattice()
+        if not all(math.isclose(a, b, abs_tol=1e-6) for a, b in zip(offset_a, offset_b)):
+            return None
         x0, x1 = max(ax, bx), min(ax + self.shape[0], bx + other.shape[0])
         y0, y1 = max(ay, by), min(ay + self.shape[1], by + other.shape[1])
         if x0 >= x1 or y0 >= y1:
@@ -105,35 +120,64 @@ class ElevationGrid:
         geometry: the window.
         height_m: (nx, ny) height of the terrain's top surface (m); NaN = unknown.
         variance_m2: (nx, ny) variance of that estimate (m^2); inf where unknown.
+        in_view: (nx, ny) bool or None. A camera map marks the cells that the camera
+            has looked at closely enough to have seen a floor there: an unknown cell
+            in view is a hole or an occlusion (no ground that the camera could see),
+            one never in view is merely unexplored. None (ground truth): every unknown
+            cell has no ground.
+        assumed: (nx, ny) bool or None: cells whose height is assumed, not observed (the
+            ground the robot stands on before the camera has seen it); the first
+            observation replaces them.
     """
     geometry: GridGeometry
     height_m: np.ndarray
     variance_m2: np.ndarray
+    in_view: typing.Optional[np.ndarray] = None
+    assumed: typing.Optional[np.ndarray] = None
 
     @staticmethod
-    def unknown(geometry: GridGeometry) -> "ElevationGrid":
-        """A grid where every cell is unknown."""
+    def unknown(geometry: GridGeometry, track_view: bool = False) -> "ElevationGrid":
+        """A grid where every cell is unknown (and, with track_view, none yet in view)."""
         return ElevationGrid(geometry, np.full(geometry.shape, np.nan),
-                             np.full(geometry.shape, np.inf))
+                             np.full(geometry.shape, np.inf),
+                             np.zeros(geometry.shape, dtype=bool) if track_view else None,
+                             np.zeros(geometry.shape, dtype=bool) if track_view else None)
+
+    @property
+    def observed(self) -> np.ndarray:
+        """(nx, ny) bool: cells with a height from an observation (not assumed)."""
+        known = np.isfinite(self.height_m)
+        return known if self.assumed is None else known & ~self.assumed
 
     @property
     def known(self) -> np.ndarray:
         """(nx, ny) bool: cells with a height estimate."""
         return np.isfinite(self.height_m)
 
+    def no_ground(self) -> np.ndarray:
+        """(nx, ny) bool: unknown cells that count as having no ground (see in_view)."""
+        unknown = ~np.isfinite(self.height_m)
+        return unknown if self.in_view is None else unknown & self.in_view
+
     def copy(self) -> "ElevationGrid":
-        return ElevationGrid(self.geometry, self.height_m.copy(), self.variance_m2.copy())
+        return ElevationGrid(self.geometry, self.height_m.copy(), self.variance_m2.copy(),
+                             None if self.in_view is None else self.in_view.copy(),
+                             None if self.assumed is None else self.assumed.copy())
 
     def moved_to(self, geometry: GridGeometry) -> "ElevationGrid":
         """This grid's estimates in another window: shared cells kept, new cells unknown."""
         if geometry == self.geometry:
             return self
-        moved = ElevationGrid.unknown(geometry)
+        moved = ElevationGrid.unknown(geometry, track_view=self.in_view is not None)
         shared = geometry.overlap(self.geometry)
         if shared is not None:
             new_slices, old_slices = shared
             moved.height_m[new_slices] = self.height_m[old_slices]
             moved.variance_m2[new_slices] = self.variance_m2[old_slices]
+            if self.in_view is not None:
+                moved.in_view[new_slices] = self.in_view[old_slices]
+            if self.assumed is not None:
+                moved.assumed[new_slices] = self.assumed[old_slices]
         return moved
 
 

@@ -15,7 +15,8 @@ from pydrake.systems.sensors import ImageDepth32F
 
 from quadstep.perception.camera import DepthProjector, depth_to_points_W
 from quadstep.perception.costmap import build_costmap
-from quadstep.perception.elevation_map import update_elevation_map, window_geometry
+from quadstep.perception.elevation_map import (assume_footprint, mark_in_view,
+                                              update_elevation_map, window_geometry)
 from quadstep.perception.grid import ElevationGrid, FootCostmap
 from quadstep.perception.truth_map import TruthMapCache, truth_elevation_grid
 
@@ -26,6 +27,7 @@ class _DefaultWindow:
     resolution = 0.02
     length_x = 0.1
     length_y = 0.1
+    lattice_offset = 0.5
 
 
 def _pose_xy_yaw(X_WB: RigidTransform):
@@ -70,7 +72,8 @@ class ElevationMapper(LeafSystem):
         self._period_s = 1.0 / float(camera_config.rate_hz)
         self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self.DeclareAbstractInputPort("X_WB", AbstractValue.Make(RigidTransform()))
-        initial = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, map_config))
+        initial = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, map_config),
+                                        track_view=True)
         self._grid_index = self.DeclareAbstractState(AbstractValue.Make(initial))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period_s, 0.0, self._update)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
@@ -93,6 +96,9 @@ class ElevationMapper(LeafSystem):
             points, variances = depth_to_points_W(
                 self._projector, depth, X, self._map_config.point_noise_floor, rng)
         updated = update_elevation_map(grid, points, variances, xy, yaw, self._map_config)
+        if depth.size:
+            updated = mark_in_view(updated, self._projector, X, self._map_config, depth)
+        updated = assume_footprint(updated, X, self._map_config)
         state.get_mutable_abstract_state(self._grid_index).set_value(updated)
         return EventStatus.Succeeded()
 

@@ -1,6 +1,6 @@
 """The ground-truth elevation grid: the same grid type, filled from the terrain's exact heights.
 
-A cell's height is the highest of n x n samples of `height_fn` inside it (the top
+A cell's height is the highest of n x n samples of `height_fn` over it (the top
 surface that a 2.5D map estimates), so a cell that an edge crosses reads as the
 higher side, as the camera map does. Where there is no ground (height -inf, off the
 walkway) the cell is unknown (NaN). Plain numpy.
@@ -17,10 +17,13 @@ HeightFunction = typing.Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 def sample_top_surface(height_fn: HeightFunction, geometry: GridGeometry,
                        subsamples: int = 4) -> np.ndarray:
-    """(nx, ny) highest of subsamples^2 samples of height_fn(x, y) per cell; NaN: no ground."""
+    """(nx, ny) highest of subsamples^2 samples of height_fn(x, y) per closed cell; NaN: no ground."""
     n = max(1, int(subsamples))
     centers = geometry.cell_centers()
-    offsets = ((np.arange(n) + 0.5) / n - 0.5) * geometry.resolution
+    # Closed cells (samples on the borders too): an edge on a cell border, where the
+    # scenario puts edges at multiples of 0.02 m, reads as the higher side in both cells,
+    # as a camera's points on that border may land in either.
+    offsets = (np.linspace(-0.5, 0.5, n) if n > 1 else np.zeros(1)) * geometry.resolution
     highest = np.full(geometry.shape, -np.inf)
     for dx in offsets:
         for dy in offsets:
@@ -41,7 +44,7 @@ def truth_elevation_grid(height_fn: HeightFunction, center_xy, config,
     """
     if geometry is None:
         geometry = GridGeometry.centered(center_xy, config.resolution, config.length_x,
-                                         config.length_y)
+                                         config.length_y, config.lattice_offset)
     height_m = sample_top_surface(height_fn, geometry, config.truth_subsamples)
     variance_m2 = np.where(np.isfinite(height_m), 0.0, np.inf)
     return ElevationGrid(geometry, height_m, variance_m2)
@@ -64,7 +67,8 @@ class TruthMapCache:
         x_min, x_max, y_min, y_max = bounds_xy
         self._region = GridGeometry.centered(
             (0.5 * (x_min + x_max), 0.5 * (y_min + y_max)), config.resolution,
-            x_max - x_min + 2 * config.resolution, y_max - y_min + 2 * config.resolution)
+            x_max - x_min + 2 * config.resolution, y_max - y_min + 2 * config.resolution,
+            config.lattice_offset)
         self._truth = truth_elevation_grid(height_fn, None, config, geometry=self._region)
 
     @property
