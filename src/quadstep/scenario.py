@@ -211,6 +211,9 @@ class ElevationMapConfig:
     top_surface_band: float = 0.03
     # Lower bound of a cell's variance (m^2).
     min_variance: float = 1.0e-6
+    # Near the robot a cell catches dozens of pixels: use only every s-th pixel there so
+    # that about this many points fall in a level floor's cell (0: every pixel).
+    points_per_cell: float = 3.0
     # Depth points inside this box in the trunk frame are the robot itself and dropped:
     # [x_min, x_max, y_min, y_max, z_min, z_max] (m).
     self_filter_box: typing.List[float] = dc.field(

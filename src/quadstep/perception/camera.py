@@ -62,10 +62,16 @@ class DepthProjector:
             points inside are the robot itself and dropped (None: keep all).
         principal_point_offset_px: added to CameraInfo's principal point (see
             RENDERED_PRINCIPAL_POINT_OFFSET_PX; 0 for an ideal pinhole camera).
+        decimation: None (use every pixel) or (points_per_cell, cell_m, floor_below_trunk_m):
+            near the robot a cell catches dozens of pixels; keep every s-th pixel along
+            both image axes, s chosen per pixel from its footprint on a level floor
+            floor_below_trunk_m under a level trunk, so that about points_per_cell
+            remain per cell (the far field keeps every pixel).
     """
 
     def __init__(self, config, self_filter_box=None,
-                 principal_point_offset_px: float = RENDERED_PRINCIPAL_POINT_OFFSET_PX):
+                 principal_point_offset_px: float = RENDERED_PRINCIPAL_POINT_OFFSET_PX,
+                 decimation=None):
         self.width, self.height = int(config.width), int(config.height)
         self.near_m, self.far_m = float(config.depth_range[0]), float(config.depth_range[1])
         self.noise_coefficient = float(config.depth_noise_coefficient)
@@ -101,6 +107,19 @@ class DepthProjector:
                 d_out = np.minimum(d_out, np.maximum(a, b))
             hit = d_in <= d_out
             self._self_in[hit], self._self_out[hit] = d_in[hit], d_out[hit]
+        self._used = np.ones(n, dtype=bool)
+        if decimation is not None and decimation[0] > 0:
+            points_per_cell, cell_m, floor_below_m = decimation
+            r = self._rays_T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                depth = (-floor_below_m - self.p_TC[2]) / r[2]
+                ray_norm = np.sqrt(np.sum(np.square(r.astype(float)), axis=0))
+                range_m = depth * ray_norm
+                count = cell_m ** 2 * (np.abs(r[2]) / ray_norm) * fx * fy / np.square(range_m)
+            count = np.where((depth > 0) & np.isfinite(count), count, 0.0)
+            stride = np.maximum(1, np.floor(np.sqrt(count / points_per_cell))).astype(int)
+            u_flat, v_flat = u.reshape(-1), v.reshape(-1)
+            self._used = (u_flat % stride == 0) & (v_flat % stride == 0)
 
     def valid_depths(self, depth_m) -> typing.Tuple[np.ndarray, np.ndarray]:
         """(pixel indices, depths) of the pixels that carry a point (not the robot's own)."""
@@ -109,7 +128,7 @@ class DepthProjector:
             raise ValueError(f"depth image has {depth.size} pixels, expected "
                              f"{self.width} x {self.height}")
         with np.errstate(invalid="ignore"):
-            valid = (depth >= self.near_m) & (depth <= self.far_m)
+            valid = (depth >= self.near_m) & (depth <= self.far_m) & self._used
             valid &= ~((depth >= self._self_in) & (depth <= self._self_out))
         index = np.flatnonzero(valid)
         return index, depth[index]

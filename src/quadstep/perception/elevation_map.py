@@ -182,3 +182,38 @@ def assume_footprint(grid: ElevationGrid, X_WT: np.ndarray, config) -> Elevation
     grid.variance_m2[index] = config.footprint_variance
     grid.assumed[index] = True
     return grid
+
+
+def map_depth_frame(grid: ElevationGrid, projector, depth_m, X_WT: np.ndarray, config,
+                    rng=None) -> ElevationGrid:
+    """One camera frame's whole update of a camera map (what ElevationMapper does).
+
+    Moves the window with the trunk, fuses the frame's points, marks what the camera
+    looked at, and assumes the footprint. A non-finite pose returns `grid` unchanged;
+    an empty image fuses nothing.
+
+    Args:
+        grid: the map (not modified).
+        projector: the camera's DepthProjector.
+        depth_m: (height, width) depth image (m); may be empty.
+        X_WT: 4x4 trunk pose.
+        config: a quadstep.scenario.ElevationMapConfig.
+        rng: draws the depth noise (None: none).
+    """
+    from quadstep.perception.camera import depth_to_points_W
+
+    X_WT = np.asarray(X_WT, dtype=float)
+    if not np.all(np.isfinite(X_WT)):
+        return grid
+    depth_m = np.asarray(depth_m)
+    if depth_m.size:
+        points, variances = depth_to_points_W(projector, depth_m, X_WT, config.point_noise_floor, rng)
+    else:
+        points, variances = np.zeros((0, 3)), np.zeros(0)
+    yaw = math.atan2(X_WT[1, 0], X_WT[0, 0])
+    updated = update_elevation_map(grid, points, variances, X_WT[:2, 3], yaw, config)
+    if updated is grid:
+        updated = grid.copy()
+    if depth_m.size:
+        mark_in_view(updated, projector, X_WT, config, depth_m)
+    return assume_footprint(updated, X_WT, config)

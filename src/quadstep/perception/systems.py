@@ -13,10 +13,9 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
-from quadstep.perception.camera import DepthProjector, depth_to_points_W
+from quadstep.perception.camera import DepthProjector
 from quadstep.perception.costmap import build_costmap
-from quadstep.perception.elevation_map import (assume_footprint, mark_in_view,
-                                              update_elevation_map, window_geometry)
+from quadstep.perception.elevation_map import map_depth_frame, window_geometry
 from quadstep.perception.grid import ElevationGrid, FootCostmap
 from quadstep.perception.truth_map import TruthMapCache, truth_elevation_grid
 
@@ -68,7 +67,10 @@ class ElevationMapper(LeafSystem):
         self._camera_config = camera_config
         self._map_config = map_config
         self._seed = int(seed)
-        self._projector = DepthProjector(camera_config, map_config.self_filter_box)
+        self._projector = DepthProjector(
+            camera_config, map_config.self_filter_box,
+            decimation=(map_config.points_per_cell, map_config.resolution,
+                        map_config.floor_below_trunk))
         self._period_s = 1.0 / float(camera_config.rate_hz)
         self.DeclareAbstractInputPort("depth_image", AbstractValue.Make(ImageDepth32F()))
         self.DeclareAbstractInputPort("X_WB", AbstractValue.Make(RigidTransform()))
@@ -80,25 +82,18 @@ class ElevationMapper(LeafSystem):
         self.DeclareStateOutputPort("elevation_map", self._grid_index)
 
     def _update(self, context, state):
-        X_WB = self.get_input_port(1).Eval(context)
-        xy, yaw, X = _pose_xy_yaw(X_WB)
+        X = self.get_input_port(1).Eval(context).GetAsMatrix4()
+        if not np.all(np.isfinite(X)):
+            return EventStatus.DidNothing()
         grid = context.get_abstract_state(self._grid_index).get_value()
         if not np.all(np.isfinite(X)):
             return EventStatus.DidNothing()
         image = self.get_input_port(0).Eval(context)
         depth = np.asarray(image.data).reshape(image.height(), image.width())
-        if depth.size == 0:
-            points, variances = np.zeros((0, 3)), np.zeros(0)
-        else:
-            frame = int(round(context.get_time() / self._period_s))
-            rng = (np.random.default_rng([self._seed, frame])
-                   if self._camera_config.depth_noise_coefficient > 0 else None)
-            points, variances = depth_to_points_W(
-                self._projector, depth, X, self._map_config.point_noise_floor, rng)
-        updated = update_elevation_map(grid, points, variances, xy, yaw, self._map_config)
-        if depth.size:
-            updated = mark_in_view(updated, self._projector, X, self._map_config, depth)
-        updated = assume_footprint(updated, X, self._map_config)
+        frame = int(round(context.get_time() / self._period_s))
+        rng = (np.random.default_rng([self._seed, frame])
+               if self._camera_config.depth_noise_coefficient > 0 else None)
+        updated = map_depth_frame(grid, self._projector, depth, X, self._map_config, rng)
         state.get_mutable_abstract_state(self._grid_index).set_value(updated)
         return EventStatus.Succeeded()
 
