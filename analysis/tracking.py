@@ -61,9 +61,12 @@ def blind_scenarios():
     """(name, scenario, speed, duration): the blind step/stair crossings."""
     from quadstep.scenario import LoadScenario
     stairs = LoadScenario(None, "stairs")
+    from quadstep.scenario import Step
     step = LoadScenario(None, "scenario_2")
-    # Start after scenario_2's two gaps, 0.4 m before its 6 cm step (the step is the point).
-    step.start.x = 1.9
+    # scenario_2's 6 cm step alone (its gaps removed: a blind robot steps into them), from
+    # 0.7 m before the step: up at x = 2.30 and down again at 2.90.
+    step.terrain.features = [f for f in step.terrain.features if isinstance(f, Step)]
+    step.start.x = 1.6
     return [("stairs_0.3", stairs, 0.3, 8.0), ("scenario_2_step_0.3", step, 0.3, 6.0)]
 
 
@@ -138,7 +141,7 @@ def markdown(summaries):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="*", default=None,
-                        choices=["step", "sweep", "omni", "blind", "long"],
+                        choices=["step", "sweep", "omni", "blind", "long", "rtf"],
                         help="run only these groups (default: all)")
     parser.add_argument("--sweep-duration", type=float, default=20.0)
     parser.add_argument("--long-duration", type=float, default=60.0)
@@ -170,12 +173,19 @@ def main(argv=None):
     if "blind" in groups:
         for name, scenario, speed, duration in blind_scenarios():
             summaries.append(run_case(name, scenario, [(0.0, (speed, 0.0, 0.0))], duration)[1])
+    if "rtf" in groups:
+        # Real-time factor at the default 1 ms plant step and at 2 ms (point contact, SAP).
+        for dt in (0.001, 0.002):
+            scenario = open_ground()
+            scenario.plant.time_step = dt
+            summaries.append(run_case(f"rtf_dt{dt * 1000:.0f}ms_0.5", scenario,
+                                      [(0.0, (0.5, 0.0, 0.0))], 10.0)[1])
     if "long" in groups:
         summaries.append(run_case("long_0.5", open_ground(), [(0.0, (0.5, 0.0, 0.0))],
                                   args.long_duration)[1])
     merged = dict(previous)
     merged.update({s["name"]: s for s in summaries})
-    order = sorted(merged.values(), key=lambda s: ("step vx_ omni stairs scenario long".find(
+    order = sorted(merged.values(), key=lambda s: ("step vx_ omni stairs scenario long rtf".find(
         s["name"].split("_")[0][:5]), s["name"]))
     _write_atomic(json_path, json.dumps({"runs": order}, indent=1) + "\n")
     _write_atomic(os.path.join(RESULTS, "tracking_runs.md"), markdown(order))

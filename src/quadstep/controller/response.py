@@ -11,6 +11,8 @@ integrated with the controller's period. With tau = 0.4 s and a_max = 1 m/s^2 a 
 (ControllerConfig.response_model = False) the reference is the clamped command.
 """
 
+import math
+
 import numpy as np
 
 
@@ -20,11 +22,12 @@ def sanitise_command(command, lower, upper):
     A command with any NaN or infinite entry becomes a stop (zeros) and is flagged; it is
     never passed on. Finite commands are clamped to [lower, upper] per axis.
     """
-    command = np.asarray(command, dtype=float)
-    if not np.all(np.isfinite(command)):
+    vx, vy, wz = (float(v) for v in command)
+    if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(wz)):
         return np.zeros(3), False, True
-    clamped = np.clip(command, lower, upper)
-    return clamped, bool(np.any(clamped != command)), False
+    used = np.array([min(max(vx, lower[0]), upper[0]), min(max(vy, lower[1]), upper[1]),
+                     min(max(wz, lower[2]), upper[2])])
+    return used, bool(used[0] != vx or used[1] != vy or used[2] != wz), False
 
 
 def response_step(v_filtered, v_command, dt, time_constant_s, acceleration_limit, enabled=True):
@@ -37,4 +40,4 @@ def response_step(v_filtered, v_command, dt, time_constant_s, acceleration_limit
     alpha = 1.0 - np.exp(-dt / time_constant_s)
     delta = alpha * (v_command - v_filtered)
     max_delta = np.asarray(acceleration_limit, dtype=float) * dt
-    return v_filtered + np.clip(delta, -max_delta, max_delta)
+    return v_filtered + np.minimum(np.maximum(delta, -max_delta), max_delta)

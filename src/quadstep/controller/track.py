@@ -181,6 +181,8 @@ def add_arguments(parser):
                         help="take the terrain and start from this scenario "
                              "(default terrain: open ground)")
     parser.add_argument("--seed", type=int, default=0, help="the run's seed")
+    parser.add_argument("--time-step", type=float, default=None, metavar="DT",
+                        help="plant time step (s) (default: the scenario's plant.time_step)")
     parser.add_argument("--json", default=None, metavar="OUT.json", help="write the summary")
     parser.add_argument("--log", default=None, metavar="OUT.npz",
                         help="write the time series (time, command, reference, velocity, ...)")
@@ -194,6 +196,8 @@ def LoadTrackScenario(scenario_file, scenario_name):
 
 
 def run(args) -> int:
+    if args.seed < 0:
+        raise UsageError(f"--seed must be non-negative, got {args.seed}")
     for name in ("vx", "vy", "yaw_rate", "duration"):
         if not math.isfinite(getattr(args, name)):
             raise UsageError(f"--{name.replace('_', '-')} must be a finite number")
@@ -203,6 +207,10 @@ def run(args) -> int:
         if path:
             check_writable(path)
     scenario = LoadTrackScenario(args.scenario_file, args.scenario)
+    if args.time_step is not None:
+        if not (math.isfinite(args.time_step) and 0 < args.time_step <= 0.01):
+            raise UsageError(f"--time-step must be in (0, 0.01] s, got {args.time_step}")
+        scenario.plant.time_step = args.time_step
     command = (args.vx, args.vy, args.yaw_rate)
     tracking = RunTracking(scenario, [(0.0, command)], args.duration, seed=args.seed)
     summary = Summarise(tracking, command, args.duration)

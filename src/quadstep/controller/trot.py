@@ -104,6 +104,7 @@ class StateIndices:
         self.linear = np.array(linear)
         self.joint_q = np.array(joint_q)
         self.joint_v = np.array(joint_v)
+        self._all = None
 
     @staticmethod
     def from_plant(plant, robot):
@@ -129,10 +130,12 @@ class StateIndices:
                      for n in aliengo.JOINT_NAMES])
 
     def parse(self, x) -> RobotState:
-        quaternion = x[self.quaternion]
-        return RobotState(p_WB=x[self.position], R_WB=quaternion_to_rotation(*quaternion),
-                          w_WB=x[self.angular], v_WB=x[self.linear],
-                          q_joints=x[self.joint_q], v_joints=x[self.joint_v])
+        if self._all is None:
+            self._all = np.concatenate([self.quaternion, self.position, self.angular,
+                                        self.linear, self.joint_q, self.joint_v])
+        y = x[self._all]   # one gather, then views
+        return RobotState(p_WB=y[4:7], R_WB=quaternion_to_rotation(y[0], y[1], y[2], y[3]),
+                          w_WB=y[7:10], v_WB=y[10:13], q_joints=y[13:25], v_joints=y[25:37])
 
 
 def _rotz(yaw):
@@ -174,7 +177,7 @@ class TrotController:
         c = self.config
         L = LAYOUT
         out = np.array(memory, dtype=float)
-        state = self.indices.parse(np.asarray(robot_state, dtype=float))
+        state = self.indices.parse(robot_state)
         p_WB, R_WB, w_WB, v_WB = state.p_WB, state.R_WB, state.w_WB, state.v_WB
         forces = np.asarray(foot_forces, dtype=float)
 
@@ -203,8 +206,7 @@ class TrotController:
 
         # 2. Contact (hysteresis) and gait.
         down = out[L.foot_down] > 0.5
-        down = np.where(forces >= c.touchdown_force_n, True,
-                        np.where(forces <= self.liftoff_force, False, down))
+        down = (forces >= c.touchdown_force_n) | (down & (forces > self.liftoff_force))
         out[L.foot_down] = down
         before = gait_lib.GaitState(int(out[L.gait_mode][0]), int(out[L.gait_diagonal][0]),
                                     float(out[L.gait_mode_start][0]), int(out[L.footsteps][0]))
@@ -241,11 +243,11 @@ class TrotController:
         v_ref_W = R_yaw @ np.array([reference[0], reference[1], 0.0])
         w_ref_W = np.array([0.0, 0.0, reference[2]])
         p_ref = out[L.p_ref_xy] + v_ref_W[:2] * self.dt
-        p_ref = p_WB[:2] + np.clip(p_ref - p_WB[:2], -c.position_error_limit_m,
-                                   c.position_error_limit_m)
+        p_ref = p_WB[:2] + np.minimum(np.maximum(p_ref - p_WB[:2], -c.position_error_limit_m),
+                                      c.position_error_limit_m)
         out[L.p_ref_xy] = p_ref
         yaw_ref = float(out[L.yaw_ref][0]) + reference[2] * self.dt
-        yaw_ref = yaw + float(np.clip(_wrap(yaw_ref - yaw), -0.3, 0.3))
+        yaw_ref = yaw + min(max(_wrap(yaw_ref - yaw), -0.3), 0.3)
         out[L.yaw_ref] = yaw_ref
         ground_z = float(out[L.ground_z][0])
 
@@ -254,7 +256,7 @@ class TrotController:
         tau = np.zeros((4, 3))
 
         # 3. Swing feet.
-        if np.any(swinging):
+        if swinging.any():
             legs = np.flatnonzero(swinging)
             time_to_touchdown = max(0.0, (1.0 - s) * c.swing_duration_s)
             footholds = raibert_footholds(
@@ -296,12 +298,12 @@ class TrotController:
         v_des[stance] = v_joints[stance]
         q_des[stance] += 0.5 * self.dt * v_joints[stance]
 
-        q_flat = np.clip(q_des.ravel(), aliengo.JOINT_LOWER_LIMITS, aliengo.JOINT_UPPER_LIMITS)
-        v_flat = np.clip(v_des.ravel(), -aliengo.JOINT_VELOCITY_LIMITS,
-                         aliengo.JOINT_VELOCITY_LIMITS)
+        q_flat = np.minimum(np.maximum(q_des.ravel(), aliengo.JOINT_LOWER_LIMITS),
+                            aliengo.JOINT_UPPER_LIMITS)
+        v_flat = np.minimum(np.maximum(v_des.ravel(), -aliengo.JOINT_VELOCITY_LIMITS),
+                            aliengo.JOINT_VELOCITY_LIMITS)
         tau_flat = tau.ravel()
-        if not (np.all(np.isfinite(q_flat)) and np.all(np.isfinite(v_flat))
-                and np.all(np.isfinite(tau_flat))):
+        if not np.isfinite(q_flat.sum() + v_flat.sum() + tau_flat.sum()):
             # A broken state (never from a finite one): hold the stand pose, no torque.
             q_flat, v_flat, tau_flat = aliengo.STAND_JOINT_ANGLES.copy(), np.zeros(12), np.zeros(12)
         out[L.q_desired] = q_flat
@@ -320,8 +322,11 @@ def _cross(a, b):
 
 
 def _solve_legs(J, v):
-    """Joint rates (n, 3) with J q_dot = v per leg, damped near a straight knee."""
-    JT = np.transpose(J, (0, 2, 1))
-    A = J @ JT
-    A[:, [0, 1, 2], [0, 1, 2]] += 1e-6
-    return (JT @ np.linalg.solve(A, v[:, :, None]))[:, :, 0]
+    """Joint rates (n, 3) with J q_dot = v per leg (damped if a knee is straight)."""
+    try:
+        return np.linalg.solve(J, v[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        JT = np.transpose(J, (0, 2, 1))
+        A = J @ JT
+        A[:, [0, 1, 2], [0, 1, 2]] += 1e-6
+        return (JT @ np.linalg.solve(A, v[:, :, None]))[:, :, 0]
