@@ -208,6 +208,18 @@ def test_at_the_goal_the_plan_is_a_stop():
     assert_allclose(plan.first_command, np.zeros(3))
 
 
+def test_goal_lateral_tolerance_accepts_a_drifted_arrival():
+    # 0.1 m to the side of the goal, on its line across: outside the 0.05 m disc.
+    state = start_state(x=2.99, y=0.1)
+    models = linearize(linear_models())
+    plan = astar_plan(state, (3.0, 0.0), models, costmap(corridor), Config(horizon=3))
+    assert plan.status != "goal"
+    plan = astar_plan(state, (3.0, 0.0), models, costmap(corridor),
+                      Config(horizon=3, goal_lateral_tolerance_m=0.3))
+    assert plan.status == "goal"
+    assert_allclose(plan.first_command, np.zeros(3))
+
+
 def test_reaching_the_goal_ends_the_search():
     plan = astar_plan(start_state(x=2.0), (3.0, 0.0), linearize(linear_models()),
                       costmap(corridor), Config(horizon=7))

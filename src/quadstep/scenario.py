@@ -261,16 +261,6 @@ class PlannerConfig:
     """The A* planner over velocity commands (see planning/)."""
     # Planning horizon in footsteps.
     horizon: int = 5
-
-
-@dc.dataclass
-class Scenario:
-    """One closed-loop task: terrain, start, goal and every subsystem's configuration."""
-    description: str = ""
-    # Initial CoM position and heading in the world frame.
-    start: Pose2 = dc.field(default_factory=Pose2)
-    # CoM goal in the world frame.
-    goal: Point2 = dc.field(default_factory=Point2)
     # Forward speeds of the action set: min..max in steps of step (the paper: 0.0..1.0 by 0.1).
     forward_speed_min_mps: float = 0.0
     forward_speed_max_mps: float = 1.0
@@ -296,8 +286,22 @@ class Scenario:
     foot_weight_per_m: float = 500.0
     # The search returns the best plan found so far after this wall-clock time.
     time_budget_s: float = 0.008
+    # > 0: the goal also counts as reached within the goal tolerance along the heading and
+    # this far across it (a forward-only action set cannot undo a model's lateral drift;
+    # the original implementation tested x only). 0: the goal tolerance's disc only.
+    goal_lateral_tolerance_m: float = 0.0
     # How often the planner system checks its full-stance input for a rising edge.
     poll_period_s: float = 0.001
+
+
+@dc.dataclass
+class Scenario:
+    """One closed-loop task: terrain, start, goal and every subsystem's configuration."""
+    description: str = ""
+    # Initial CoM position and heading in the world frame.
+    start: Pose2 = dc.field(default_factory=Pose2)
+    # CoM goal in the world frame.
+    goal: Point2 = dc.field(default_factory=Point2)
     # Success radius around the goal.
     goal_tolerance: float = 0.05
     # Simulated seconds before the run fails.

@@ -346,6 +346,17 @@ def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv
     return p, q
 
 
+def _at_goal(dx: float, dy: float, yaw: float, tolerance: float, lateral_tolerance: float) -> bool:
+    """Within `tolerance` of the goal (dx, dy: goal minus CoM, world), or, with a lateral
+    tolerance > 0, within `tolerance` along the heading and `lateral_tolerance` across."""
+    if dx * dx + dy * dy <= tolerance * tolerance:
+        return True
+    if lateral_tolerance <= 0.0:
+        return False
+    c, s = math.cos(yaw), math.sin(yaw)
+    return abs(c * dx + s * dy) <= tolerance and abs(c * dy - s * dx) <= lateral_tolerance
+
+
 def _empty_plan(status, expansions, t0) -> Plan:
     return Plan(commands=np.zeros((0, 3)), com_poses_W=np.zeros((0, 3)),
                 footholds_W=np.zeros((0, 2, 2)), swing_diagonals=np.zeros(0, int),
@@ -396,7 +407,8 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     foot_cost_zero = step_cost + 2.0 * w_foot * d_max_m
 
     x0, y0, yaw0 = float(start.p_com_W[0]), float(start.p_com_W[1]), float(start.yaw)
-    if math.hypot(x0 - goal_x, y0 - goal_y) <= goal_tolerance_m:
+    lateral_tolerance = float(config.goal_lateral_tolerance_m)
+    if _at_goal(goal_x - x0, goal_y - y0, yaw0, goal_tolerance_m, lateral_tolerance):
         return _empty_plan("goal", 0, t0)
 
     raw = _raw_costmap(costmap)
@@ -437,9 +449,10 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     # v_com_prev (3), v_ref (3), swing diagonal NEXT, depth, x, y, yaw).
     nodes = [(-1, -1, 0.0, feet0, feet_h0, start.v_com_B.tolist(), start.v_com_prev_B.tolist(),
               v_ref0, int(start.next_swing_diagonal), 0, x0, y0, yaw0)]
-    # A batch: the safe successors of one expansion, sorted by f:
-    # (table rows, clearance (m, 2), heights (m, 2), step costs, g, f list, keys list,
-    #  action ids, parent node, depth, swing diagonal that moved, order, parent's key).
+    # A batch: the M successors of one expansion (a row per action):
+    # (table (M, 19), clearance (M, 2), heights (M, 2), step costs (M,), g (M,), f list,
+    #  keys list (None on the last level), order: the safe rows by increasing f,
+    #  parent node, depth, swing diagonal that moved, parent's key).
     batches = []
     closed = {start_key}
     # Heap entries (f, batch, rank): a batch sits in the heap through its cheapest
@@ -460,6 +473,10 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
         c, s = math.cos(yaw), math.sin(yaw)
         a, b = DIAGONAL_FEET_LIST[swing]
         ax, ay, bx, by = feet[2 * a], feet[2 * a + 1], feet[2 * b], feet[2 * b + 1]
+        if check_height:
+            ha, hb = feet_h[a], feet_h[b]
+            holds = (ha if ha == ha else 0.0, hb if hb == hb else 0.0)
+            limits = (max_dh if ha == ha else math.inf, max_dh if hb == hb else math.inf)
         # Eq. (5): the feet relative to the CoM in the base frame.
         feet_rel = []
         for i in (0, 2, 4, 6):
@@ -495,52 +512,59 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
             clear = np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
                              np.asarray(q.distance_m, float), -1.0).reshape(n_actions, 2)
             height = np.asarray(q.height_m, float).reshape(n_actions, 2)
-        ok = np.minimum(clear[:, 0], clear[:, 1]) >= clearance
         if check_height:
-            # NaN (a height unknown) passes: only a known jump rejects.
-            ok &= ~(np.maximum(np.abs(height[:, 0] - feet_h[a]),
-                               np.abs(height[:, 1] - feet_h[b])) > max_dh)
+            # A foot whose old height is unknown may land anywhere (limit inf).
+            ok = ((clear >= clearance) & (np.abs(height - holds) <= limits)).all(axis=1)
+        else:
+            ok = (clear >= clearance).all(axis=1)
         if limit_from_rest and not any(v_ref):
             ok &= actions.from_rest
-        ids = action_ids
-        if not ok.all():
-            rows = np.flatnonzero(ok)
-            table, clear, height, ids = table[rows], clear[rows], height[rows], ids[rows]
-        if len(ids):
-            keys = table[:, _KEY:_KEY + 3].astype(np.int64) @ _KEY_WEIGHTS + ids
-            # step_cost + w_foot * sum over the pair of max(0, d_max - d)
-            costs = np.minimum(clear, d_max_m) @ foot_weights + foot_cost_zero
-            g_new = g + costs
-            f_new = g_new + w_goal * np.hypot(table[:, _GOAL], table[:, _GOAL + 1])
-            order = np.argsort(f_new, kind="stable")
-            f_sorted = f_new[order].tolist()
+        # step_cost + w_foot * sum over the pair of max(0, d_max - d)
+        costs = np.minimum(clear, d_max_m) @ foot_weights + foot_cost_zero
+        g_new = costs + g
+        f_new = g_new + w_goal * np.hypot(table[:, _GOAL], table[:, _GOAL + 1])
+        if depth + 1 >= horizon:
+            # The last level: a popped depth-N node ends the search, so only the cheapest
+            # safe one can matter (no keys, no order).
+            row = int(np.argmin(np.where(ok, f_new, math.inf)))
+            order = [row] if ok[row] else []
+            f_list, keys = f_new.tolist(), None
+        else:
+            f_list = f_new.tolist()
+            rows = range(n_actions) if ok.all() else np.flatnonzero(ok).tolist()
+            order = sorted(rows, key=f_list.__getitem__)
+            keys = (table[:, _KEY:_KEY + 3].astype(np.int64) @ _KEY_WEIGHTS + action_ids).tolist()
+        if order:
             batch_id = len(batches)
-            batches.append((table, clear, height, costs, g_new, f_sorted, keys[order].tolist(),
-                            ids, node_id, depth + 1, swing, order.tolist(), node_key))
-            heapq.heappush(heap, (f_sorted[0], batch_id, 0))
-            if depth + 1 > best[0] or (depth + 1 == best[0] and f_sorted[0] < best[1]):
-                best = (depth + 1, f_sorted[0], (batch_id, 0))
+            batches.append((table, clear, height, costs, g_new, f_list, keys, order, node_id,
+                            depth + 1, swing, node_key))
+            f_best = f_list[order[0]]
+            heapq.heappush(heap, (f_best, batch_id, 0))
+            if depth + 1 > best[0] or (depth + 1 == best[0] and f_best < best[1]):
+                best = (depth + 1, f_best, (batch_id, 0))
 
         # ---- pop the next node -----------------------------------------------------------
         node = None
         while heap:
             _, batch_id, rank = heapq.heappop(heap)
             batch = batches[batch_id]
-            f_sorted = batch[5]
-            if rank + 1 < len(f_sorted):
-                heapq.heappush(heap, (f_sorted[rank + 1], batch_id, rank + 1))
-            key = batch[6][rank]
+            order = batch[7]
+            if rank + 1 < len(order):
+                heapq.heappush(heap, (batch[5][order[rank + 1]], batch_id, rank + 1))
+            row = order[rank]
+            keys = batch[6]
+            key = keys[row] if keys is not None else None
             if key in closed:
-                if key == batch[12]:
+                if key == batch[11]:
                     # Stepping in place: same cell and command as its parent, which could
                     # repeat this step up to the horizon. A terminal, like depth N.
                     status, result = "horizon", (batch_id, rank)
                     break
                 continue
-            row = batch[11][rank]
             values = batch[0][row].tolist()
             depth = batch[9]
-            if math.hypot(values[_GOAL], values[_GOAL + 1]) <= goal_tolerance_m:
+            if _at_goal(-values[_GOAL], -values[_GOAL + 1], values[_YAW], goal_tolerance_m,
+                        lateral_tolerance):
                 status, result = "goal", (batch_id, rank)
                 break
             if depth >= horizon:
@@ -554,8 +578,8 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
             feet[2 * moved_b], feet[2 * moved_b + 1] = values[_BX], values[_BX + 1]
             feet_h = list(parent[4])
             feet_h[moved_a], feet_h[moved_b] = batch[2][row].tolist()
-            node = (batch_id, row, batch[4][row], feet, feet_h, values[_V:_V + 3], parent[5],
-                    commands_list[batch[7][row]], 1 - batch[10], depth,
+            node = (batch_id, row, float(batch[4][row]), feet, feet_h, values[_V:_V + 3],
+                    parent[5], commands_list[row], 1 - batch[10], depth,
                     values[_X], values[_Y], values[_YAW])
             node_id, node_key = len(nodes), key
             nodes.append(node)
@@ -573,8 +597,9 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
 
     # Walk back from the result through the expanded parents.
     batch_id, rank = result
-    cost = batches[batch_id][5][rank]
-    chain = [(batch_id, batches[batch_id][11][rank])]
+    row = batches[batch_id][7][rank]
+    cost = batches[batch_id][5][row]
+    chain = [(batch_id, row)]
     while batches[batch_id][8] != 0:
         batch_id, row = nodes[batches[batch_id][8]][:2]
         chain.append((batch_id, row))
@@ -582,7 +607,7 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     values = np.array([batches[b][0][r] for b, r in chain])
     k = len(chain)
     step_costs = np.array([batches[b][3][r] for b, r in chain])
-    return Plan(commands=commands[[int(batches[b][7][r]) for b, r in chain]],
+    return Plan(commands=commands[[r for _, r in chain]],
                 com_poses_W=values[:, _X:_YAW + 1],
                 footholds_W=values[:, _AX:_BX + 2].reshape(k, 2, 2),
                 swing_diagonals=np.array([batches[b][10] for b, _ in chain]),
