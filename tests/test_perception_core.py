@@ -195,6 +195,18 @@ def test_higher_observation_replaces_lower_is_ignored():
     assert_allclose(top.height_m[0, 0], 0.0)
 
 
+def test_small_differences_are_fused_even_when_both_sides_are_sure():
+    config = ElevationMapConfig()
+    grid = flat_grid(4, 4)
+    grid.variance_m2[:] = config.min_variance
+    # 1 cm above a very sure estimate: beyond 3 sigma, but within fuse_within, so fused.
+    fused = fuse_points(grid, [[0.03, 0.03, 0.01]], config.min_variance, config)
+    assert_allclose(fused.height_m[1, 1], 0.005)
+    # 3 cm above: a change of the terrain, which replaces the estimate.
+    replaced = fuse_points(grid, [[0.03, 0.03, 0.03]], config.min_variance, config)
+    assert_allclose(replaced.height_m[1, 1], 0.03)
+
+
 def test_window_moves_and_keeps_shared_cells():
     config = ElevationMapConfig()
     grid = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, config))

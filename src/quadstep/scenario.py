@@ -203,6 +203,9 @@ class ElevationMapConfig:
     # A cell's estimate and a new observation further apart than this many standard
     # deviations are not fused: a higher one replaces it, a lower one is ignored.
     mahalanobis_threshold: float = 3.0
+    # ... but differences smaller than this (m) are always fused: depth noise, not a
+    # change of the terrain.
+    fuse_within: float = 0.02
     # Variance added to a cell each time a lower observation is ignored (m^2), so that
     # stale or spurious heights eventually give way (Fankhauser's multi-height noise).
     multi_height_noise: float = 4.0e-4
@@ -230,7 +233,7 @@ class ElevationMapConfig:
     # level at floor_below_trunk under the trunk, with this variance (m^2); the first
     # observation replaces them. None switches this off.
     footprint_box: typing.Optional[typing.List[float]] = dc.field(
-        default_factory=lambda: [-0.45, 0.55, -0.25, 0.25])
+        default_factory=lambda: [-0.50, 0.55, -0.35, 0.35])
     footprint_variance: float = 1.0e-3
     # Ground-truth map: the height of a cell is the highest of n x n samples over it.
     truth_subsamples: int = 4

@@ -91,7 +91,10 @@ def fuse_points(grid: ElevationGrid, points_W: np.ndarray, variance_m2, config) 
         assumed[observed] = False
     with np.errstate(invalid="ignore"):
         gap = z_obs - height
-        limit = config.mahalanobis_threshold * np.sqrt(var_obs + variance)
+        # Differences within fuse_within are noise and always fused, however sure both
+        # sides are; beyond it, the Mahalanobis distance decides.
+        limit = np.maximum(config.mahalanobis_threshold * np.sqrt(var_obs + variance),
+                           config.fuse_within)
     new = observed & ~prior_known
     higher = observed & prior_known & (gap > limit)
     lower = observed & prior_known & (gap < -limit)

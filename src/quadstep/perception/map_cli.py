@@ -38,6 +38,9 @@ def add_arguments(parser):
     parser.add_argument("--png", metavar="OUT.png", default=None,
                         help="draw the map's foot costmap (and the truth's) to a PNG")
     parser.add_argument("--seed", type=int, default=0, help="seed of the depth noise (default 0)")
+    parser.add_argument("--depth-noise", type=float, default=None, metavar="COEF",
+                        help="override the scenario's camera.depth_noise_coefficient "
+                             "(std = COEF * depth^2; a D435 is about 0.002)")
     parser.add_argument("--motion", choices=("auto", "controller", "kinematic"), default="auto",
                         help="walk with the controller surrogate, or carry the trunk along the "
                              "scripted path (auto: the controller when installed)")
@@ -216,6 +219,10 @@ def run(args) -> int:
     _check_output(args.json, "--json")
     _check_output(args.png, "--png")
     scenario = LoadScenario(args.scenario_file, args.scenario)
+    if args.depth_noise is not None:
+        if not (np.isfinite(args.depth_noise) and args.depth_noise >= 0):
+            raise UsageError(f"--depth-noise must be a non-negative number, got {args.depth_noise}")
+        scenario.camera.depth_noise_coefficient = args.depth_noise
     result = map_run(scenario, source=args.source, seed=args.seed, motion=args.motion)
     m = result.metrics
     nx, ny = result.grid.geometry.shape
@@ -239,7 +246,9 @@ def run(args) -> int:
           f"(real-time factor {result.sim_time_s / max(result.wall_time_s, 1e-9):.2f})")
     if args.json:
         document = dict(m, scenario=args.scenario, source=args.source, motion=result.motion,
-                        seed=args.seed, sim_time_s=result.sim_time_s,
+                        seed=args.seed,
+                        depth_noise_coefficient=scenario.camera.depth_noise_coefficient,
+                        sim_time_s=result.sim_time_s,
                         wall_time_s=result.wall_time_s,
                         grid={"shape": [nx, ny], "resolution_m": result.grid.geometry.resolution})
 

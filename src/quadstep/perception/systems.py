@@ -52,9 +52,12 @@ class ElevationMapper(LeafSystem):
 
     ``depth_image`` is an ImageDepth32F (m) from the RgbdSensor on the trunk;
     ``X_WB`` the trunk's pose (RigidTransform) at the same instant. Every 1/rate_hz s
-    the window moves with the trunk (shared cells kept) and the frame's points are
-    fused. A non-finite pose or an empty image leaves the map as it is.
-    ``elevation_map`` is an ElevationGrid (AbstractValue).
+    (and at initialization) the window moves with the trunk (shared cells kept), the
+    frame's points are fused, the unknown cells the camera looked at are marked
+    (``in_view``: no ground there, so their neighbours are at an edge) and the ground
+    under the robot that the camera has never seen is assumed level (``assumed``) until
+    observed (elevation_map.map_depth_frame). A non-finite pose or an empty image
+    leaves the map as it is. ``elevation_map`` is an ElevationGrid (AbstractValue).
 
     Args:
         camera_config: quadstep.scenario.CameraConfig (intrinsics, rate, mount, noise).
