@@ -3,8 +3,10 @@
 Plain numpy, no Drake. A node is the state of equation (1) (`PlannerState`) at a
 touchdown plus its depth (footsteps from the start). Expanding a node predicts all M
 successors at once, one per action of the action set, with the learned models
-(equations (3)-(5)): one vectorised `models.predict` call and one vectorised
-`costmap.query` call per expansion.
+(equations (3)-(5)): one vectorised prediction (`models.predict`, or its affine form,
+below) and one vectorised costmap look-up (the FootCostmap's grids read in place, or
+`costmap.query` for other objects) per expansion; no per-successor Python work until a
+successor is popped.
 
 Successors
     The CoM and the swinging diagonal's feet move by the predicted base-frame
@@ -14,13 +16,22 @@ Successors
     at least `min_foot_clearance_m` from the nearest unsafe cell and at most
     `max_foot_height_change_m` above or below where that foot was. Nothing unsafe is
     ever returned: when the start has no safe successor the plan is empty, its
-    `first_command` is zero and its status "no_safe_step".
+    `first_command` is zero and its status "no_safe_step". The CoM itself is not
+    checked (as in the original implementation): only footholds touch the terrain.
 
 Duplicates
-    The key is (CoM cell at `com_resolution_m`, [yaw cell], command). A successor whose
-    key was already expanded (the visited set V) is dropped; one whose key is in the
-    open list is pushed only if its f is lower (the older entry is then skipped when
-    popped). Dicts and a heapq priority queue: no linear scans.
+    The key is (CoM cell at `com_resolution_m`, [yaw cell at `yaw_resolution_rad`],
+    command), packed in one int; the visited set V is a Python set. A popped successor
+    whose key is in V is dropped. The open list is a heapq of batches (the safe
+    successors of one expansion in f order; a batch sits in the heap through its
+    cheapest unpopped member): an open-list duplicate is therefore kept only if it is
+    cheaper, because the cheaper of two same-key entries is popped first and closes the
+    key (lazy deletion instead of a decrease-key). No linear scans.
+    One exception: a successor with the key of its own parent (stepping in place with
+    the same command, e.g. 0 at rest) could repeat that step to the horizon, so when it
+    is popped it ends the search like a depth-N node (status "horizon", fewer than N
+    commands). Without it, standing still would always be pruned and a robot blocked
+    ahead could only creep on.
 
 Cost (the weights are PlannerConfig fields)
     g(n) = sum over its footsteps of  step_cost + foot_weight_per_m * sum over the two
@@ -29,38 +40,52 @@ Cost (the weights are PlannerConfig fields)
     f = g + h; the open list is ordered by f.
     Defaults: step_cost 1, goal_weight 100 /m (the original implementation's G and H),
     foot_weight 500 /m with d_max 0.12 m (the paper's foot term, which the original's
-    final experiments had switched off).
+    final experiments had switched off). The paper's "cost of the first step"
+    (cumulative cost, Table II) is `Plan.first_step_cost` = g of the first footstep.
 
 Admissibility, honestly
     h is not admissible. An admissible h for "reach the goal in the fewest footsteps"
     would be step_cost * |p - goal| / s_max with s_max the longest CoM displacement per
-    step (about 0.3 m at 1 m/s), i.e. about 3 per metre; h uses 100 per metre, about 30
-    times more. The search is therefore a strongly greedy weighted A*: it dives towards
+    step (about 0.28 m at 1 m/s), i.e. about 3.6 per metre; h uses 100 per metre, about
+    30 times more. The search is therefore a strongly greedy weighted A*: it dives towards
     the goal at the speed that makes most progress and backtracks only when footholds
-    are unsafe or costly. That is what makes it fast (about N + a few expansions on open
-    ground) and what the paper's replanning times imply; the price is that the plan
-    returned is not guaranteed to minimise f among all safe N-step sequences. Within
-    that greedy order the foot term still trades progress against margin: 1 cm of
-    margin deficit on one foot costs 5, as much as 5 cm of progress. The horizon also
-    makes this a bounded-depth search: a depth-N node is a "goal" of the search.
+    are unsafe or costly. That is what makes it fast (N expansions on open ground) and
+    what the paper's replanning times imply; the price is that the plan returned is not
+    guaranteed to minimise f among all safe N-step sequences. Within that greedy order
+    the foot term still trades progress against margin: 1 cm of margin deficit on one
+    foot costs 5, as much as 5 cm of progress. The horizon also makes this a
+    bounded-depth search: a depth-N node is a "goal" of the search, and N-step
+    lookahead is myopic (a plan may end at speed just before an obstacle; the receding
+    horizon then brakes in time only if N steps cover the braking distance, see
+    tests/test_planning.py). Near the goal h is nearly flat and the search turns into
+    breadth-first over short sequences; when the goal disc is out of reach (a model with
+    lateral drift and forward-only actions) that costs up to the time budget, which
+    `goal_lateral_tolerance_m` avoids.
 
 Stopping and "best"
-    - status "goal": a popped node's CoM is within `goal_tolerance_m` of the goal (or the
-      start already is: then the plan is empty and `first_command` zero);
-    - status "horizon": a node of depth N is popped: the plan leads to it (the lowest f
-      among the open nodes at that moment);
+    - status "goal": a popped node's CoM is within `goal_tolerance_m` of the goal (or,
+      with `goal_lateral_tolerance_m` > 0, within it along the heading and that much
+      across); when the start already is, the plan is empty and `first_command` zero;
+    - status "horizon": a node of depth N (or stepping in place, above) is popped: the
+      plan leads to it (the lowest f among the open nodes at that moment);
     - status "time_budget": `time_budget_s` ran out, and status "exhausted": the open
       list emptied before depth N (every branch reached an unsafe step or a duplicate).
       In both the plan leads to the best node generated: the deepest one, ties broken by
       the lowest f (the longest sequence of footholds known to be safe);
     - status "no_safe_step": the start has no safe successor: empty plan, zero command.
+    The last level (depth N - 1 to N) keeps only its cheapest safe successor, since
+    popping any depth-N node ends the search.
 
-Faster path
+Faster paths
     `linearize(models)` probes a model set once; when its predictions are affine in its
-    inputs (the paper's multivariate linear regression) it returns `AffineMotionModels`,
-    whose per-expansion prediction is one (17 x 8) product plus a precomputed (M x 8)
-    table of the actions' terms, exact to rounding. astar_plan uses it when it is given
-    one; any other object with `.predict` takes the generic path.
+    inputs (the paper's multivariate linear regression) it returns `AffineMotionModels`.
+    Then the whole successor table of an expansion (M rows; 20 columns: new CoM pose,
+    footholds, their grid cells, the duplicate-key cells, the action, the offset to the
+    goal) is P(yaw) + z @ Q(yaw) with P, Q precomputed once per action set, i.e. two
+    small products, exact to rounding. Any other object with `.predict` takes the generic
+    path (one predict call and one product per expansion); both give the same plans
+    (tests). A FootCostmap's grids are read with `take` on flat views (the last
+    costmap's views are memoised); any other object with `.query` is queried instead.
 """
 
 import dataclasses as dc
@@ -210,7 +235,7 @@ class _RawCostmap:
         ix = math.floor((x - self.origin_xy[0]) * self.inv_resolution + 0.5)
         iy = math.floor((y - self.origin_xy[1]) * self.inv_resolution + 0.5)
         if 0 <= ix < self.shape[0] and 0 <= iy < self.shape[1]:
-            return float(self.height_grid[ix, iy])
+            return self.height_grid.item(ix, iy)
         return math.nan
 
 
@@ -219,11 +244,27 @@ def _distance_implies_safe(costmap) -> bool:
     (quadstep's FootCostmap, GridFootCostmap): there distance > 0 means known and safe."""
     if getattr(costmap, "distance_implies_safe", False):
         return True
-    try:
-        from quadstep.perception.grid import FootCostmap
-    except ImportError:  # pragma: no cover
-        return False
-    return isinstance(costmap, FootCostmap)
+    if _FOOT_COSTMAP_TYPE[0] is None:
+        try:
+            from quadstep.perception.grid import FootCostmap
+        except ImportError:  # pragma: no cover
+            FootCostmap = ()
+        _FOOT_COSTMAP_TYPE[0] = FootCostmap
+    return isinstance(costmap, _FOOT_COSTMAP_TYPE[0])
+
+
+_FOOT_COSTMAP_TYPE = [None]
+
+
+@functools.lru_cache(maxsize=16)
+def _grid_constants(nx: int, ny: int):
+    """(grid_size, grid_last, flatten) of a grid shape (see _RawCostmap), read-only."""
+    size = np.array([nx, ny, nx, ny], dtype=np.uint64)
+    last = size - np.uint64(1)
+    flatten = np.array([[ny, 0], [1, 0], [0, ny], [0, 1]], dtype=np.int64)
+    for a in (size, last, flatten):
+        a.setflags(write=False)
+    return size, last, flatten
 
 
 _RAW_MEMO = [None, None]   # [weak reference to the last costmap seen, its _RawCostmap]
@@ -255,11 +296,8 @@ def _raw_costmap(costmap) -> typing.Optional[_RawCostmap]:
     if distance.ndim != 2 or height.shape != distance.shape or usable.shape != distance.shape:
         return None
     nx, ny = distance.shape
-    size = np.array([nx, ny, nx, ny], dtype=np.uint64)
-    raw = _RawCostmap(origin, inv_resolution, (int(nx), int(ny)),
-                      np.ascontiguousarray(usable).reshape(-1),
-                      np.ascontiguousarray(height).reshape(-1), size, size - np.uint64(1),
-                      np.array([[ny, 0], [1, 0], [0, ny], [0, 1]], dtype=np.int64), height)
+    raw = _RawCostmap(origin, inv_resolution, (int(nx), int(ny)), usable.ravel(),
+                      height.ravel(), *_grid_constants(int(nx), int(ny)), height)
     try:
         _RAW_MEMO[:] = [weakref.ref(costmap), raw]
     except TypeError:
@@ -274,7 +312,7 @@ def _raw_costmap(costmap) -> typing.Optional[_RawCostmap]:
 # x cell 20 bits, y cell 20 bits, yaw cell 14 bits, action 9 bits.
 _XY_OFFSET = float(1 << 19)
 _YAW_OFFSET = float(1 << 13)
-_KEY_WEIGHTS = np.array([1 << 43, 1 << 23, 1 << 9], dtype=np.int64)
+_KEY_WEIGHTS = np.array([1 << 43, 1 << 23, 1 << 9, 1], dtype=np.int64)
 _MAX_ACTIONS = 1 << 9
 
 # Each expansion builds one successor table (M, 19), a row per action:
@@ -282,9 +320,9 @@ _X, _Y, _YAW = 0, 1, 2    # new CoM pose, world (eq. (4))
 _AX, _BX = 3, 5           # the swing pair's new footholds A, B (x, y), world (eq. (3))
 _V = 7                    # 7..9: CoM velocity at the next touchdown (CVM)
 _GA, _GB = 10, 12         # footholds A, B in grid cells + 1.5 (truncation: nearest cell + 1)
-_KEY = 14                 # 14..16: CoM x, y and yaw in key cells (+ offsets)
-_GOAL = 17                # 17, 18: CoM minus goal
-_COLUMNS = 19
+_KEY = 14                 # 14..16: CoM x, y and yaw in key cells (+ offsets); 17: action
+_GOAL = 18                # 18, 19: CoM minus goal
+_COLUMNS = 20
 # The table is linear in the predictions Y = (com dx, dy, dyaw, foot dx, dy, v_next (3))
 # (base frame) through T(yaw) = T0 + cos(yaw) Tc + sin(yaw) Ts, plus a part linear in the
 # node's z_off = (1, px, py, yaw, ax, ay, bx, by, ax - ox, ay - oy, bx - ox, by - oy,
@@ -294,7 +332,7 @@ _N_OFF = 14
 
 @functools.lru_cache(maxsize=64)
 def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float):
-    """(T (3, 8 * 19): T0, Tc, Ts flattened; Q_off (14, 19)), read-only."""
+    """(T (3, 8 * 20): T0, Tc, Ts flattened; Q_off (14, 20)), read-only."""
     t0, tc, ts = (np.zeros((8, _COLUMNS)) for _ in range(3))
     for col, scale in ((_X, 1.0), (_KEY, inv_com), (_GOAL, 1.0)):      # CoM xy: rows 0, 1
         tc[0, col], tc[1, col + 1] = scale, scale
@@ -323,27 +361,30 @@ def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float):
 
 
 def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv_com, inv_yaw):
-    """For an affine model: P (3, M * 19) and Q (3, 31 * 19) with, for z_all = (v_com,
-    v_com_prev, v_ref_prev, feet_rel (17), z_off (14)), the table
-    = (P0 + c Pc + s Ps) + z_all @ (Q0 + c Qc + s Qs). Memoised on the model object."""
+    """For an affine model: [P | Q] (3, (M + 31) * 20), P (M x 20) and Q (31 x 20) per row
+    flattened, with, for z_all = (v_com, v_com_prev, v_ref_prev, feet_rel (17), z_off (14)),
+    the table = (P0 + c Pc + s Ps) + z_all @ (Q0 + c Qc + s Qs). Memoised on the model."""
     key = (id(commands), inv_grid, inv_com, inv_yaw)
     cached = models._maps.get(key)
     if cached is not None and cached[0] is commands:
-        return cached[1], cached[2]
+        return cached[1]
     t, q_off = _table_maps(inv_grid, inv_com, inv_yaw)
     weights = models.weights
     w_rest = np.concatenate([weights[0:6], weights[9:20]], axis=0)    # (17, 8)
     action_terms = models.bias + commands @ weights[6:9]              # (M, 8): incl. bias
     m = len(commands)
-    p = np.stack([(action_terms @ t[i].reshape(8, _COLUMNS)).ravel() for i in range(3)])
+    p = np.stack([action_terms @ t[i].reshape(8, _COLUMNS) for i in range(3)])
+    p[0, :, _KEY + 3] = np.arange(m)       # the action's index, exact in a float
+    p = p.reshape(3, m * _COLUMNS)
     q = np.stack([np.vstack([w_rest @ t[i].reshape(8, _COLUMNS),
                              q_off if i == 0 else np.zeros_like(q_off)]).ravel()
                   for i in range(3)])
     if len(models._maps) > 16:
         models._maps.clear()
-    models._maps[key] = (commands, p, q)
-    assert p.shape == (3, m * _COLUMNS)
-    return p, q
+    pq = np.concatenate([p, q], axis=1)
+    pq.setflags(write=False)
+    models._maps[key] = (commands, pq)
+    return pq
 
 
 def _at_goal(dx: float, dy: float, yaw: float, tolerance: float, lateral_tolerance: float) -> bool:
@@ -393,7 +434,7 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     n_actions = len(commands_list)
     if n_actions > _MAX_ACTIONS:
         raise ValueError(f"at most {_MAX_ACTIONS} actions, got {n_actions}")
-    action_ids = actions.ids
+    all_rows = range(n_actions)
     goal_x, goal_y = float(goal_xy[0]), float(goal_xy[1])
     horizon = int(config.horizon)
     clearance = float(config.min_foot_clearance_m)
@@ -424,10 +465,13 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
         inv_grid, ox, oy = 0.0, 0.0, 0.0
     affine = isinstance(models, AffineMotionModels)
     if affine:
-        p_maps, q_maps = _affine_maps(models, commands, inv_grid, inv_com, inv_yaw)
+        pq_maps = _affine_maps(models, commands, inv_grid, inv_com, inv_yaw)
+        p_size = n_actions * _COLUMNS
         n_z = 17 + _N_OFF
     else:
         t_maps, q_off = _table_maps(inv_grid, inv_com, inv_yaw)
+        action_column = np.zeros((n_actions, _COLUMNS))
+        action_column[:, _KEY + 3] = np.arange(n_actions)
 
     feet0 = start.feet_W.ravel().tolist()
     feet_h0 = [math.nan] * 4
@@ -475,8 +519,9 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
         ax, ay, bx, by = feet[2 * a], feet[2 * a + 1], feet[2 * b], feet[2 * b + 1]
         if check_height:
             ha, hb = feet_h[a], feet_h[b]
-            holds = (ha if ha == ha else 0.0, hb if hb == hb else 0.0)
-            limits = (max_dh if ha == ha else math.inf, max_dh if hb == hb else math.inf)
+            holds, limits = np.array([(ha if ha == ha else 0.0, hb if hb == hb else 0.0),
+                                      (max_dh if ha == ha else math.inf,
+                                       max_dh if hb == hb else math.inf)])
         # Eq. (5): the feet relative to the CoM in the base frame.
         feet_rel = []
         for i in (0, 2, 4, 6):
@@ -486,9 +531,10 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
                  px - goal_x, py - goal_y]
         coefficients = (1.0, c, s)
         if affine:
-            table = (np.dot(coefficients, p_maps).reshape(n_actions, _COLUMNS)
+            pq = np.dot(coefficients, pq_maps)
+            table = (pq[:p_size].reshape(n_actions, _COLUMNS)
                      + np.array(v_com + v_com_prev + v_ref + feet_rel + z_off)
-                     @ np.dot(coefficients, q_maps).reshape(n_z, _COLUMNS))
+                     @ pq[p_size:].reshape(n_z, _COLUMNS))
         else:
             pred = models.predict(np.array(v_com), np.array(v_com_prev), commands,
                                   np.array(v_ref), np.array(feet_rel))
@@ -497,7 +543,7 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
                 np.asarray(pred.foot_displacement_B, float).reshape(n_actions, 2),
                 np.asarray(pred.com_velocity_B, float).reshape(n_actions, 3)], axis=1)
             table = (prediction @ np.dot(coefficients, t_maps).reshape(8, _COLUMNS)
-                     + np.array(z_off) @ q_off)
+                     + np.array(z_off) @ q_off + action_column)
         # The swing pair's footholds: known, safe, clear of unsafe cells, no big jump.
         if raw is not None:
             # Cells as unsigned: a point below the window wraps to a huge index, so one
@@ -514,26 +560,26 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
             height = np.asarray(q.height_m, float).reshape(n_actions, 2)
         if check_height:
             # A foot whose old height is unknown may land anywhere (limit inf).
-            ok = ((clear >= clearance) & (np.abs(height - holds) <= limits)).all(axis=1)
+            both = (clear >= clearance) & (np.abs(height - holds) <= limits)
         else:
-            ok = (clear >= clearance).all(axis=1)
+            both = clear >= clearance
+        ok = both[:, 0] & both[:, 1]
         if limit_from_rest and not any(v_ref):
             ok &= actions.from_rest
         # step_cost + w_foot * sum over the pair of max(0, d_max - d)
         costs = np.minimum(clear, d_max_m) @ foot_weights + foot_cost_zero
         g_new = costs + g
         f_new = g_new + w_goal * np.hypot(table[:, _GOAL], table[:, _GOAL + 1])
+        f_list, ok_list = f_new.tolist(), ok.tolist()
+        rows = all_rows if all(ok_list) else [r for r in all_rows if ok_list[r]]
         if depth + 1 >= horizon:
             # The last level: a popped depth-N node ends the search, so only the cheapest
             # safe one can matter (no keys, no order).
-            row = int(np.argmin(np.where(ok, f_new, math.inf)))
-            order = [row] if ok[row] else []
-            f_list, keys = f_new.tolist(), None
+            order = [min(rows, key=f_list.__getitem__)] if rows else []
+            keys = None
         else:
-            f_list = f_new.tolist()
-            rows = range(n_actions) if ok.all() else np.flatnonzero(ok).tolist()
             order = sorted(rows, key=f_list.__getitem__)
-            keys = (table[:, _KEY:_KEY + 3].astype(np.int64) @ _KEY_WEIGHTS + action_ids).tolist()
+            keys = (table[:, _KEY:_KEY + 4].astype(np.int64) @ _KEY_WEIGHTS).tolist()
         if order:
             batch_id = len(batches)
             batches.append((table, clear, height, costs, g_new, f_list, keys, order, node_id,

@@ -92,6 +92,24 @@ def make_problems(scenario_file, names, speeds, step_m) -> typing.List[Problem]:
     return problems
 
 
+def isotropic_extension(models):
+    """A forward-only affine model set given lateral and yaw-rate responses copied from its
+    forward ones (v_ref_vy -> dy as v_ref_vx -> dx, yaw rate -> dyaw likewise, for the
+    commands and the CoM velocities), the feet terms left as they are. Synthetic: only to
+    time the widened action set, whose lateral and yaw commands a forward-only model
+    predicts as 0 (then all 9 variants of a forward speed are twins and the search
+    expands each of them)."""
+    from quadstep.planning.astar import AffineMotionModels
+    weights = models.weights.copy()
+    for group in (0, 3, 6, 9):          # v_com, v_com_prev, v_ref, v_ref_prev (vx, vy, yaw)
+        x, y, w = group, group + 1, group + 2
+        for out_x, out_y in ((0, 1), (3, 4), (5, 6)):     # CDM dx->dy, FDM, CVM vx->vy
+            weights[y, out_y] = weights[x, out_x]
+        weights[w, 2] = weights[x, 0]                     # CDM dyaw
+        weights[w, 7] = weights[x, 5]                     # CVM yaw rate
+    return AffineMotionModels(source=models.source, weights=weights, bias=models.bias)
+
+
 def time_problems(problems, models, config, repeats: int, actions=None) -> dict:
     """Plans every problem `repeats` times; timing and outcome statistics."""
     from quadstep.planning.astar import astar_plan
@@ -118,6 +136,7 @@ def time_problems(problems, models, config, repeats: int, actions=None) -> dict:
             "expansions": {"median": float(np.median(expansions)),
                            "max": int(np.max(expansions))},
             "over_10ms": int(np.sum(np.asarray(times_ms) > 10.0)),
+            "over_10ms_cpu": int(np.sum(np.asarray(cpu_ms) > 10.0)),
             "depth_median": float(np.median(depths))}
 
 
@@ -150,6 +169,10 @@ def run_bench(*, scenario_file=None, names=("scenario_1", "scenario_2", "scenari
     models_dir = models_dir or resource_path("models", "motion", "aliengo_real")
     raw_models = MotionModelSet.load(models_dir)
     models = raw_models if generic else linearize(raw_models)
+    wide_models = models
+    if widened and not generic and set(raw_models.untrained_inputs) & {
+            "v_ref_vy_mps", "v_ref_yaw_rate_radps"}:
+        wide_models = isotropic_extension(models)
     problems = make_problems(scenario_file, names, speeds, step_m)
     if not problems:
         raise UsageError("no planning problems: every approach state stands on unsafe cells")
@@ -159,6 +182,8 @@ def run_bench(*, scenario_file=None, names=("scenario_1", "scenario_2", "scenari
               "models": models_dir, "model_path": "generic predict" if generic else "affine",
               "speeds_mps": list(speeds), "step_m": step_m, "repeats": repeats,
               "goal_lateral_tolerance_m": goal_lateral_tolerance_m,
+              "widened_models": ("isotropic extension of the forward-only models (synthetic)"
+                                 if wide_models is not models else "the same models"),
               "load_average": _load_average(),
               "paper_ms": {name: {str(n): ms for n, ms in v.items()}
                            for name, v in PAPER_MS.items() if name in names}}
@@ -172,7 +197,7 @@ def run_bench(*, scenario_file=None, names=("scenario_1", "scenario_2", "scenari
             wide = dc.replace(config, lateral_speeds_mps=list(lateral),
                               yaw_rates_radps=list(yaw_rates), yaw_resolution_rad=0.02)
             result["widened"][str(horizon)] = time_problems(
-                problems, models, wide, repeats, actions=action_set_from_config(wide))
+                problems, wide_models, wide, repeats, actions=action_set_from_config(wide))
             result["widened"][str(horizon)]["actions"] = len(action_set_from_config(wide))
             if progress:
                 progress(f"N={horizon} widened: "
@@ -203,7 +228,9 @@ def format_table(result) -> str:
             statuses = ", ".join(f"{k} {v}" for k, v in sorted(stats["statuses"].items()))
             lines.append(f"| {label_n} | {horizon} | all | {stats['median_ms']:.3f} | "
                          f"{stats['p99_ms']:.3f} | {stats['max_ms']:.3f} | | "
-                         f"over 10 ms: {stats['over_10ms']} | {statuses} |")
+                         f"over 10 ms: {stats['over_10ms']} (CPU time: "
+                         f"{stats['over_10ms_cpu']}, CPU max {stats['cpu_ms']['max']:.3f}) | "
+                         f"{statuses} |")
     return "\n".join(lines)
 
 
