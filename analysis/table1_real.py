@@ -139,6 +139,9 @@ def main(argv=None):
                        "rmse": {m: {v: in_range_scores[v]["rmse"][m] for v in VARIANTS} for m in UNITS},
                        "rmse_x": {m: {v: in_range_scores[v]["components"]["rmse"][m][table1.X_COMPONENT[m]]
                                       for v in VARIANTS} for m in UNITS}}
+    mirror_report = fit_model_set(train, test, mirror=True)[1]
+    mirror_x = {"rmse": {m: {v: mirror_report["rmse_components"][m][v][table1.X_COMPONENT[m]] for v in VARIANTS}
+                         for m in UNITS}}
     spread, spread_all = velocity_spread(test)
     changes_test = int(np.sum(test.v_ref[:, 0] != test.v_ref_prev[:, 0]))
     changes_train = int(np.sum(train.v_ref[:, 0] != train.v_ref_prev[:, 0]))
@@ -149,6 +152,8 @@ def main(argv=None):
                         "test_day_commands_up_to_1_0": in_range_report,
                         "test_day_transition_samples": {"n": int(transition_test.sum()),
                                                         **{v: tr_scores[v]["rmse"] for v in tr_scores}},
+                        "mirror_augmentation_test_day": {"rmse": mirror_report["rmse"],
+                                                         "rmse_components": mirror_report["rmse_components"]},
                         "steady_velocity_spread": {"per_command": spread, "rms_std_mps": spread_all},
                         "command_changes": {"train": changes_train, "test": changes_test}}
     report["checks"]["blocked_cv_2023_02_05"]["breakdown"] = blocked_tables
@@ -188,6 +193,8 @@ All in metres (CDM, FDM) and m/s (CVM).
 {paper_row}
 {fmt_row("test day 2023-01-31, x only", test_x)}
 {fmt_row("test day 2023-01-31, x+y", report)}
+{fmt_row("test day, trained with mirror augmentation, x only", mirror_x)}
+{fmt_row("test day, trained with mirror augmentation, x+y", mirror_report)}
 {fmt_row(f"test day, commands <= 1.0 m/s only (n={in_range_report['n_test']}), x only", in_range_report, "rmse_x")}
 {fmt_row(f"paper's protocol: random 90/10 of 2023-02-05, 5 seeds (n={paper_protocol['n_test']}), x only", paper_protocol, "rmse_x")}
 {fmt_row(f"5-fold contiguous blocks of 2023-02-05 (n={blocked['n_test']}), x only", blocked, "rmse_x")}
@@ -232,6 +239,11 @@ All in metres (CDM, FDM) and m/s (CVM).
   {report['rmse_train']['cdm']['full']:.4f} m): the quadratic terms capture real same-day curvature (mostly at the
   large transitions) but do not carry over to another day and extrapolate badly beyond 1.0 m/s. The paper's
   conclusion (linear beats second order) holds across days, not within one; we keep the linear model.
+- **Mirror augmentation** (the original's; `quadstep fit --mirror`): x errors on the test day CDM
+  {mirror_x['rmse']['cdm']['full']:.4f}, FDM {mirror_x['rmse']['fdm']['full']:.4f}, CVM {mirror_x['rmse']['cvm']['full']:.4f} (without: {x['cdm']:.4f}, {x['fdm']:.4f}, {x['cvm']:.4f}),
+  y errors CDM {mirror_report['rmse_components']['cdm']['full']['dy_m']:.4f} m against {report['rmse_components']['cdm']['full']['dy_m']:.4f} m without: in the heading frame the real
+  robot moves sideways (a real drift or an offset between odometry and IMU heading; mean CoM dy {float(np.mean(train.com_displacement_B[train.v_ref[:, 0] >= 0.5, 1])):.4f} m per step at 0.5 m/s and above), an asymmetry that
+  mirroring averages away. The committed models are fitted without it.
 - **Bayesian linear** matches the least-squares model (CDM {report['rmse']['cdm']['bayes']:.4f}, FDM
   {report['rmse']['fdm']['bayes']:.4f}, CVM {report['rmse']['cvm']['bayes']:.4f}) and adds a predictive standard deviation.
 - **Where the errors are largest** (figures): the errors grow with the command (faster steps are longer and

@@ -185,3 +185,23 @@ def test_fit_cli_report_and_errors(tmp_path, capsys):
     assert "another" in capsys.readouterr().err
     assert main(["fit", "--data", str(tmp_path / "missing"), "--out", str(tmp_path / "m3")]) == 2
     assert not (tmp_path / "m2").exists() and not (tmp_path / "m3").exists()
+
+
+def test_mirror_augmentation(tmp_path):
+    from quadstep.motion_models.fitting import mirrored
+    data = synthetic_dataset(tmp_path / "d", true_models(), noise=0.01)
+    m = mirrored(data)
+    twice = mirrored(m)
+    for name in data.columns:
+        if name != "run_id":
+            assert_allclose(twice.columns[name], data.columns[name])
+    assert_allclose(m.columns["foot_FL_y_m"], -data.columns["foot_FR_y_m"])
+    assert_allclose(m.columns["foot_RR_dx_m"], data.columns["foot_RL_dx_m"])
+    assert_allclose(m.v_ref[:, 2], -data.v_ref[:, 2])
+    # the mirrored swing mean is the mean of the mirrored diagonal's feet
+    n = len(m)
+    pair = np.array(DIAGONAL_FEET)[m.swing_diagonal]
+    assert_allclose(m.swing_foot_displacement_B,
+                    m.feet_displacement_B[np.arange(n)[:, None], pair].mean(axis=1))
+    _, report = fit_model_set(data, mirror=True, variants=("full",))
+    assert report["mirror_augmentation"] and np.isfinite(report["rmse"]["cdm"]["full"])

@@ -21,6 +21,8 @@ def add_arguments(parser):
     parser.add_argument("--test-fraction", type=float, default=0.2,
                         help="fraction of samples in held-out runs when --test is not given (default 0.2)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the held-out run draw (default 0)")
+    parser.add_argument("--mirror", action="store_true",
+                        help="also train on the left-right mirror image of every training sample")
 
 
 def format_report(report):
@@ -72,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         check_writable(args.report)
     train = read_dataset(data_dir)
     test = read_dataset(args.test) if args.test else None
-    documents, report = fit_model_set(train, test, test_fraction=args.test_fraction, seed=args.seed)
+    documents, report = fit_model_set(train, test, test_fraction=args.test_fraction, seed=args.seed, mirror=args.mirror)
     write_model_set(out, documents)
     if args.report:
         write_json_atomic(args.report, report)

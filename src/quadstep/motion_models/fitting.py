@@ -42,6 +42,36 @@ def split_by_runs(data, test_fraction=0.2, seed=0):
     return ~test, test
 
 
+def mirrored(data):
+    """The left-right mirror image of every sample (the original's augmentation).
+
+    y, yaw and yaw rate change sign, left and right feet swap (FL <-> FR, RL <-> RR), and so do the
+    diagonals (FL+RR <-> FR+RL). The run ids stay, so a mirrored sample is held out with its original.
+    """
+    from quadstep.motion_models.dataset import FEET, FootstepDataset
+    swap = {"FL": "FR", "FR": "FL", "RL": "RR", "RR": "RL"}
+    columns = {}
+    for name, values in data.columns.items():
+        source, sign = name, 1.0
+        for foot in FEET:
+            if name.startswith(f"foot_{foot}_"):
+                source = name.replace(f"foot_{foot}_", f"foot_{swap[foot]}_", 1)
+        if name.endswith(("_vy_mps", "_yaw_rate_radps", "_y_m", "_dy_m", "_dyaw_rad")):
+            sign = -1.0
+        if name == "swing_diagonal":
+            columns[name] = 1.0 - data.columns[name]
+        elif name == "run_id":
+            columns[name] = data.columns[name]
+        else:
+            columns[name] = sign * data.columns[source]
+    return FootstepDataset(columns, data.meta, data.path)
+
+
+def _concat(a, b):
+    from quadstep.motion_models.dataset import FootstepDataset
+    return FootstepDataset({k: np.concatenate([a.columns[k], b.columns[k]]) for k in a.columns}, a.meta, a.path)
+
+
 def _targets(data):
     return {"cdm": data.com_displacement_B, "fdm": data.swing_foot_displacement_B, "cvm": data.v_com_next_B}
 
@@ -90,8 +120,12 @@ def _describe(data):
             "source": data.meta.get("source", {}).get("kind")}
 
 
-def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIANTS):
-    """Fits all variants. Returns (documents: {"cdm": .., "fdm": .., "cvm": .., "meta": ..}, report)."""
+def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIANTS, mirror=False):
+    """Fits all variants. Returns (documents: {"cdm": .., "fdm": .., "cvm": .., "meta": ..}, report).
+
+    mirror: also train on the left-right mirror image of every training sample (`mirrored`);
+        the test samples are never mirrored.
+    """
     split = "separate test dataset"
     train_data, test_data = train, test
     if test is None:
@@ -104,6 +138,9 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
             raise UsageError(f"test dataset {test.path} comes from controller {b!r}, the training data from {a!r}")
     if len(train_data) < MIN_SAMPLES:
         raise UsageError(f"dataset {train.path}: {len(train_data)} training samples, at least {MIN_SAMPLES} needed")
+    n_train = len(train_data)
+    if mirror:
+        train_data = _concat(train_data, mirrored(train_data))
     X, targets = train_data.inputs, _targets(train_data)
     documents = {name: {"model": name, "outputs": outputs, "output_units": [UNITS[o] for o in outputs],
                         "input_units": {n: UNITS[n] for n in INPUT_NAMES}, "variants": {}}
@@ -127,7 +164,7 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
             documents[name]["variants"][variant] = specs[name]
     input_range = {n: [float(X[:, k].min()), float(X[:, k].max())] for k, n in enumerate(INPUT_NAMES)}
     test_runs = sorted(np.unique(test_data.run_id).tolist()) if test is None else None
-    report = {"n_train": int(len(train_data)), "n_test": int(len(test_data)),
+    report = {"n_train": int(n_train), "n_test": int(len(test_data)), "mirror_augmentation": bool(mirror),
               "rmse": rmse, "mae": mae, "rmse_components": components, "rmse_train": train_rmse,
               "units": {"cdm": "m", "fdm": "m", "cvm": "m/s"},
               "split": split, "test_runs": test_runs,
