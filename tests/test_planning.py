@@ -319,11 +319,19 @@ def test_planner_state_from_high_level_state():
     assert_allclose(state.feet_rel_B, FEET.ravel(), atol=1e-12)
 
 
+@pytest.mark.parametrize("kind", ["FootCostmap", "GridFootCostmap"])
 @pytest.mark.parametrize("outside", [(-2.0, 0.0), (10.0, 0.0), (0.5, 5.0), (0.5, -5.0)])
-def test_footholds_outside_the_map_are_unsafe(outside):
-    # A tiny map around the start only: every step that leaves it is rejected.
-    tiny = costmap(lambda x, y: np.zeros_like(x, bool), x_range=(-0.5, 0.5), y_range=(-0.3, 0.3))
-    plan = astar_plan(start_state(speed=0.0), outside, linearize(linear_models()), tiny,
+def test_footholds_outside_the_map_are_unsafe(outside, kind):
+    # A tiny map around the start only: every step that leaves it is rejected. Both kinds:
+    # FootCostmap's border is unusable (outside counts as unsafe), GridFootCostmap's is not.
+    free = lambda x, y: np.zeros_like(x, bool)  # noqa: E731
+    if kind == "FootCostmap":
+        tiny = costmap(free, x_range=(-0.5, 0.5), y_range=(-0.3, 0.3))
+    else:
+        tiny = GridFootCostmap.from_function(free, (-0.5, 0.5), (-0.3, 0.3), 0.01)
+    plan = astar_plan(start_state(speed=0.5), outside, linearize(linear_models()), tiny,
                       Config(horizon=3))
-    if len(plan.footholds_W):
-        assert np.all(clearance_of(tiny, plan.footholds_W) >= 0.025)
+    assert plan.depth > 0
+    assert np.all(clearance_of(tiny, plan.footholds_W) >= 0.025)
+    assert np.all(np.abs(plan.footholds_W[..., 0]) <= 0.5)
+    assert np.all(np.abs(plan.footholds_W[..., 1]) <= 0.3)

@@ -229,6 +229,7 @@ class _RawCostmap:
     grid_last: np.ndarray           # (4,) uint64: nx - 1, ny - 1, nx - 1, ny - 1
     flatten: np.ndarray             # (4, 2) int64: cells (A x, A y, B x, B y) -> flat A, B
     height_grid: np.ndarray         # (nx, ny), for scalar look-ups
+    border_max_m: float             # the largest usable distance on the window's border
 
     def height_at(self, x: float, y: float) -> float:
         """One point's height (NaN outside the window)."""
@@ -296,8 +297,10 @@ def _raw_costmap(costmap) -> typing.Optional[_RawCostmap]:
     if distance.ndim != 2 or height.shape != distance.shape or usable.shape != distance.shape:
         return None
     nx, ny = distance.shape
+    border_max = max(usable[0].max(), usable[-1].max(), usable[:, 0].max(), usable[:, -1].max())
     raw = _RawCostmap(origin, inv_resolution, (int(nx), int(ny)), usable.ravel(),
-                      height.ravel(), *_grid_constants(int(nx), int(ny)), height)
+                      height.ravel(), *_grid_constants(int(nx), int(ny)), height,
+                      float(border_max))
     try:
         _RAW_MEMO[:] = [weakref.ref(costmap), raw]
     except TypeError:
@@ -321,7 +324,7 @@ _AX, _BX = 3, 5           # the swing pair's new footholds A, B (x, y), world (e
 _V = 7                    # 7..9: CoM velocity at the next touchdown (CVM)
 _GA, _GB = 10, 12         # footholds A, B in grid cells + 1.5 (truncation: nearest cell + 1)
 _KEY = 14                 # 14..16: CoM x, y and yaw in key cells (+ offsets); 17: action
-_GOAL = 18                # 18, 19: CoM minus goal
+_GOAL = 18                # 18, 19: CoM minus goal, times goal_weight_per_m (if > 0)
 _COLUMNS = 20
 # The table is linear in the predictions Y = (com dx, dy, dyaw, foot dx, dy, v_next (3))
 # (base frame) through T(yaw) = T0 + cos(yaw) Tc + sin(yaw) Ts, plus a part linear in the
@@ -331,10 +334,10 @@ _N_OFF = 14
 
 
 @functools.lru_cache(maxsize=64)
-def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float):
+def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float, goal_scale: float):
     """(T (3, 8 * 20): T0, Tc, Ts flattened; Q_off (14, 20)), read-only."""
     t0, tc, ts = (np.zeros((8, _COLUMNS)) for _ in range(3))
-    for col, scale in ((_X, 1.0), (_KEY, inv_com), (_GOAL, 1.0)):      # CoM xy: rows 0, 1
+    for col, scale in ((_X, 1.0), (_KEY, inv_com), (_GOAL, goal_scale)):  # CoM xy: rows 0, 1
         tc[0, col], tc[1, col + 1] = scale, scale
         ts[1, col], ts[0, col + 1] = -scale, scale
     for col, scale in ((_AX, 1.0), (_BX, 1.0), (_GA, inv_grid), (_GB, inv_grid)):  # feet: 3, 4
@@ -353,22 +356,23 @@ def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float):
     for i in range(4):
         q[4 + i, _AX + i] = 1.0
         q[8 + i, _GA + i] = inv_grid
-    q[12, _GOAL], q[13, _GOAL + 1] = 1.0, 1.0
+    q[12, _GOAL], q[13, _GOAL + 1] = goal_scale, goal_scale
     t = np.stack([t0.ravel(), tc.ravel(), ts.ravel()])
     for a in (t, q):
         a.setflags(write=False)
     return t, q
 
 
-def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv_com, inv_yaw):
+def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv_com, inv_yaw,
+                 goal_scale):
     """For an affine model: [P | Q] (3, (M + 31) * 20), P (M x 20) and Q (31 x 20) per row
     flattened, with, for z_all = (v_com, v_com_prev, v_ref_prev, feet_rel (17), z_off (14)),
     the table = (P0 + c Pc + s Ps) + z_all @ (Q0 + c Qc + s Qs). Memoised on the model."""
-    key = (id(commands), inv_grid, inv_com, inv_yaw)
+    key = (id(commands), inv_grid, inv_com, inv_yaw, goal_scale)
     cached = models._maps.get(key)
     if cached is not None and cached[0] is commands:
         return cached[1]
-    t, q_off = _table_maps(inv_grid, inv_com, inv_yaw)
+    t, q_off = _table_maps(inv_grid, inv_com, inv_yaw, goal_scale)
     weights = models.weights
     w_rest = np.concatenate([weights[0:6], weights[9:20]], axis=0)    # (17, 8)
     action_terms = models.bias + commands @ weights[6:9]              # (M, 8): incl. bias
@@ -447,6 +451,11 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     foot_weights = np.array([-w_foot, -w_foot])
     foot_cost_zero = step_cost + 2.0 * w_foot * d_max_m
 
+    def step_cost_of(clear_pair) -> float:
+        """g's increment of one footstep from its swing pair's clearances (2,)."""
+        da, db = clear_pair.tolist()
+        return step_cost + w_foot * (max(0.0, d_max_m - da) + max(0.0, d_max_m - db))
+
     x0, y0, yaw0 = float(start.p_com_W[0]), float(start.p_com_W[1]), float(start.yaw)
     lateral_tolerance = float(config.goal_lateral_tolerance_m)
     if _at_goal(goal_x - x0, goal_y - y0, yaw0, goal_tolerance_m, lateral_tolerance):
@@ -461,15 +470,20 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
         inv_grid, (ox, oy) = raw.inv_resolution, raw.origin_xy
         grid_size, grid_last, grid_flatten = raw.grid_size, raw.grid_last, raw.flatten
         grid_distance, grid_height = raw.usable_distance_m, raw.height_m
+        # A FootCostmap counts the outside as unsafe, so no border cell is usable: then a
+        # point outside the window, clipped onto the border, is rejected without a test.
+        border_unusable = raw.border_max_m < clearance
     else:
         inv_grid, ox, oy = 0.0, 0.0, 0.0
+    # The table's goal columns come scaled by w_goal: their norm is h itself.
+    goal_scale = w_goal if w_goal > 0 else 1.0
     affine = isinstance(models, AffineMotionModels)
     if affine:
-        pq_maps = _affine_maps(models, commands, inv_grid, inv_com, inv_yaw)
+        pq_maps = _affine_maps(models, commands, inv_grid, inv_com, inv_yaw, goal_scale)
         p_size = n_actions * _COLUMNS
         n_z = 17 + _N_OFF
     else:
-        t_maps, q_off = _table_maps(inv_grid, inv_com, inv_yaw)
+        t_maps, q_off = _table_maps(inv_grid, inv_com, inv_yaw, goal_scale)
         action_column = np.zeros((n_actions, _COLUMNS))
         action_column[:, _KEY + 3] = np.arange(n_actions)
 
@@ -494,7 +508,7 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     nodes = [(-1, -1, 0.0, feet0, feet_h0, start.v_com_B.tolist(), start.v_com_prev_B.tolist(),
               v_ref0, int(start.next_swing_diagonal), 0, x0, y0, yaw0)]
     # A batch: the M successors of one expansion (a row per action):
-    # (table (M, 19), clearance (M, 2), heights (M, 2), step costs (M,), g (M,), f list,
+    # (table (M, 20), clearance (M, 2), heights (M, 2), -, parent's g, f list,
     #  keys list (None on the last level), order: the safe rows by increasing f,
     #  parent node, depth, swing diagonal that moved, parent's key).
     batches = []
@@ -549,9 +563,13 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
             # Cells as unsigned: a point below the window wraps to a huge index, so one
             # comparison tests "inside" and one minimum clips.
             cells = (table[:, _GA:_GB + 2].astype(np.int64) - 1).view(np.uint64)
-            inside = cells < grid_size                                    # (M, 4)
             flat = np.minimum(cells, grid_last).view(np.int64) @ grid_flatten  # (M, 2)
-            clear = np.where(inside[:, 0::2] & inside[:, 1::2], grid_distance.take(flat), -1.0)
+            if border_unusable:
+                clear = grid_distance.take(flat)
+            else:
+                inside = cells < grid_size                                # (M, 4)
+                clear = np.where(inside[:, 0::2] & inside[:, 1::2], grid_distance.take(flat),
+                                 -1.0)
             height = grid_height.take(flat)
         else:
             q = costmap.query(table[:, _AX:_BX + 2].reshape(-1, 2))
@@ -566,10 +584,13 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
         ok = both[:, 0] & both[:, 1]
         if limit_from_rest and not any(v_ref):
             ok &= actions.from_rest
-        # step_cost + w_foot * sum over the pair of max(0, d_max - d)
-        costs = np.minimum(clear, d_max_m) @ foot_weights + foot_cost_zero
-        g_new = costs + g
-        f_new = g_new + w_goal * np.hypot(table[:, _GOAL], table[:, _GOAL + 1])
+        # f = g + step cost + h, the step cost being
+        # step_cost + w_foot * sum over the pair of max(0, d_max - d).
+        if w_goal > 0:
+            f_new = np.minimum(clear, d_max_m) @ foot_weights + (
+                np.hypot(table[:, _GOAL], table[:, _GOAL + 1]) + (g + foot_cost_zero))
+        else:
+            f_new = np.minimum(clear, d_max_m) @ foot_weights + (g + foot_cost_zero)
         f_list, ok_list = f_new.tolist(), ok.tolist()
         rows = all_rows if all(ok_list) else [r for r in all_rows if ok_list[r]]
         if depth + 1 >= horizon:
@@ -582,7 +603,7 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
             keys = (table[:, _KEY:_KEY + 4].astype(np.int64) @ _KEY_WEIGHTS).tolist()
         if order:
             batch_id = len(batches)
-            batches.append((table, clear, height, costs, g_new, f_list, keys, order, node_id,
+            batches.append((table, clear, height, None, g, f_list, keys, order, node_id,
                             depth + 1, swing, node_key))
             f_best = f_list[order[0]]
             heapq.heappush(heap, (f_best, batch_id, 0))
@@ -609,8 +630,8 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
                 continue
             values = batch[0][row].tolist()
             depth = batch[9]
-            if _at_goal(-values[_GOAL], -values[_GOAL + 1], values[_YAW], goal_tolerance_m,
-                        lateral_tolerance):
+            if _at_goal(-values[_GOAL] / goal_scale, -values[_GOAL + 1] / goal_scale,
+                        values[_YAW], goal_tolerance_m, lateral_tolerance):
                 status, result = "goal", (batch_id, rank)
                 break
             if depth >= horizon:
@@ -624,7 +645,8 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
             feet[2 * moved_b], feet[2 * moved_b + 1] = values[_BX], values[_BX + 1]
             feet_h = list(parent[4])
             feet_h[moved_a], feet_h[moved_b] = batch[2][row].tolist()
-            node = (batch_id, row, float(batch[4][row]), feet, feet_h, values[_V:_V + 3],
+            node = (batch_id, row, batch[4] + step_cost_of(batch[1][row]), feet, feet_h,
+                    values[_V:_V + 3],
                     parent[5], commands_list[row], 1 - batch[10], depth,
                     values[_X], values[_Y], values[_YAW])
             node_id, node_key = len(nodes), key
@@ -652,7 +674,7 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     chain.reverse()
     values = np.array([batches[b][0][r] for b, r in chain])
     k = len(chain)
-    step_costs = np.array([batches[b][3][r] for b, r in chain])
+    step_costs = np.array([step_cost_of(batches[b][1][r]) for b, r in chain])
     return Plan(commands=commands[[r for _, r in chain]],
                 com_poses_W=values[:, _X:_YAW + 1],
                 footholds_W=values[:, _AX:_BX + 2].reshape(k, 2, 2),
