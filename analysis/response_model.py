@@ -21,7 +21,6 @@ Two fits, on the 2023-02-05 files (training day), checked on 2023-01-31 (test da
    Grid search over (tau, a_max), K by least squares; rows simulated from each session's start.
 """
 
-import json
 import os
 import sys
 

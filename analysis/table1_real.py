@@ -25,7 +25,6 @@ import table1  # noqa: E402
 
 from quadstep.cli_common import write_json_atomic, write_text_atomic  # noqa: E402
 from quadstep.motion_models import MotionModelSet, read_dataset  # noqa: E402
-from quadstep.motion_models.dataset import FootstepDataset  # noqa: E402
 from quadstep.motion_models.features import VARIANTS  # noqa: E402
 from quadstep.motion_models.fitting import fit_model_set  # noqa: E402
 from quadstep.motion_models.score import prediction_errors, score  # noqa: E402

@@ -8,7 +8,6 @@ a record cut after 200 characters and glued to the next (the logger's corruption
 import os
 
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 

@@ -6,7 +6,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose
 
 from quadstep import resource_path
