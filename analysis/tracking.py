@@ -38,8 +38,13 @@ def _write_atomic(path, text):
     os.replace(tmp, path)
 
 
+TIME_STEP = None
+
+
 def run_case(name, scenario, schedule, duration_s, seed=0):
     from quadstep.controller.track import RunTracking, Summarise
+    if TIME_STEP is not None:
+        scenario.plant.time_step = TIME_STEP
     run = RunTracking(scenario, schedule, duration_s, seed=seed)
     summary = Summarise(run, schedule[-1][1], duration_s)
     summary["name"] = name
@@ -145,11 +150,16 @@ def main(argv=None):
                         help="run only these groups (default: all)")
     parser.add_argument("--sweep-duration", type=float, default=20.0)
     parser.add_argument("--long-duration", type=float, default=60.0)
+    parser.add_argument("--time-step", type=float, default=None,
+                        help="plant time step for every run (default: the scenario's, 1 ms)")
+    parser.add_argument("--tag", default="", help="suffix of the output files, e.g. _dt2ms")
     args = parser.parse_args(argv)
+    global TIME_STEP
+    TIME_STEP = args.time_step
     groups = args.only or ["step", "sweep", "omni", "blind", "long"]
     os.makedirs(RESULTS, exist_ok=True)
     os.makedirs(FIGURES, exist_ok=True)
-    json_path = os.path.join(RESULTS, "tracking.json")
+    json_path = os.path.join(RESULTS, f"tracking{args.tag}.json")
     previous = {}
     if os.path.exists(json_path):
         with open(json_path) as f:
@@ -161,7 +171,7 @@ def main(argv=None):
         # (velocity averaged over one gait cycle, 0.64 s), and the footsteps in between.
         s["settling"] = settling(run)
         summaries.append(s)
-        figure_step(run, os.path.join(FIGURES, "tracking.png"))
+        figure_step(run, os.path.join(FIGURES, f"tracking{args.tag}.png"))
     if "sweep" in groups:
         for vx in SWEEP_SPEEDS:
             summaries.append(run_case(f"vx_{vx:.1f}", open_ground(), [(0.0, (vx, 0.0, 0.0))],
@@ -188,8 +198,8 @@ def main(argv=None):
     order = sorted(merged.values(), key=lambda s: ("step vx_ omni stairs scenario long rtf".find(
         s["name"].split("_")[0][:5]), s["name"]))
     _write_atomic(json_path, json.dumps({"runs": order}, indent=1) + "\n")
-    _write_atomic(os.path.join(RESULTS, "tracking_runs.md"), markdown(order))
-    figure_sweep(order, os.path.join(FIGURES, "tracking_sweep.png"))
+    _write_atomic(os.path.join(RESULTS, f"tracking_runs{args.tag}.md"), markdown(order))
+    figure_sweep(order, os.path.join(FIGURES, f"tracking_sweep{args.tag}.png"))
     return 0
 
 
@@ -198,13 +208,14 @@ def settling(run, tolerance=0.05, window_s=0.64):
     dt = t[1] - t[0]
     k = max(1, int(round(window_s / dt)))
     kernel = np.ones(k) / k
-    vx = np.convolve(run.velocity_B[:, 0], kernel, mode="same")
+    # Trailing mean over one gait cycle (a centred one would anticipate the step).
+    vx = np.convolve(run.velocity_B[:, 0], kernel, mode="full")[:len(t)]
     out = []
     changes = np.flatnonzero(np.abs(np.diff(run.command[:, 0])) > 1e-9) + 1
     bounds = list(changes) + [len(t)]
     for a, b in zip(changes, bounds[1:]):
         target = run.command[a, 0]
-        inside = np.abs(vx[a:b - k // 2] - target) <= tolerance
+        inside = np.abs(vx[a:b] - target) <= tolerance
         # The first time after which it stays inside.
         outside = np.flatnonzero(~inside)
         first = a + (outside[-1] + 1 if len(outside) else 0)

@@ -172,7 +172,8 @@ def test_controller_surrogate_system_outputs():
     np.testing.assert_allclose(dut.GetOutputPort("clamped_command").Eval(context), [1.0, 0.3, -0.6])
     np.testing.assert_allclose(dut.GetOutputPort("command_status").Eval(context), [1.0, 0.0])
     reference = dut.GetOutputPort("reference_velocity").Eval(context)
-    assert 0 < reference[0] < 0.01   # one 5 ms tick of the lag and acceleration limit
+    # One 5 ms tick of the lag, capped by the acceleration limit (3 m/s^2).
+    np.testing.assert_allclose(reference[0], 3.0 * 0.005)
     np.testing.assert_allclose(dut.GetOutputPort("gait_state").Eval(context)[:2], [0, -1])
     # Standing: the knees (calf) push the trunk up, about m g / 4 per foot.
     tau = dut.GetOutputPort("feedforward_torque").Eval(context).reshape(4, 3)
@@ -210,3 +211,14 @@ def test_controller_surrogate_swings_the_first_diagonal_with_clearance():
     lift = heights.max(axis=0) - stand_z
     np.testing.assert_allclose(lift[[0, 3]], config.swing_clearance_m, atol=0.005)
     np.testing.assert_allclose(lift[[1, 2]], 0.0, atol=0.002)
+
+
+def test_command_gain_scales_the_reference():
+    from quadstep.controller.trot import LAYOUT, TrotController, default_memory
+    controller = TrotController(ControllerConfig(command_gain=[0.95, 1.0, 1.0]))
+    memory = default_memory()
+    state = _standing_state()
+    for k in range(200):
+        memory = controller.tick(memory, k * 0.005, state, np.full(4, 57.0), [1.0, 0.2, 0.0])
+    np.testing.assert_allclose(memory[LAYOUT.reference], [0.95, 0.2, 0.0], atol=1e-6)
+    np.testing.assert_allclose(memory[LAYOUT.command], [1.0, 0.2, 0.0])

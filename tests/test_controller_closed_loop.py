@@ -19,9 +19,9 @@ def trot_run():
 def test_trots_forward_between_expected_bounds(trot_run):
     run, summary = trot_run
     assert not summary["fell"]
-    # The response model ramps the reference from 0 to 0.5 m/s in about 1 s.
+    # The response model ramps the reference from 0 to 0.5 m/s in about 0.3 s.
     x_final = run.p_WB[-1, 0]
-    assert 0.9 < x_final < 1.4
+    assert 1.2 < x_final < 1.55
     assert abs(run.p_WB[-1, 1]) < 0.05
     assert np.all(np.abs(run.height_above_terrain_m - aliengo.STAND_TRUNK_HEIGHT_M) < 0.03)
     assert np.max(np.abs(np.degrees(run.rpy[:, :2]))) < 6.0
@@ -30,9 +30,11 @@ def test_trots_forward_between_expected_bounds(trot_run):
     # Trotting: about 3 footsteps per second, each one full-stance edge.
     assert 7 <= summary["touchdowns"] <= 10
     assert abs(summary["full_stance_events"] - summary["touchdowns"]) <= 1
-    # The reference lags the command (the response model).
-    k = np.searchsorted(run.time_s, 0.3)
-    assert 0.0 < run.reference[k, 0] < 0.4
+    edges = summary["full_stance_edges_per_footstep"]
+    assert edges["footsteps"] >= 6 and edges["min"] == edges["max"] == 1
+    # The reference lags the command (the response model: at most 3 m/s^2).
+    k = np.searchsorted(run.time_s, 0.1)
+    assert 0.0 < run.reference[k, 0] <= 3.0 * 0.105
 
 
 def test_foot_forces_carry_the_weight_while_standing():

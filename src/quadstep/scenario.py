@@ -117,11 +117,15 @@ class ControllerConfig:
     touchdown_force_n: float = 10.0
     # Response model (like Aliengo's sport mode): first-order lag plus acceleration limit.
     response_model: bool = True
-    # Time constant of the first-order lag on the command (s).
-    response_time_constant_s: float = 0.4
-    # Acceleration limit of the reference (vx m/s^2, vy m/s^2, yaw rad/s^2).
+    # Time constant of the first-order lag on the command (s). 0.1 s and 3 m/s^2 are the fit to
+    # the real Aliengo's forward steps (analysis/results/response_model_real.md).
+    response_time_constant_s: float = 0.1
+    # Acceleration limit of the reference (vx m/s^2, vy m/s^2, yaw rad/s^2); vy and yaw: ours.
     response_acceleration_limit: typing.List[float] = dc.field(
-        default_factory=lambda: [1.0, 1.0, 2.0])
+        default_factory=lambda: [3.0, 1.5, 3.0])
+    # Steady-state gain on the command (vx, vy, yaw_rate), applied after clamping: 1 tracks the
+    # command; about 0.95 on vx reproduces the real robot's steady-state under-tracking.
+    command_gain: typing.List[float] = dc.field(default_factory=lambda: [1.0, 1.0, 1.0])
     # Command range (vx, vy, yaw_rate); commands outside are clamped (and flagged).
     command_lower: typing.List[float] = dc.field(default_factory=lambda: [-0.5, -0.3, -0.6])
     command_upper: typing.List[float] = dc.field(default_factory=lambda: [1.0, 0.3, 0.6])

@@ -6,9 +6,12 @@ an acceleration limit:
 
     dv_f/dt = clip((v_c - v_f) / tau, -a_max, a_max)      (per axis: vx, vy, yaw_rate)
 
-integrated with the controller's period. With tau = 0.4 s and a_max = 1 m/s^2 a step from
-0 to 1 m/s takes about 1.5 s, five footsteps, to settle within 5 %. Switched off
+integrated with the controller's period. The defaults, tau = 0.1 s and a_max = 3 m/s^2 on
+vx, are the fit of this form to the real Aliengo's forward-speed steps
+(analysis/results/response_model_real.md): a step from 0 to 1 m/s reaches the reference in
+about 0.4 s, and the measured speed settles after about three footsteps. Switched off
 (ControllerConfig.response_model = False) the reference is the clamped command.
+ControllerConfig.command_gain scales the command first (default 1).
 """
 
 import math

@@ -37,6 +37,7 @@ class TrackingRun:
     height_above_terrain_m: np.ndarray  # (n,)
     touchdown_count: np.ndarray   # (n,) the stance detector's count
     footsteps: np.ndarray         # (n,) the controller's completed swings
+    gait_mode: np.ndarray         # (n,) 0 full stance, 1 swing
     fell: bool
     fall_time_s: typing.Optional[float]
     wall_time_s: float
@@ -123,7 +124,8 @@ def RunTracking(scenario, schedule, duration_s: float, seed: int = 0) -> Trackin
     return TrackingRun(
         time_s=t, command=data["command"].data().T, reference=data["reference"].data().T,
         velocity_B=velocity_B, p_WB=p, rpy=np.unwrap(rpy, axis=0), height_above_terrain_m=height,
-        touchdown_count=data["count"].data()[0], footsteps=data["gait"].data()[3], fell=fell,
+        touchdown_count=data["count"].data()[0], footsteps=data["gait"].data()[3],
+        gait_mode=data["gait"].data()[0], fell=fell,
         fall_time_s=fall_time, wall_time_s=wall, cpu_time_s=cpu, error=error)
 
 
@@ -147,6 +149,7 @@ def Summarise(run: TrackingRun, command, duration_s: float) -> dict:
     lateral_drift = float(-math.sin(heading) * offset[0] + math.cos(heading) * offset[1])
     heading_drift = float(run.rpy[-1, 2] - yaw_ref[-1])
     sim_time = float(t[-1]) if len(t) else 0.0
+    edges = edges_per_footstep(run)
     return {
         "command": [float(v) for v in command],
         "duration_s": float(duration_s),
@@ -161,6 +164,9 @@ def Summarise(run: TrackingRun, command, duration_s: float) -> dict:
         "fall_time_s": run.fall_time_s,
         "lateral_drift_m": lateral_drift,
         "heading_drift_rad": heading_drift,
+        "full_stance_edges_per_footstep": {
+            "footsteps": len(edges), "min": int(edges.min()) if len(edges) else None,
+            "max": int(edges.max()) if len(edges) else None},
         "max_abs_roll_pitch_deg": float(np.degrees(np.max(np.abs(run.rpy[:, :2])))),
         "velocity_rms_error_second_half": [
             float(v) for v in np.sqrt(np.mean((run.velocity_B[half] - command) ** 2, axis=0))],
@@ -168,6 +174,19 @@ def Summarise(run: TrackingRun, command, duration_s: float) -> dict:
         "wall_time_s": float(run.wall_time_s),
         "error": run.error,
     }
+
+
+def edges_per_footstep(run: TrackingRun) -> np.ndarray:
+    """Full-stance rising edges between consecutive lift-offs, per completed footstep.
+
+    Each footstep's full stance lies between its diagonal's lift-off and the next one's, so
+    exactly one edge in each such interval is "one per footstep, no chatter, none missed".
+    """
+    mode = run.gait_mode
+    liftoffs = np.flatnonzero((mode[1:] == 1) & (mode[:-1] == 0)) + 1
+    counts = run.touchdown_count
+    return np.array([counts[b] - counts[a] for a, b in zip(liftoffs[:-1], liftoffs[1:])],
+                    dtype=int)
 
 
 def add_arguments(parser):

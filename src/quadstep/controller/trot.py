@@ -168,6 +168,7 @@ class TrotController:
         self.lower = np.asarray(config.command_lower, dtype=float)
         self.upper = np.asarray(config.command_upper, dtype=float)
         self.accel = np.asarray(config.response_acceleration_limit, dtype=float)
+        self.gain = np.asarray(config.command_gain, dtype=float)
         self.mass = aliengo.TOTAL_MASS_KG
         self.nominal_B_xy = aliengo.STAND_FEET_B[:, :2].copy()
         self.liftoff_force = min(5.0, 0.5 * config.touchdown_force_n)
@@ -200,8 +201,8 @@ class TrotController:
         out[L.command] = used
         out[L.command_clamped] = float(clamped)
         out[L.command_non_finite] = float(non_finite)
-        reference = response_step(out[L.reference], used, self.dt, c.response_time_constant_s,
-                                  self.accel, c.response_model)
+        reference = response_step(out[L.reference], used * self.gain, self.dt,
+                                  c.response_time_constant_s, self.accel, c.response_model)
         out[L.reference] = reference
 
         # 2. Contact (hysteresis) and gait.
