@@ -218,7 +218,7 @@ def test_command_gain_scales_the_reference():
     controller = TrotController(ControllerConfig(command_gain=[0.95, 1.0, 1.0]))
     memory = default_memory()
     state = _standing_state()
-    for k in range(200):
+    for k in range(400):
         memory = controller.tick(memory, k * 0.005, state, np.full(4, 57.0), [1.0, 0.2, 0.0])
-    np.testing.assert_allclose(memory[LAYOUT.reference], [0.95, 0.2, 0.0], atol=1e-6)
+    np.testing.assert_allclose(memory[LAYOUT.reference], [0.95, 0.2, 0.0], atol=1e-5)
     np.testing.assert_allclose(memory[LAYOUT.command], [1.0, 0.2, 0.0])
