@@ -344,12 +344,24 @@ def test_unexplored_cells_do_not_make_their_neighbours_unsafe():
 def test_mark_in_view_sees_the_floor_ahead_but_not_far_away_or_behind():
     camera, config = CameraConfig(), ElevationMapConfig()
     projector = DepthProjector(camera, config.self_filter_box)
-    grid = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, config), track_view=True)
     X_WT = np.eye(4)
     X_WT[2, 3] = 0.38
-    mark_in_view(grid, projector, X_WT, config)
-    q = grid.geometry.index_of([[1.0, 0.0], [-0.3, 0.0], [0.1, 0.0], [1.0, 0.9]])
-    assert_array_equal(grid.in_view[q[0], q[1]], [True, False, False, False])
+    probes = [[1.0, 0.0], [-0.3, 0.0], [0.1, 0.0], [1.0, 0.9], [1.5, 0.0]]
+    everywhere = ElevationMapConfig(view_needs_known_neighbour=False)
+    grid = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, config), track_view=True)
+    mark_in_view(grid, projector, X_WT, everywhere)
+    q = grid.geometry.index_of(probes)
+    assert_array_equal(grid.in_view[q[0], q[1]], [True, False, False, False, True])
+    # By default only unknown cells beside known ones are marked, judged at the height of
+    # their known neighbours: beside the floor at 1 m and at 1.5 m the floor is in view;
+    # beside a 0.3 m ledge at 1.5 m it is not (the view's top edge passes below 0.3 m there).
+    for ledge_m, expected in ((0.0, True), (0.3, False)):
+        grid = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, config), track_view=True)
+        ix, iy, _ = grid.geometry.index_of([[0.98, 0.0], [1.48, 0.0]])
+        grid.height_m[ix, iy] = [0.0, ledge_m]
+        mark_in_view(grid, projector, X_WT, config)
+        assert_array_equal(grid.in_view[q[0], q[1]], [True, False, False, False, expected])
+        assert grid.in_view.sum() <= 2 * 7 * 7  # only cells within 0.06 m of the known ones
     # A pixel that sees the robot itself hides what lies behind it.
     index = np.arange(camera.width * camera.height)
     everything_blocked = np.ones(index.size, dtype=bool)

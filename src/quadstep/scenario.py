@@ -229,6 +229,10 @@ class ElevationMapConfig:
     # counts as looked at: no ground there (a hole, or hidden behind an edge), so its
     # neighbours are at an edge. Unknown cells never looked at are merely unexplored.
     view_min_points: float = 0.5
+    # ... judged at the height of the highest known cell within this radius (m).
+    view_reference_radius: float = 0.06
+    # ... and only for cells with a known cell within that radius (else the map's median).
+    view_needs_known_neighbour: bool = True
     # Floor height below the trunk assumed for that test before any cell is known, and
     # for the footprint below (m).
     floor_below_trunk: float = 0.38

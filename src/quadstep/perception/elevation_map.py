@@ -13,6 +13,7 @@ Plain numpy; the window follows the robot and keeps the cells two windows share.
 import math
 
 import numpy as np
+from scipy import ndimage
 
 from quadstep.perception.grid import ElevationGrid, GridGeometry
 
@@ -147,11 +148,28 @@ def mark_in_view(grid: ElevationGrid, projector, X_WT: np.ndarray, config,
     known = np.isfinite(grid.height_m)
     ground_z = float(np.median(grid.height_m[known])) if known.any() else \
         float(X_WT[2, 3]) - config.floor_below_trunk
-    centers = grid.geometry.cell_centers()[candidates]
-    p_W = np.column_stack([centers, np.full(len(centers), ground_z)])
+    # Where would the camera have seen this cell's floor? At the height of the highest
+    # known cell nearby (a landing's far end lies at the landing's height, and may be out
+    # of view where the floor's height would be in view), else at the map's median.
+    size = 2 * int(round(config.view_reference_radius / grid.geometry.resolution)) + 1
+    nearby = ndimage.maximum_filter(np.where(known, grid.height_m, -np.inf), size=size,
+                                    mode="nearest")[candidates]
+    local = np.isfinite(nearby)
+    if config.view_needs_known_neighbour:
+        # Only unknown cells beside known ones matter (they make their neighbours an edge),
+        # and only there is the reference height local.
+        index = tuple(i[local] for i in np.nonzero(candidates))
+        reference_z = nearby[local]
+    else:
+        index = np.nonzero(candidates)
+        reference_z = np.where(local, nearby, ground_z)
+    if not reference_z.size:
+        return grid
+    centers = grid.geometry.cell_centers()[index]
+    p_W = np.column_stack([centers, reference_z])
     blocked = None if depth_m is None else projector.self_pixels(depth_m)
     count = projector.expected_points(p_W, X_WT, grid.geometry.resolution ** 2, blocked)
-    grid.in_view[candidates] = count >= config.view_min_points
+    grid.in_view[index] = count >= config.view_min_points
     return grid
 
 
