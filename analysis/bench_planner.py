@@ -7,9 +7,9 @@ same problems, all with models/motion/aliengo_real:
   1. the default configuration, the paper's action set and the widened one
      (-> bench_planner.json, the contract's shape plus extras);
   2. the generic model path (MotionModelSet.predict per expansion, no affine fast path);
-  3. goal_lateral_tolerance_m = 0.3 (the goal also reached along the heading, as the
-     original implementation's x-only test), which removes the near-goal tail that the
-     real model's lateral drift causes;
+  3. goal_lateral_tolerance_m = 0 (the goal disc only, instead of the default along-heading
+     test for a forward-only action set): the real model's lateral drift then puts the disc
+     out of reach near the goal and the search turns breadth-first there;
 (2 and 3 -> bench_planner_variants.json) and writes bench_planner.md with the paper's
 figures beside ours and the command lines.
 """
@@ -46,8 +46,8 @@ def main(argv=None) -> int:
 
     main_result = run_bench(**common)
     generic = run_bench(widened=False, generic=True, **common)
-    lateral = run_bench(widened=False, goal_lateral_tolerance_m=0.3, **common)
-    variants = {"generic_predict": generic, "goal_lateral_tolerance_0.3": lateral}
+    lateral = run_bench(widened=False, goal_lateral_tolerance_m=0.0, **common)
+    variants = {"generic_predict": generic, "goal_disc_only": lateral}
 
     command = "PYTHONPATH=src .venv/bin/python analysis/bench_planner.py" + (
         f" --repeats {args.repeats}" if args.repeats != 3 else "") + (" --quick" if args.quick else "")
@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     ]
     for label, result in (("default (affine models)", main_result),
                           ("generic MotionModelSet.predict", generic),
-                          ("goal_lateral_tolerance_m 0.3", lateral)):
+                          ("goal disc only (goal_lateral_tolerance_m 0)", lateral)):
         for horizon, stats in result["horizons"].items():
             lines.append(_row(f"{label} | {horizon}", stats))
     for horizon, stats in main_result["widened"].items():

@@ -212,12 +212,22 @@ def test_goal_lateral_tolerance_accepts_a_drifted_arrival():
     # 0.1 m to the side of the goal, on its line across: outside the 0.05 m disc.
     state = start_state(x=2.99, y=0.1)
     models = linearize(linear_models())
-    plan = astar_plan(state, (3.0, 0.0), models, costmap(corridor), Config(horizon=3))
-    assert plan.status != "goal"
-    plan = astar_plan(state, (3.0, 0.0), models, costmap(corridor),
-                      Config(horizon=3, goal_lateral_tolerance_m=0.3))
-    assert plan.status == "goal"
-    assert_allclose(plan.first_command, np.zeros(3))
+    wide = costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2))
+
+    def at_goal_now(**fields):   # the start counts as at the goal: empty plan, a stop
+        plan = astar_plan(state, (3.0, 0.0), models, wide, Config(horizon=3, **fields))
+        return plan.status == "goal" and plan.depth == 0
+
+    assert not at_goal_now(goal_lateral_tolerance_m=0.0)
+    assert at_goal_now(goal_lateral_tolerance_m=0.3)
+    assert not at_goal_now(goal_lateral_tolerance_m=0.05)
+    # Automatic: forward-only actions cannot correct the offset; with lateral ones, the disc
+    # (and the plan steps sideways into it).
+    assert at_goal_now()
+    assert not at_goal_now(lateral_speeds_mps=[-0.1, 0.1])
+    sideways = astar_plan(state, (3.0, 0.0), models, wide,
+                          Config(horizon=3, lateral_speeds_mps=[-0.1, 0.1]))
+    assert sideways.status == "goal" and np.all(sideways.commands[:, 1] < 0)
 
 
 def test_reaching_the_goal_ends_the_search():

@@ -298,9 +298,10 @@ class PlannerConfig:
     # The search returns the best plan found so far after this wall-clock time.
     time_budget_s: float = 0.008
     # > 0: the goal also counts as reached within the goal tolerance along the heading and
-    # this far across it (a forward-only action set cannot undo a model's lateral drift;
-    # the original implementation tested x only). 0: the goal tolerance's disc only.
-    goal_lateral_tolerance_m: float = 0.0
+    # this far across it. 0: the goal tolerance's disc only. < 0 (default): automatic,
+    # infinite for a forward-only action set (which cannot undo a sideways offset; the
+    # original implementation tested x only) and 0 otherwise.
+    goal_lateral_tolerance_m: float = -1.0
     # How often the planner system checks its full-stance input for a rising edge.
     poll_period_s: float = 0.001
 

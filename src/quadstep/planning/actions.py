@@ -20,6 +20,7 @@ class ActionSet:
         commands: (M, 3) float array of (vx, vy, yaw_rate), base frame (m/s, m/s, rad/s).
         from_rest: (M,) bool, True where |command| is at most one action step in every
             component (the original implementation's rule: from 0.0 the next is 0.1 m/s).
+        forward_only (derived): no lateral or yaw-rate command.
     """
     commands: np.ndarray
     from_rest: np.ndarray
@@ -28,6 +29,7 @@ class ActionSet:
         # Python copies for the search's inner loop.
         object.__setattr__(self, "commands_list", np.asarray(self.commands).tolist())
         object.__setattr__(self, "ids", np.arange(len(self.commands)))
+        object.__setattr__(self, "forward_only", bool(np.all(self.commands[:, 1:] == 0.0)))
 
     def __len__(self) -> int:
         return len(self.commands)

@@ -58,14 +58,16 @@ Admissibility, honestly
     lookahead is myopic (a plan may end at speed just before an obstacle; the receding
     horizon then brakes in time only if N steps cover the braking distance, see
     tests/test_planning.py). Near the goal h is nearly flat and the search turns into
-    breadth-first over short sequences; when the goal disc is out of reach (a model with
-    lateral drift and forward-only actions) that costs up to the time budget, which
-    `goal_lateral_tolerance_m` avoids.
+    breadth-first over short sequences; were the goal disc out of reach (a model with
+    lateral drift and forward-only actions) that would cost up to the time budget at
+    every replan near the goal: hence the along-heading goal test (below).
 
 Stopping and "best"
     - status "goal": a popped node's CoM is within `goal_tolerance_m` of the goal (or,
       with `goal_lateral_tolerance_m` > 0, within it along the heading and that much
-      across); when the start already is, the plan is empty and `first_command` zero;
+      across; by default (-1) that is infinite for a forward-only action set, which cannot
+      correct a sideways offset, and 0 otherwise); when the start already is at the goal,
+      the plan is empty and `first_command` zero;
     - status "horizon": a node of depth N (or stepping in place, above) is popped: the
       plan leads to it (the lowest f among the open nodes at that moment);
     - status "time_budget": `time_budget_s` ran out, and status "exhausted": the open
@@ -458,6 +460,10 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
 
     x0, y0, yaw0 = float(start.p_com_W[0]), float(start.p_com_W[1]), float(start.yaw)
     lateral_tolerance = float(config.goal_lateral_tolerance_m)
+    if lateral_tolerance < 0:
+        # Automatic: a forward-only action set cannot undo a sideways offset, so only the
+        # distance along the heading counts (the original implementation's x-only test).
+        lateral_tolerance = math.inf if actions.forward_only else 0.0
     if _at_goal(goal_x - x0, goal_y - y0, yaw0, goal_tolerance_m, lateral_tolerance):
         return _empty_plan("goal", 0, t0)
 

@@ -158,7 +158,7 @@ def _stats(times_ms) -> dict:
 def run_bench(*, scenario_file=None, names=("scenario_1", "scenario_2", "scenario_3"),
               horizons=(3, 5, 7), models_dir=None, speeds=(0.0, 0.3, 0.6, 0.9), step_m=0.05,
               repeats=3, widened=True, lateral=DEFAULT_LATERAL, yaw_rates=DEFAULT_YAW_RATES,
-              generic=False, goal_lateral_tolerance_m=0.0, progress=None) -> dict:
+              generic=False, goal_lateral_tolerance_m=None, progress=None) -> dict:
     """The whole benchmark as a JSON-ready dict (see the module docstring)."""
     from quadstep import resource_path
     from quadstep.motion_models import MotionModelSet
@@ -181,15 +181,18 @@ def run_bench(*, scenario_file=None, names=("scenario_1", "scenario_2", "scenari
     result = {"problems": len(problems), "horizons": {}, "widened": {},
               "models": models_dir, "model_path": "generic predict" if generic else "affine",
               "speeds_mps": list(speeds), "step_m": step_m, "repeats": repeats,
-              "goal_lateral_tolerance_m": goal_lateral_tolerance_m,
+              "goal_lateral_tolerance_m": (PlannerConfig().goal_lateral_tolerance_m
+                                           if goal_lateral_tolerance_m is None
+                                           else goal_lateral_tolerance_m),
               "widened_models": ("isotropic extension of the forward-only models (synthetic)"
                                  if wide_models is not models else "the same models"),
               "load_average": _load_average(),
               "paper_ms": {name: {str(n): ms for n, ms in v.items()}
                            for name, v in PAPER_MS.items() if name in names}}
     for horizon in horizons:
-        config = PlannerConfig(horizon=int(horizon),
-                               goal_lateral_tolerance_m=goal_lateral_tolerance_m)
+        config = PlannerConfig(horizon=int(horizon))
+        if goal_lateral_tolerance_m is not None:
+            config.goal_lateral_tolerance_m = float(goal_lateral_tolerance_m)
         result["horizons"][str(horizon)] = time_problems(problems, models, config, repeats)
         if progress:
             progress(f"N={horizon}: {result['horizons'][str(horizon)]['median_ms']:.3f} ms median")
@@ -259,8 +262,9 @@ def add_arguments(parser):
                    help="widened set's lateral speeds (default: -0.1 0.1)")
     p.add_argument("--yaw-rates", type=float, nargs="+", default=DEFAULT_YAW_RATES, metavar="W",
                    help="widened set's yaw rates (default: -0.2 0.2)")
-    p.add_argument("--goal-lateral-tolerance", type=float, default=0.0, metavar="M",
-                   help="PlannerConfig.goal_lateral_tolerance_m (default 0: the disc only)")
+    p.add_argument("--goal-lateral-tolerance", type=float, default=None, metavar="M",
+                   help="PlannerConfig.goal_lateral_tolerance_m (default: the config's, -1: "
+                   "automatic; 0: the goal disc only)")
     p.add_argument("--generic", action="store_true",
                    help="call MotionModelSet.predict per expansion (no affine fast path)")
 
