@@ -74,3 +74,15 @@ def test_holds_the_command_between_edges_when_the_state_changes():
     simulator.AdvanceTo(0.06)
     assert dut.GetOutputPort("plan").Eval(context).status == "goal"
     assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), np.zeros(3))
+
+
+def test_waits_for_a_robot_state_before_planning():
+    dut, simulator, context = make_dut()
+    dut.GetInputPort("high_level_state").FixValue(context, HighLevelState())  # no feet yet
+    dut.GetInputPort("full_stance").FixValue(context, [0])
+    simulator.AdvanceTo(0.01)
+    assert dut.GetOutputPort("plan").Eval(context).replan_index == 0
+    assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), np.zeros(3))
+    dut.GetInputPort("high_level_state").FixValue(context, high_level_state())
+    simulator.AdvanceTo(0.02)   # the first valid state: a plan, without waiting for an edge
+    assert dut.GetOutputPort("plan").Eval(context).replan_index == 1

@@ -51,6 +51,7 @@ class PlannerSystem(LeafSystem):
     above the last one seen (a 0 -> 1 edge or a count increment), and at its first update.
     A periodic unrestricted update (every ``config.poll_period_s``) looks at the input;
     between edges it returns DidNothing. The command and the plan are Context state.
+    Until the high-level state holds feet (all zero: no sample yet) it does not plan.
 
     ``velocity_command`` is (vx, vy, yaw_rate), base frame: the first command of the
     latest plan (zero before the first plan, when no safe step exists, and at the goal).
@@ -102,6 +103,11 @@ class PlannerSystem(LeafSystem):
         new_memory = memory.copy()
         new_memory[3] = value
         if value > memory[3]:
+            robot = self._state_port.Eval(context)
+            if not np.any(np.asarray(robot.feet_rel_B, float).reshape(4, -1)[:, :2]):
+                # No robot state yet (the sensing system's first sample is still to come):
+                # keep the stop and look again at the next update.
+                return EventStatus.DidNothing()
             plan = self.plan(context)
             plan.replan_index = int(memory[4]) + 1
             plan.time_s = float(context.get_time())
