@@ -407,3 +407,22 @@ def test_compare_to_truth_perfect_and_shifted_maps():
     assert worse["gap_edges"]["max_offset_cells"] == 2
     assert worse["gap_edges"]["fraction_within_one_cell"] == 0.0
     assert worse["unsafe_iou"] < 0.7 and worse["fraction_within_1cm"] < 0.99
+
+
+def test_a_wide_gap_seen_from_afar_is_never_assumed_to_be_ground():
+    camera, config = CameraConfig(), ElevationMapConfig()
+    projector = DepthProjector(camera, config.self_filter_box)
+    grid = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, config), track_view=True)
+    x = grid.geometry.cell_centers()[..., 0]
+    floor = ((x > 0.5) & (x < 0.9)) | ((x > 1.2) & (x < 1.6))
+    grid.height_m[floor] = 0.0
+    X_WT = np.eye(4)
+    X_WT[2, 3] = 0.38
+    mark_in_view(grid, projector, X_WT, config)
+    ix, iy, _ = grid.geometry.index_of([[1.05, 0.0], [0.91, 0.0]])
+    # The gap's middle is 0.15 m from any known cell: looked at, but not an edge's drop.
+    assert grid.looked_at[ix[0], iy[0]] and not grid.in_view[ix[0], iy[0]]
+    assert grid.in_view[ix[1], iy[1]]
+    X_WT[0, 3] = 0.9  # the robot now straddles the gap
+    assume_footprint(grid, X_WT, config)
+    assert np.isnan(grid.height_m[ix, iy]).all() and not grid.assumed[ix, iy].any()

@@ -142,10 +142,12 @@ def mark_in_view(grid: ElevationGrid, projector, X_WT: np.ndarray, config,
     """
     if grid.in_view is None or not np.all(np.isfinite(X_WT)):
         return grid
-    candidates = ~np.isfinite(grid.height_m) & ~grid.in_view
+    known = np.isfinite(grid.height_m)
+    candidates = ~known & ~grid.in_view
+    if grid.looked_at is not None:
+        candidates |= ~known & ~grid.looked_at
     if not candidates.any():
         return grid
-    known = np.isfinite(grid.height_m)
     ground_z = float(np.median(grid.height_m[known])) if known.any() else \
         float(X_WT[2, 3]) - config.floor_below_trunk
     # Where would the camera have seen this cell's floor? At the height of the highest
@@ -155,21 +157,18 @@ def mark_in_view(grid: ElevationGrid, projector, X_WT: np.ndarray, config,
     nearby = ndimage.maximum_filter(np.where(known, grid.height_m, -np.inf), size=size,
                                     mode="nearest")[candidates]
     local = np.isfinite(nearby)
-    if config.view_needs_known_neighbour:
-        # Only unknown cells beside known ones matter (they make their neighbours an edge),
-        # and only there is the reference height local.
-        index = tuple(i[local] for i in np.nonzero(candidates))
-        reference_z = nearby[local]
-    else:
-        index = np.nonzero(candidates)
-        reference_z = np.where(local, nearby, ground_z)
-    if not reference_z.size:
-        return grid
+    index = np.nonzero(candidates)
     centers = grid.geometry.cell_centers()[index]
-    p_W = np.column_stack([centers, reference_z])
+    p_W = np.column_stack([centers, np.where(local, nearby, ground_z)])
     blocked = None if depth_m is None else projector.self_pixels(depth_m)
     count = projector.expected_points(p_W, X_WT, grid.geometry.resolution ** 2, blocked)
-    grid.in_view[index] = count >= config.view_min_points
+    seen = count >= config.view_min_points
+    if grid.looked_at is not None:
+        grid.looked_at[index] |= seen
+    # Only unknown cells beside known ones matter for the costmap (they make their
+    # neighbours an edge), and only there is the reference height local.
+    edge = seen & local if config.view_needs_known_neighbour else seen
+    grid.in_view[index] |= edge
     return grid
 
 
@@ -180,11 +179,14 @@ def assume_footprint(grid: ElevationGrid, X_WT: np.ndarray, config) -> Elevation
     stands there: cells inside config.footprint_box (trunk frame) that are unknown and
     were never in view get the height config.floor_below_trunk under the trunk, marked
     as assumed (the first real observation replaces them). Cells that the camera looked
-    at and found empty (a gap the robot now straddles) stay unknown. Modifies grid.
+    at (looked_at, in_view) and found empty (a gap the robot now straddles) stay unknown.
+    Modifies grid.
     """
     if grid.assumed is None or config.footprint_box is None or not np.all(np.isfinite(X_WT)):
         return grid
     unknown = ~np.isfinite(grid.height_m)
+    if grid.looked_at is not None:
+        unknown &= ~grid.looked_at
     if grid.in_view is not None:
         unknown &= ~grid.in_view
     if not unknown.any():

@@ -128,18 +128,23 @@ class ElevationGrid:
         assumed: (nx, ny) bool or None: cells whose height is assumed, not observed (the
             ground the robot stands on before the camera has seen it); the first
             observation replaces them.
+        looked_at: (nx, ny) bool or None: cells that were ever in the camera's view at
+            the map's ground height (a superset of in_view): only cells never looked at
+            may be assumed.
     """
     geometry: GridGeometry
     height_m: np.ndarray
     variance_m2: np.ndarray
     in_view: typing.Optional[np.ndarray] = None
     assumed: typing.Optional[np.ndarray] = None
+    looked_at: typing.Optional[np.ndarray] = None
 
     @staticmethod
     def unknown(geometry: GridGeometry, track_view: bool = False) -> "ElevationGrid":
         """A grid where every cell is unknown (and, with track_view, none yet in view)."""
         return ElevationGrid(geometry, np.full(geometry.shape, np.nan),
                              np.full(geometry.shape, np.inf),
+                             np.zeros(geometry.shape, dtype=bool) if track_view else None,
                              np.zeros(geometry.shape, dtype=bool) if track_view else None,
                              np.zeros(geometry.shape, dtype=bool) if track_view else None)
 
@@ -162,7 +167,8 @@ class ElevationGrid:
     def copy(self) -> "ElevationGrid":
         return ElevationGrid(self.geometry, self.height_m.copy(), self.variance_m2.copy(),
                              None if self.in_view is None else self.in_view.copy(),
-                             None if self.assumed is None else self.assumed.copy())
+                             None if self.assumed is None else self.assumed.copy(),
+                             None if self.looked_at is None else self.looked_at.copy())
 
     def moved_to(self, geometry: GridGeometry) -> "ElevationGrid":
         """This grid's estimates in another window: shared cells kept, new cells unknown."""
@@ -178,6 +184,8 @@ class ElevationGrid:
                 moved.in_view[new_slices] = self.in_view[old_slices]
             if self.assumed is not None:
                 moved.assumed[new_slices] = self.assumed[old_slices]
+            if self.looked_at is not None:
+                moved.looked_at[new_slices] = self.looked_at[old_slices]
         return moved
 
 
