@@ -1,7 +1,7 @@
 """The real Aliengo's velocity response to forward command steps: first-order lag, gain, acceleration limit.
 
 Usage (from the repository root):
-  python analysis/response_model.py
+  python analysis/response_model.py [--surrogate-data data/surrogate] [--surrogate-models models/motion/surrogate]
 writes analysis/results/response_model_real.md and .json and
 analysis/figures/response_model/real_step_response.png.
 
@@ -147,7 +147,51 @@ def step_responses(sessions, pairs, before=2, after=3):
     return out
 
 
-def main():
+def sessions_from_dataset(data):
+    """`load_sessions`-like chains of consecutive samples (t+dt equals the next t) of a quadstep dataset."""
+    sessions = []
+    for run in np.unique(data.run_id):
+        idx = np.flatnonzero(data.run_id == run)
+        idx = idx[np.argsort(data.time_s[idx])]
+        t, dt = data.time_s[idx], data.dt_s[idx]
+        breaks = np.flatnonzero(np.abs(t[:-1] + dt[:-1] - t[1:]) > 1e-6) + 1
+        for chain in np.split(idx, breaks):
+            if len(chain) < SKIP_STEPS + 3:
+                continue
+            tt = np.append(data.time_s[chain], data.time_s[chain[-1]] + data.dt_s[chain[-1]])
+            u = np.append(data.v_ref[chain, 0], data.v_ref[chain[-1], 0])
+            speed = data.com_displacement_B[chain, 0] / data.dt_s[chain]
+            sessions.append({"file": str(run), "t": tt, "u": u, "s": speed, "valid": np.ones(len(chain), bool)})
+    return sessions
+
+
+def surrogate_comparison(surrogate_dir, surrogate_models, real_models, real_test, pairs):
+    """Response fit of the surrogate's data and the cross-prediction scores (None when data is missing)."""
+    from quadstep.motion_models import MotionModelSet, read_dataset
+    from quadstep.motion_models.score import score
+    if not os.path.isfile(os.path.join(surrogate_dir, "meta.json")):
+        return None
+    data = read_dataset(surrogate_dir)
+    sessions = sessions_from_dataset(data)
+    out = {"dataset": surrogate_dir, "sha256": data.sha256, "n": len(data),
+           "discrete_per_step": fit_discrete(sessions),
+           "real_models_on_surrogate_data": score(MotionModelSet.load(real_models), data)}
+    if os.path.isfile(os.path.join(surrogate_models, "meta.json")):
+        out["surrogate_models_on_real_test_day"] = score(MotionModelSet.load(surrogate_models), read_dataset(real_test))
+    out["responses"] = step_responses(sessions, pairs)
+    return out
+
+
+def main(argv=None):
+    import argparse
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--surrogate-data", default="data/surrogate",
+                        help="the surrogate's dataset (quadstep collect); skipped when missing")
+    parser.add_argument("--surrogate-models", default="models/motion/surrogate")
+    parser.add_argument("--out", default=OUT, help="output path without extension")
+    parser.add_argument("--figure", default=FIGURE)
+    args = parser.parse_args(argv)
+    out_path, figure_path = args.out, args.figure
     train, test = load_sessions([os.path.join(LOGS, f) for f in TRAIN]), load_sessions([os.path.join(LOGS, f) for f in TEST])
     discrete_train, discrete_test = fit_discrete(train), fit_discrete(test)
     taus = np.round(np.arange(0.05, 1.01, 0.025), 3)
@@ -171,6 +215,8 @@ def main():
 
     pairs = [(0.2, 0.6), (0.6, 0.2), (0.1, 1.0), (1.0, 0.1), (0.3, 0.8), (0.8, 0.3)]
     responses = step_responses(train, pairs)
+    surrogate = surrogate_comparison(args.surrogate_data, args.surrogate_models, "models/motion/aliengo_real",
+                                     "data/aliengo_real/test", pairs)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -187,6 +233,9 @@ def main():
             ax.plot(ks, meas.mean(0), "ko-", ms=4, label=f"real, mean of {len(segs)}")
             ax.plot(ks, model.mean(0), "b^--", ms=4, label=f"fit: tau {tau:.3g} s, a_max {a_max:g}, K {gain:.3f}")
             ax.plot(ks, dflt.mean(0), "rs:", ms=3, label=f"surrogate defaults (tau 0.4 s, a_max 1.0), K {defaults_gain[2]:.3f}")
+            if surrogate and surrogate["responses"][(u0, u1)]:
+                sur = np.array([x["s"][c - 2:c + 3] for x, c in surrogate["responses"][(u0, u1)]])
+                ax.plot(ks, sur.mean(0), "mD-", ms=4, label=f"surrogate (quadstep collect), mean of {len(sur)}")
             start = meas.mean(0)[:2].mean()
             fraction = (meas.mean(0) - start) / (meas.mean(0)[-1] - start)
             steps[f"{u0:g}->{u1:g}"] = {"n": len(segs), "fraction_of_change_by_step_2": fraction[2:].round(3).tolist()}
@@ -195,13 +244,15 @@ def main():
         ax.set_title(f"command {u0:g} -> {u1:g} m/s at step 0")
         ax.set_ylabel("step-average speed (m/s)")
         ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
+    for ax in axes.ravel():
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6)
     for ax in axes[-1]:
         ax.set_xlabel("footstep after the command change")
     fig.suptitle("real Aliengo (2023-02-05): forward speed response to command steps")
     fig.tight_layout()
-    os.makedirs(os.path.dirname(FIGURE), exist_ok=True)
-    fig.savefig(FIGURE, dpi=110)
+    os.makedirs(os.path.dirname(os.path.abspath(figure_path)), exist_ok=True)
+    fig.savefig(figure_path, dpi=110)
     plt.close(fig)
 
     result = {"signal": "step-average forward speed (odometry displacement along the heading / step time)",
@@ -214,12 +265,37 @@ def main():
                                          rmse_train_mps=defaults_gain[3], rmse_test_mps=test_rmse_defaults),
               "steady_state_gain_by_command": steady_gain, "steady_state_gain_by_file": steady_gain_file,
               "step_responses_train": steps}
-    write_json_atomic(OUT + ".json", result)
+    if surrogate:
+        result["surrogate"] = {k: v for k, v in surrogate.items() if k != "responses"}
+    write_json_atomic(out_path + ".json", result)
     d = discrete_train
     best_a = "none (pure lag)" if a_max >= 1e9 else f"{a_max:g} m/s^2"
+    if surrogate:
+        sd = surrogate["discrete_per_step"]
+        rs = surrogate["real_models_on_surrogate_data"]
+        lines = [f"## The surrogate against the real robot ({surrogate['dataset']}, {surrogate['n']} samples)", "",
+                 f"- Per-step response of the surrogate: alpha = {sd['alpha_per_step']:.3f}, K = {sd['gain']:.3f} "
+                 f"(real: alpha {d['alpha_per_step']:.3f}, K {d['gain']:.3f}); its mean step response is in the figure.",
+                 f"- Real-robot models scoring the surrogate's data: CDM {rs['rmse']['cdm']:.4f} m, FDM {rs['rmse']['fdm']:.4f} m, "
+                 f"CVM {rs['rmse']['cvm']:.4f} m/s (RMSE, n={rs['n']})."]
+        if "surrogate_models_on_real_test_day" in surrogate:
+            sr = surrogate["surrogate_models_on_real_test_day"]
+            lines.append(f"- Surrogate models scoring the real test day: CDM {sr['rmse']['cdm']:.4f} m, FDM {sr['rmse']['fdm']:.4f} m, "
+                         f"CVM {sr['rmse']['cvm']:.4f} m/s (RMSE, n={sr['n']}).")
+        else:
+            lines.append(f"- Surrogate models scoring the real data: pending ({args.surrogate_models} does not exist yet).")
+        surrogate_section = "\n".join(lines)
+    else:
+        surrogate_section = (
+            "## Pending (needs the controller surrogate's dataset)\n"
+            f"{args.surrogate_data} does not exist yet. Once `quadstep collect` has written it (and `quadstep fit` "
+            f"{args.surrogate_models}), rerunning this script adds the surrogate's step response to the figure, "
+            "its per-step fit, and the cross-prediction: real-robot models scoring surrogate data and surrogate "
+            "models scoring the real test day (the same numbers as `quadstep score --models models/motion/aliengo_real "
+            "--data data/surrogate` and `quadstep score --models models/motion/surrogate --data data/aliengo_real/test`).")
     md = f"""# Response model of the real Aliengo (forward speed), for the controller surrogate
 
-Produced by `python analysis/response_model.py` (figure: `{FIGURE}`, numbers: `{OUT}.json`).
+Produced by `python analysis/response_model.py` (figure: `{figure_path}`, numbers: `{out_path}.json`).
 Signal: the step-average forward speed (odometry displacement along the heading between two
 touchdowns, over the step time); turns on the spot are left out of the error, session breaks
 restart the simulation. Fitted on the 2023-02-05 files, checked on 2023-01-31.
@@ -255,13 +331,9 @@ Fraction of the change (from the speed before it to the speed at step 2) reached
   and a velocity gain of about 0.95 on the command (the surrogate has no gain parameter yet; its owner
   decides whether to add one and whether the changes keep its gait stable).
 
-## Pending (needs the controller surrogate, another engineer's, in progress)
-- Running the surrogate on the same command steps and plotting its response beside the real one.
-- Cross-prediction: `quadstep score --models models/motion/aliengo_real --data data/surrogate` and
-  `quadstep score --models models/motion/surrogate --data data/aliengo_real/test` once
-  `quadstep collect` has produced data/surrogate and `quadstep fit` models/motion/surrogate.
+{surrogate_section}
 """
-    write_text_atomic(OUT + ".md", md)
+    write_text_atomic(out_path + ".md", md)
     print(md)
 
 
