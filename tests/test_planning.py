@@ -248,6 +248,18 @@ def test_from_rest_rule_of_the_original_implementation():
     assert_allclose(free.commands[:, 0], [1.0, 1.0, 1.0])
 
 
+def test_height_change_limit_keeps_feet_off_a_tall_block():
+    # A 0.2 m block from x = 0.7 on, its edge unsafe: its top is safe but too high a step.
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.68) & (x <= 0.72)))
+    cm.height_m[cm.geometry.cell_centers()[..., 0] > 0.72] = 0.2
+    models = linearize(linear_models())
+    limited = astar_plan(start_state(speed=0.5), (3.0, 0.0), models, cm,
+                         Config(horizon=5, max_foot_height_change_m=0.15))
+    assert np.all(limited.footholds_W[..., 0] < 0.68)
+    free = astar_plan(start_state(speed=0.5), (3.0, 0.0), models, cm, Config(horizon=5))
+    assert np.any(free.footholds_W[..., 0] > 0.72)
+
+
 def test_time_budget_returns_the_deepest_node_after_one_expansion():
     plan = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models()), costmap(corridor),
                       PlannerConfig(horizon=5, time_budget_s=0.0))

@@ -288,8 +288,10 @@ class PlannerConfig:
     yaw_resolution_rad: float = 0.0
     # A swing foothold must be known, safe, at least this far from an unsafe cell ...
     min_foot_clearance_m: float = 0.025
-    # ... and at most this much higher or lower than where that foot was (inf: no check).
-    max_foot_height_change_m: float = 0.15
+    # ... and at most this much higher or lower than where that foot was. Default inf: no
+    # check (the paper has none: the costmap's edges bound height changes; the original
+    # implementation checked 0.05 m).
+    max_foot_height_change_m: float = math.inf
     # Cost weights: g adds step_cost per footstep plus foot_weight * sum over the swing feet
     # of max(0, d_max - d); h = goal_weight * |CoM - goal| (the original's 1 and 100).
     step_cost: float = 1.0
