@@ -1,7 +1,9 @@
 """Terrain perception: elevation maps (depth camera or ground truth) and the foot costmap.
 
-Plain numpy/scipy algorithms (grid, costmap, elevation_map, truth_map, camera) and the
-thin LeafSystems that wrap them (systems). Nothing here imports controller/.
+Plain numpy/scipy algorithms (grid, costmap, elevation_map, truth_map, camera,
+map_metrics) and the thin LeafSystems that wrap them (systems). Nothing here imports
+controller/, except `quadstep map` (map_cli), a whole-program entry point that walks
+the robot with the controller surrogate (lazily, inside its run).
 """
 
 from quadstep.perception.grid import (CostmapQuery, ElevationGrid, FootCostmap,  # noqa: F401
