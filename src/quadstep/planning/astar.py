@@ -13,8 +13,8 @@ Successors
     displacements rotated into the world with the node's yaw (eqs. (3), (4)); the
     stance diagonal stays; the new feet relative to the CoM come from eq. (5) with the
     new yaw. A successor is kept only if both predicted swing footholds are known, safe,
-    at least `min_foot_clearance_m` from the nearest unsafe cell and at most
-    `max_foot_height_change_m` above or below where that foot was. Nothing unsafe is
+    at least `min_foot_clearance_m` from the nearest unsafe cell and (optional, off by
+    default) at most `max_foot_height_change_m` above or below where that foot was. Nothing unsafe is
     ever returned: when the start has no safe successor the plan is empty, its
     `first_command` is zero and its status "no_safe_step". The CoM itself is not
     checked (as in the original implementation): only footholds touch the terrain.
@@ -576,7 +576,7 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
                 inside = cells < grid_size                                # (M, 4)
                 clear = np.where(inside[:, 0::2] & inside[:, 1::2], grid_distance.take(flat),
                                  -1.0)
-            height = grid_height.take(flat)
+            height = grid_height.take(flat) if check_height else None
         else:
             q = costmap.query(table[:, _AX:_BX + 2].reshape(-1, 2))
             clear = np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
@@ -649,8 +649,10 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
             feet = list(parent[3])
             feet[2 * moved_a], feet[2 * moved_a + 1] = values[_AX], values[_AX + 1]
             feet[2 * moved_b], feet[2 * moved_b + 1] = values[_BX], values[_BX + 1]
-            feet_h = list(parent[4])
-            feet_h[moved_a], feet_h[moved_b] = batch[2][row].tolist()
+            feet_h = parent[4]
+            if check_height:
+                feet_h = list(feet_h)
+                feet_h[moved_a], feet_h[moved_b] = batch[2][row].tolist()
             node = (batch_id, row, batch[4] + step_cost_of(batch[1][row]), feet, feet_h,
                     values[_V:_V + 3],
                     parent[5], commands_list[row], 1 - batch[10], depth,
