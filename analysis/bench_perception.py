@@ -63,7 +63,7 @@ def main():
         depth = np.asarray(image.data).reshape(image.height(), image.width())
         grid = map_depth_frame(grid, projector, depth, X_WB.GetAsMatrix4(), map_config)
         update_ms.append(1e3 * (time.perf_counter() - start))
-        middle, middle_cpu = time.perf_counter(), time.process_time()
+        middle = time.perf_counter()
         build_costmap(grid, costmap_config)
         costmap_ms.append(1e3 * (time.perf_counter() - middle))
         cpu_ms.append(1e3 * (time.process_time() - cpu))

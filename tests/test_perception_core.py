@@ -6,7 +6,7 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 
-from quadstep.perception.camera import DepthProjector, X_TC, depth_to_points_W
+from quadstep.perception.camera import DepthProjector, depth_to_points_W
 from quadstep.perception.costmap import build_costmap
 from quadstep.perception.elevation_map import (assume_footprint, fuse_points, mark_in_view,
                                               update_elevation_map, window_geometry)

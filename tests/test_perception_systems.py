@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
-import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.sensors import ImageDepth32F

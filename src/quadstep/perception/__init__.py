@@ -10,3 +10,6 @@ from quadstep.perception.grid import (CostmapQuery, ElevationGrid, FootCostmap, 
                                       GridGeometry)
 from quadstep.perception.costmap import build_costmap  # noqa: F401
 from quadstep.perception.truth_map import truth_elevation_grid  # noqa: F401
+
+__all__ = ["CostmapQuery", "ElevationGrid", "FootCostmap", "GridGeometry", "build_costmap",
+           "truth_elevation_grid"]

@@ -16,7 +16,7 @@ from pydrake.systems.sensors import ImageDepth32F
 from quadstep.perception.camera import DepthProjector
 from quadstep.perception.costmap import build_costmap
 from quadstep.perception.elevation_map import map_depth_frame, window_geometry
-from quadstep.perception.grid import ElevationGrid, FootCostmap
+from quadstep.perception.grid import ElevationGrid
 from quadstep.perception.truth_map import TruthMapCache, truth_elevation_grid
 
 
