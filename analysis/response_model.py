@@ -232,7 +232,7 @@ def main(argv=None):
             ax.plot(ks, meas.T, color="0.8", lw=0.6)
             ax.plot(ks, meas.mean(0), "ko-", ms=4, label=f"real, mean of {len(segs)}")
             ax.plot(ks, model.mean(0), "b^--", ms=4, label=f"fit: tau {tau:.3g} s, a_max {a_max:g}, K {gain:.3f}")
-            ax.plot(ks, dflt.mean(0), "rs:", ms=3, label=f"surrogate defaults (tau 0.4 s, a_max 1.0), K {defaults_gain[2]:.3f}")
+            ax.plot(ks, dflt.mean(0), "rs:", ms=3, label=f"lag model with the surrogate's defaults (tau 0.4 s, a_max 1.0), K {defaults_gain[2]:.3f}")
             if surrogate and surrogate["responses"][(u0, u1)]:
                 sur = np.array([x["s"][c - 2:c + 3] for x, c in surrogate["responses"][(u0, u1)]])
                 ax.plot(ks, sur.mean(0), "mD-", ms=4, label=f"surrogate (quadstep collect), mean of {len(sur)}")
