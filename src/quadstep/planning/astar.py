@@ -324,7 +324,7 @@ _MAX_ACTIONS = 1 << 9
 _X, _Y, _YAW = 0, 1, 2    # new CoM pose, world (eq. (4))
 _AX, _BX = 3, 5           # the swing pair's new footholds A, B (x, y), world (eq. (3))
 _V = 7                    # 7..9: CoM velocity at the next touchdown (CVM)
-_GA, _GB = 10, 12         # footholds A, B in grid cells + 1.5 (truncation: nearest cell + 1)
+_GA, _GB = 10, 12         # footholds A, B in grid cells + offset (see astar_plan)
 _KEY = 14                 # 14..16: CoM x, y and yaw in key cells (+ offsets); 17: action
 _GOAL = 18                # 18, 19: CoM minus goal, times goal_weight_per_m (if > 0)
 _COLUMNS = 20
@@ -336,7 +336,8 @@ _N_OFF = 14
 
 
 @functools.lru_cache(maxsize=64)
-def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float, goal_scale: float):
+def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float, goal_scale: float,
+                grid_offset: float):
     """(T (3, 8 * 20): T0, Tc, Ts flattened; Q_off (14, 20)), read-only."""
     t0, tc, ts = (np.zeros((8, _COLUMNS)) for _ in range(3))
     for col, scale in ((_X, 1.0), (_KEY, inv_com), (_GOAL, goal_scale)):  # CoM xy: rows 0, 1
@@ -349,7 +350,7 @@ def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float, goal_scale: flo
     t0[2, _KEY + 2] = inv_yaw
     t0[5, _V], t0[6, _V + 1], t0[7, _V + 2] = 1.0, 1.0, 1.0
     q = np.zeros((_N_OFF, _COLUMNS))
-    q[0, _GA:_GB + 2] = 1.5
+    q[0, _GA:_GB + 2] = grid_offset
     q[0, _KEY:_KEY + 2] = _XY_OFFSET
     q[0, _KEY + 2] = _YAW_OFFSET
     q[1, _X], q[1, _KEY] = 1.0, inv_com
@@ -366,15 +367,15 @@ def _table_maps(inv_grid: float, inv_com: float, inv_yaw: float, goal_scale: flo
 
 
 def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv_com, inv_yaw,
-                 goal_scale):
+                 goal_scale, grid_offset):
     """For an affine model: [P | Q] (3, (M + 31) * 20), P (M x 20) and Q (31 x 20) per row
     flattened, with, for z_all = (v_com, v_com_prev, v_ref_prev, feet_rel (17), z_off (14)),
     the table = (P0 + c Pc + s Ps) + z_all @ (Q0 + c Qc + s Qs). Memoised on the model."""
-    key = (id(commands), inv_grid, inv_com, inv_yaw, goal_scale)
+    key = (id(commands), inv_grid, inv_com, inv_yaw, goal_scale, grid_offset)
     cached = models._maps.get(key)
     if cached is not None and cached[0] is commands:
         return cached[1]
-    t, q_off = _table_maps(inv_grid, inv_com, inv_yaw, goal_scale)
+    t, q_off = _table_maps(inv_grid, inv_com, inv_yaw, goal_scale, grid_offset)
     weights = models.weights
     w_rest = np.concatenate([weights[0:6], weights[9:20]], axis=0)    # (17, 8)
     action_terms = models.bias + commands @ weights[6:9]              # (M, 8): incl. bias
@@ -480,16 +481,22 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
         # point outside the window, clipped onto the border, is rejected without a test.
         border_unusable = raw.border_max_m < clearance
     else:
-        inv_grid, ox, oy = 0.0, 0.0, 0.0
+        inv_grid, ox, oy, border_unusable = 0.0, 0.0, 0.0, False
+    # Grid columns hold cell + offset, truncated to an int. Where the border is unusable,
+    # offset 0.5 (nearest cell; a point up to a cell outside truncates onto border cell 0,
+    # further ones wrap or clip onto the border: all rejected). Else offset 1.5 and a test
+    # that the nearest cell, truncated - 1, lies inside.
+    grid_offset = 0.5 if border_unusable else 1.5
     # The table's goal columns come scaled by w_goal: their norm is h itself.
     goal_scale = w_goal if w_goal > 0 else 1.0
     affine = isinstance(models, AffineMotionModels)
     if affine:
-        pq_maps = _affine_maps(models, commands, inv_grid, inv_com, inv_yaw, goal_scale)
+        pq_maps = _affine_maps(models, commands, inv_grid, inv_com, inv_yaw, goal_scale,
+                               grid_offset)
         p_size = n_actions * _COLUMNS
         n_z = 17 + _N_OFF
     else:
-        t_maps, q_off = _table_maps(inv_grid, inv_com, inv_yaw, goal_scale)
+        t_maps, q_off = _table_maps(inv_grid, inv_com, inv_yaw, goal_scale, grid_offset)
         action_column = np.zeros((n_actions, _COLUMNS))
         action_column[:, _KEY + 3] = np.arange(n_actions)
 
@@ -568,11 +575,13 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
         if raw is not None:
             # Cells as unsigned: a point below the window wraps to a huge index, so one
             # comparison tests "inside" and one minimum clips.
-            cells = (table[:, _GA:_GB + 2].astype(np.int64) - 1).view(np.uint64)
-            flat = np.minimum(cells, grid_last).view(np.int64) @ grid_flatten  # (M, 2)
             if border_unusable:
+                cells = table[:, _GA:_GB + 2].astype(np.int64).view(np.uint64)
+                flat = np.minimum(cells, grid_last).view(np.int64) @ grid_flatten  # (M, 2)
                 clear = grid_distance.take(flat)
             else:
+                cells = (table[:, _GA:_GB + 2].astype(np.int64) - 1).view(np.uint64)
+                flat = np.minimum(cells, grid_last).view(np.int64) @ grid_flatten
                 inside = cells < grid_size                                # (M, 4)
                 clear = np.where(inside[:, 0::2] & inside[:, 1::2], grid_distance.take(flat),
                                  -1.0)
@@ -653,7 +662,11 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
             if check_height:
                 feet_h = list(feet_h)
                 feet_h[moved_a], feet_h[moved_b] = batch[2][row].tolist()
-            node = (batch_id, row, batch[4] + step_cost_of(batch[1][row]), feet, feet_h,
+            # g = f - h (h is the norm of the pre-scaled goal columns).
+            g_row = f_list_row = batch[5][row]
+            if w_goal > 0:
+                g_row = f_list_row - math.hypot(values[_GOAL], values[_GOAL + 1])
+            node = (batch_id, row, g_row, feet, feet_h,
                     values[_V:_V + 3],
                     parent[5], commands_list[row], 1 - batch[10], depth,
                     values[_X], values[_Y], values[_YAW])
