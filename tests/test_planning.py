@@ -357,3 +357,16 @@ def test_footholds_outside_the_map_are_unsafe(outside, kind):
     assert np.all(clearance_of(tiny, plan.footholds_W) >= 0.025)
     assert np.all(np.abs(plan.footholds_W[..., 0]) <= 0.5)
     assert np.all(np.abs(plan.footholds_W[..., 1]) <= 0.3)
+
+
+def test_garbage_collector_is_restored_after_a_search_even_on_an_error():
+    import gc
+    class Broken(SyntheticMotionModels):
+        def predict(self, *args):
+            raise RuntimeError("broken model")
+    assert gc.isenabled()
+    astar_plan(start_state(), (3.0, 0.0), linearize(linear_models()), costmap(corridor), Config())
+    assert gc.isenabled()
+    with pytest.raises(RuntimeError):
+        astar_plan(start_state(), (3.0, 0.0), Broken(), costmap(corridor), Config())
+    assert gc.isenabled()

@@ -92,6 +92,7 @@ Faster paths
 
 import dataclasses as dc
 import functools
+import gc
 import heapq
 import math
 import time
@@ -433,6 +434,21 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     Returns:
         A Plan; see the module docstring for its status and what "best" means.
     """
+    # The cyclic garbage collector is paused during the search (and restored, also on an
+    # error): a collection triggered by the search's allocations can take 10 ms with many
+    # live objects in the process, which would land inside a replan. The search's own
+    # objects hold no cycles, so it leaves nothing for the collector.
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max_m,
+                           actions)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max_m, actions):
     t0 = time.perf_counter()
     deadline = t0 + config.time_budget_s
     if actions is None:
