@@ -87,7 +87,7 @@ def main():
     print(f"map update + costmap p95 {'within' if np.percentile(total, 95) <= budget_ms else 'OVER'} "
           f"the {budget_ms:g} ms budget")
     if args.closed_loop:
-        from quadstep.perception.map_cli import map_run
+        from quadstep.evaluation.map_run import map_run
         print("closed loop: `quadstep map` (controller walk, 3 s simulated, plant at "
               f"{scenario.plant.time_step * 1e3:g} ms)")
         for source in ("truth", "camera"):

@@ -34,7 +34,7 @@ def main():
     import matplotlib.pyplot as plt
 
     from quadstep.perception.costmap import build_costmap
-    from quadstep.perception.map_cli import draw_costmap, map_run, write_atomically
+    from quadstep.evaluation.map_run import draw_costmap, map_run, write_atomically
     from quadstep.perception.truth_map import TruthMapCache
     from quadstep.scenario import LoadScenario
     from quadstep.terrain import Terrain3D

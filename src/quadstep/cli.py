@@ -25,7 +25,7 @@ COMMANDS = {
     "import-log": ("quadstep.motion_models.import_cli", "turn a robot's footstep log into a quadstep dataset"),
     "fit": ("quadstep.motion_models.fit_cli", "fit the motion models and their ablations; write coefficients and a Table I report"),
     "score": ("quadstep.motion_models.score_cli", "one-step prediction error of a model set on a dataset"),
-    "map": ("quadstep.perception.map_cli", "build the elevation map and foot costmap during a short blind walk; compare a camera map with the ground truth"),
+    "map": ("quadstep.evaluation.map_run", "build the elevation map and foot costmap during a short blind walk; compare a camera map with the ground truth"),
     "bench": ("quadstep.planning.bench", "benchmarks: `bench planner` times the planner alone on problems from the paper's scenarios"),
 }
 

@@ -2,8 +2,8 @@
 
 Plain numpy/scipy algorithms (grid, costmap, elevation_map, truth_map, camera,
 map_metrics) and the thin LeafSystems that wrap them (systems). Nothing here imports
-controller/, except `quadstep map` (map_cli), a whole-program entry point that walks
-the robot with the controller surrogate (lazily, inside its run).
+controller/: `quadstep map`, which walks the robot with the controller surrogate, is a
+whole-program run and lives in evaluation/map_run.py.
 """
 
 from quadstep.perception.grid import (CostmapQuery, ElevationGrid, FootCostmap,  # noqa: F401

@@ -8,8 +8,8 @@ The walk uses the controller surrogate (quadstep.controller.robot.AddBlindRobot)
 it is installed. Without it, `--motion kinematic` (the fallback of `--motion auto`)
 carries the trunk along the same scripted path (stand pose, pose set every camera
 frame): the camera then sees exactly what it would from a perfectly steady walk.
-This command is a whole-program entry point, like diagram.py: perception's algorithms
-themselves never import controller/.
+This command is a whole-program run, like `simulate`, so it lives in evaluation/:
+perception/ never imports controller/.
 """
 
 import dataclasses as dc
