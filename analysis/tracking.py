@@ -27,6 +27,8 @@ FIGURES = os.path.join(HERE, "figures")
 SWEEP_SPEEDS = [round(0.1 * k, 1) for k in range(11)]
 OMNI_COMMANDS = [(0.0, 0.3, 0.0), (0.0, -0.3, 0.0), (0.0, 0.0, 0.6), (0.0, 0.0, -0.6),
                  (0.5, 0.3, 0.0), (0.5, -0.3, 0.0), (0.5, 0.0, 0.6), (0.5, 0.0, -0.6)]
+# Steps 0 -> 1 -> 0 m/s near these times, each moved to the full-stance touchdown just
+# before it: the planner (like the paper's) changes the command only at touchdowns.
 STEP_SCHEDULE = [(0.0, (0.0, 0.0, 0.0)), (1.0, (1.0, 0.0, 0.0)), (8.0, (0.0, 0.0, 0.0))]
 STEP_DURATION_S = 14.0
 
@@ -55,6 +57,19 @@ def run_case(name, scenario, schedule, duration_s, seed=0):
           f"rtf={summary['realtime_factor']:.2f} (cpu {summary['realtime_factor_cpu']:.2f})",
           flush=True)
     return run, summary
+
+
+def step_schedule_at_touchdowns():
+    """STEP_SCHEDULE with each change moved to the last full-stance touchdown before it
+    (found by simulating up to it: the run is deterministic, so its past does not change)."""
+    from quadstep.controller.track import RunTracking
+    schedule = [STEP_SCHEDULE[0]]
+    for t_change, command in STEP_SCHEDULE[1:]:
+        run = RunTracking(open_ground(), schedule, t_change)
+        edges = np.flatnonzero(np.diff(run.touchdown_count) > 0) + 1
+        # The edge is logged at the first sample after it; the detector holds its time too.
+        schedule.append((float(run.time_s[edges[-1]]), command))
+    return schedule
 
 
 def open_ground():
@@ -143,6 +158,109 @@ def markdown(summaries):
     return "\n".join(lines) + "\n"
 
 
+def checks(runs):
+    """(requirement, measured, pass) rows for issue 3's "What it must show"."""
+    by = {s["name"]: s for s in runs}
+    rows = []
+    sweep = [by[f"vx_{v:.1f}"] for v in SWEEP_SPEEDS if f"vx_{v:.1f}" in by]
+    if sweep:
+        worst_e = max(abs(s["tracking_error"][0]) for s in sweep)
+        worst_lat = max(abs(s["lateral_drift_m"]) for s in sweep)
+        worst_head = max(abs(math.degrees(s["heading_drift_rad"])) for s in sweep)
+        fell = any(s["fell"] for s in sweep)
+        rows.append((f"vx 0.0..1.0 held {sweep[0]['duration_s']:.0f} s: no fall",
+                     f"{sum(s['fell'] for s in sweep)} falls in {len(sweep)}", not fell))
+        rows.append(("... mean vx error, 2nd half <= 0.05 m/s", f"worst {worst_e:.4f} m/s",
+                     worst_e <= 0.05))
+        rows.append(("... lateral drift < 0.1 m", f"worst {worst_lat:.3f} m", worst_lat < 0.1))
+        rows.append(("... heading drift < 5 deg", f"worst {worst_head:.2f} deg", worst_head < 5))
+    omni = [s for s in runs if s["name"].startswith("omni_")]
+    if omni:
+        lin = max(max(abs(s["tracking_error"][0]), abs(s["tracking_error"][1])) for s in omni)
+        ang = max(abs(s["tracking_error"][2]) for s in omni)
+        rows.append((f"vy +-0.3, yaw +-0.6 (alone, with vx 0.5; {len(omni)} runs): no fall",
+                     f"{sum(s['fell'] for s in omni)} falls", not any(s["fell"] for s in omni)))
+        rows.append(("... linear errors <= 0.05 m/s, yaw-rate error <= 0.1 rad/s",
+                     f"worst {lin:.4f} m/s, {ang:.4f} rad/s", lin <= 0.05 and ang <= 0.1))
+    if "step_0_1_0" in by:
+        s = by["step_0_1_0"]
+        settle = s.get("settling") or []
+        text = "; ".join(
+            f"{x['from']:.1f} -> {x['to_command']:.1f} m/s: settled after "
+            f"{x['footsteps_to_settle']} footsteps ({x['settling_time_s']:.2f} s); fraction of "
+            f"the change at footsteps 1-3: "
+            f"{', '.join(f'{v:.2f}' for v in x['fraction_of_change_at_footsteps_1_2_3'])}"
+            for x in settle)
+        rows.append(("steps 0 -> 1 -> 0 m/s: no fall, settles in more than one step",
+                     text or "-", (not s["fell"]) and all(x["footsteps_to_settle"] > 1
+                                                         for x in settle)))
+    for name, label in (("stairs_0.3", "blind over the stairs' 5 cm risers at 0.3 m/s"),
+                        ("scenario_2_step_0.3", "blind over scenario_2's 6 cm step at 0.3 m/s")):
+        if name in by:
+            s = by[name]
+            rows.append((label + ": no fall", f"fell={s['fell']}, max roll/pitch "
+                         f"{s['max_abs_roll_pitch_deg']:.1f} deg, x {s['command'][0]:.1f} m/s",
+                         not s["fell"]))
+    if "long_0.5" in by:
+        s = by["long_0.5"]
+        e = s.get("full_stance_edges_per_footstep") or {}
+        ok = (e.get("min") == e.get("max") == 1 and not s["fell"])
+        rows.append((f"exactly one full-stance rising edge per footstep, {s['duration_s']:.0f} s "
+                     "at 0.5 m/s", f"{e.get('footsteps')} footsteps, edges per footstep "
+                     f"min {e.get('min')} max {e.get('max')}; totals {s['touchdowns']} / "
+                     f"{s['full_stance_events']}", ok))
+    for name in sorted(n for n in by if n.startswith("rtf_")):
+        s = by[name]
+        rows.append((f"real-time factor ({name}: 10 s at 0.5 m/s, point contact, SAP)",
+                     f"wall {s['realtime_factor']:.2f}, CPU time {s['realtime_factor_cpu']:.2f}",
+                     s["realtime_factor"] >= 3))
+    return rows
+
+
+def report(runs, tag):
+    lines = [f"# Controller surrogate: velocity tracking (issue 3){' ' + tag if tag else ''}", "",
+             "Written by `.venv/bin/python analysis/tracking.py"
+             + (f" --time-step {TIME_STEP} --tag {tag}" if tag else "") + "` (then `--only rtf`"
+             " for the real-time rows); every run is in `tracking" + tag + ".json` and the table "
+             "`tracking_runs" + tag + ".md`; figures `analysis/figures/tracking" + tag + ".png`, "
+             "`tracking_sweep" + tag + ".png`.", "",
+             "| requirement | measured | pass |", "| --- | --- | --- |"]
+    for requirement, measured, ok in checks(runs):
+        lines.append(f"| {requirement} | {measured} | {'yes' if ok else 'NO'} |")
+    from quadstep.scenario import Scenario
+    scenario = Scenario()
+    plant, controller, sensing = scenario.plant, scenario.controller, scenario.sensing
+    time_step = TIME_STEP or plant.time_step
+    lines += [
+        "", "## Set-up", "",
+        f"- Plant: discrete MultibodyPlant, time step {time_step * 1000:g} ms, "
+        f"{plant.contact_model} contact, {plant.discrete_contact_approximation.upper()}, friction "
+        f"{plant.friction}; joint PD in the plant's actuators (kp {plant.joint_kp}, kd "
+        f"{plant.joint_kd}) plus the controller's feed-forward torques.",
+        f"- Controller surrogate at {1 / controller.control_period_s:g} Hz; stance detector and "
+        f"high-level state at {1 / sensing.sensing_period_s:g} Hz. Gait: "
+        f"{controller.swing_duration_s} s swings, {controller.full_stance_duration_s} s full "
+        f"stance; {controller.swing_clearance_m} m clearance. Response model: lag "
+        f"{controller.response_time_constant_s} s, acceleration limit "
+        f"{controller.response_acceleration_limit}.",
+        "- Open ground unless named: `stairs` is the packaged scenario from its start; "
+        "`scenario_2_step` is scenario_2's 6 cm step alone (its gaps removed: a blind robot "
+        "steps into them) from x = 1.6 m, up at 2.30 m and down at 2.90 m.",
+        "- Means and errors over the second half of each run, in the base frame; drifts are the "
+        "final offsets from the integrated reference path (lateral, in its heading) and heading.",
+        "- Settling: the per-footstep mean vx (between consecutive full-stance touchdowns) after a "
+        "command step, until it stays within 0.05 m/s of the command (the real Aliengo reaches "
+        "0.5-0.65 of a change in its first footstep and all of it by the second: "
+        "analysis/results/response_model_real.md).",
+        "- Edges per footstep: full-stance rising edges between consecutive lift-offs of the "
+        "controller's gait (each must be exactly 1).",
+        "- Real-time factor: simulated / wall-clock time of `Simulator.AdvanceTo`; the CPU-time "
+        "factor divides by this process's CPU time instead, which does not count the time that "
+        "other engineers' jobs took the machine's two cores (the load average was 4-5 during "
+        "these runs).", ""]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="*", default=None,
@@ -166,9 +284,9 @@ def main(argv=None):
             previous = {s["name"]: s for s in json.load(f)["runs"]}
     summaries = []
     if "step" in groups:
-        run, s = run_case("step_0_1_0", open_ground(), STEP_SCHEDULE, STEP_DURATION_S)
-        # Settling: time from each command step until |vx - command| stays within 0.05 m/s
-        # (velocity averaged over one gait cycle, 0.64 s), and the footsteps in between.
+        run, s = run_case("step_0_1_0", open_ground(), step_schedule_at_touchdowns(),
+                          STEP_DURATION_S)
+        # Settling: footsteps until the per-footstep mean speed stays within 0.05 m/s.
         s["settling"] = settling(run)
         summaries.append(s)
         figure_step(run, os.path.join(FIGURES, f"tracking{args.tag}.png"))
@@ -199,33 +317,40 @@ def main(argv=None):
         s["name"].split("_")[0][:5]), s["name"]))
     _write_atomic(json_path, json.dumps({"runs": order}, indent=1) + "\n")
     _write_atomic(os.path.join(RESULTS, f"tracking_runs{args.tag}.md"), markdown(order))
+    _write_atomic(os.path.join(RESULTS, f"tracking{args.tag}.md"), report(order, args.tag))
     figure_sweep(order, os.path.join(FIGURES, f"tracking_sweep{args.tag}.png"))
     return 0
 
 
-def settling(run, tolerance=0.05, window_s=0.64):
+def settling(run, tolerance=0.05):
+    """Per command step: footsteps until the per-footstep mean vx stays within `tolerance`.
+
+    A footstep's mean speed is the mean measured vx between two consecutive full-stance
+    touchdowns (as the real-robot analysis measures step-average speed). Also the fraction of
+    the change reached by the first three footsteps' means.
+    """
     t = run.time_s
-    dt = t[1] - t[0]
-    k = max(1, int(round(window_s / dt)))
-    kernel = np.ones(k) / k
-    # Trailing mean over one gait cycle (a centred one would anticipate the step).
-    vx = np.convolve(run.velocity_B[:, 0], kernel, mode="full")[:len(t)]
+    edges = np.flatnonzero(np.diff(run.touchdown_count) > 0) + 1
+    step_t = t[edges]
+    step_means = np.array([run.velocity_B[a:b, 0].mean() for a, b in zip(edges[:-1], edges[1:])])
     out = []
     changes = np.flatnonzero(np.abs(np.diff(run.command[:, 0])) > 1e-9) + 1
-    bounds = list(changes) + [len(t)]
-    for a, b in zip(changes, bounds[1:]):
-        target = run.command[a, 0]
-        inside = np.abs(vx[a:b] - target) <= tolerance
-        # The first time after which it stays inside.
-        outside = np.flatnonzero(~inside)
-        first = a + (outside[-1] + 1 if len(outside) else 0)
-        settle_s = float(t[min(first, len(t) - 1)] - t[a])
-        steps = int(run.touchdown_count[min(first, len(t) - 1)] - run.touchdown_count[a])
-        ref_inside = np.flatnonzero(np.abs(run.reference[a:b, 0] - target) > tolerance)
-        ref_s = float(t[a + ref_inside[-1] + 1] - t[a]) if len(ref_inside) else 0.0
-        out.append({"from_t_s": float(t[a]), "to_command": float(target),
-                    "settling_time_s": settle_s, "footsteps_to_settle": steps,
-                    "reference_settling_time_s": ref_s})
+    for c in changes:
+        target, before = run.command[c, 0], run.command[c - 1, 0]
+        # Footsteps that begin at or after the change, until the next change.
+        end_t = t[changes[changes > c][0]] if np.any(changes > c) else t[-1]
+        idx = [k for k in range(len(step_means))
+               if step_t[k] >= t[c] - 0.011 and step_t[k + 1] <= end_t]
+        means = step_means[idx]
+        outside = np.flatnonzero(np.abs(means - target) > tolerance)
+        settle_steps = int(outside[-1] + 2) if len(outside) else 1
+        fractions = [float((m - before) / (target - before)) for m in means[:3]]
+        out.append({"at_s": float(t[c]), "from": float(before), "to_command": float(target),
+                    "footsteps_to_settle": settle_steps,
+                    "settling_time_s": float(step_t[idx[settle_steps - 1] + 1] - t[c])
+                    if len(idx) >= settle_steps else None,
+                    "fraction_of_change_at_footsteps_1_2_3": fractions,
+                    "footstep_mean_vx": [float(m) for m in means[:5]]})
     return out
 
 
