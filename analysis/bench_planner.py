@@ -69,7 +69,11 @@ def main(argv=None) -> int:
         "states whose feet stand on unsafe cells left out), each with the ground-truth foot "
         "costmap of its map window (truth_elevation_grid + build_costmap); each planned "
         f"{main_result['repeats']} times. Models: `{os.path.relpath(main_result['models'])}` "
-        "(linearised once, as PlannerSystem does). Times: wall clock around astar_plan, ms.",
+        "(linearised once, as PlannerSystem does). Planner: `PlannerConfig()` defaults "
+        "(weights 1 / 100 / 500, d_max 0.12 m, clearance 0.025 m, duplicate cells 0.01 m, "
+        "time budget 8 ms, no height-change check, automatic goal test: along the heading for "
+        "the forward-only set). Times: wall clock around astar_plan, ms (the garbage "
+        "collector is paused inside a search, as always).",
         "",
         "## Against the paper (target: median at most half of the paper's, no replan over 10 ms)",
         "",
