@@ -86,3 +86,16 @@ def test_waits_for_a_robot_state_before_planning():
     dut.GetInputPort("high_level_state").FixValue(context, high_level_state())
     simulator.AdvanceTo(0.02)   # the first valid state: a plan, without waiting for an edge
     assert dut.GetOutputPort("plan").Eval(context).replan_index == 1
+
+
+def test_warns_when_the_models_cannot_tell_lateral_commands_apart():
+    import pytest
+
+    class ForwardOnly:   # what MotionModelSet reports for the real-robot models
+        untrained_inputs = ["v_ref_vy_mps", "v_ref_yaw_rate_radps"]
+
+        def predict(self, *args):
+            return linear_models().predict(*args)
+
+    with pytest.warns(UserWarning, match="never fitted"):
+        PlannerSystem(ForwardOnly(), PlannerConfig(lateral_speeds_mps=[0.1]))

@@ -1,6 +1,7 @@
 """PlannerSystem: the A* footstep planner as a Drake LeafSystem, replanning at touchdowns."""
 
 import math
+import warnings
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -73,6 +74,11 @@ class PlannerSystem(LeafSystem):
         self._models = linearize(models)
         self._config = config
         self._actions = action_set_from_config(config)
+        untrained = set(getattr(models, "untrained_inputs", ()))
+        if not self._actions.forward_only and untrained & {"v_ref_vy_mps", "v_ref_yaw_rate_radps"}:
+            warnings.warn("PlannerSystem: the action set has lateral or yaw-rate commands that "
+                          f"the motion models were never fitted on ({sorted(untrained)}): they "
+                          "are predicted as if they were 0", stacklevel=2)
         self._goal_tolerance_m = float(goal_tolerance_m)
         self._d_max_m = float(d_max_m)
         self._state_port = self.DeclareAbstractInputPort(
