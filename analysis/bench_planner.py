@@ -49,8 +49,9 @@ def main(argv=None) -> int:
     lateral = run_bench(widened=False, goal_lateral_tolerance_m=0.0, **common)
     variants = {"generic_predict": generic, "goal_disc_only": lateral}
 
-    command = "PYTHONPATH=src .venv/bin/python analysis/bench_planner.py" + (
-        f" --repeats {args.repeats}" if args.repeats != 3 else "") + (" --quick" if args.quick else "")
+    command = "PYTHONPATH=src .venv/bin/python analysis/bench_planner.py"
+    command += f" --repeats {args.repeats}" if args.repeats != 3 else ""
+    command += " --quick" if args.quick else ""
     lines = [
         "# Planning time of the A* planner alone",
         "",

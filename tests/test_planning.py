@@ -282,7 +282,8 @@ def test_generic_predict_and_query_paths_give_the_same_plan():
     for m, c in ((models, cm), (linearize(models), QueryOnly()), (SyntheticMotionModels(), cm)):
         slow = astar_plan(start_state(), (3.0, 0.0), m, c, config)
         if isinstance(m, SyntheticMotionModels):   # the same model as momentum 0
-            reference = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models()), cm, config)
+            reference = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models()), cm,
+                                   config)
             assert_allclose(slow.commands, reference.commands)
             continue
         assert_allclose(slow.commands, fast.commands)

@@ -14,9 +14,9 @@ Successors
     stance diagonal stays; the new feet relative to the CoM come from eq. (5) with the
     new yaw. A successor is kept only if both predicted swing footholds are known, safe,
     at least `min_foot_clearance_m` from the nearest unsafe cell and (optional, off by
-    default) at most `max_foot_height_change_m` above or below where that foot was. Nothing unsafe is
-    ever returned: when the start has no safe successor the plan is empty, its
-    `first_command` is zero and its status "no_safe_step". The CoM itself is not
+    default) at most `max_foot_height_change_m` above or below where that foot was.
+    Nothing unsafe is ever returned: when the start has no safe successor the plan is
+    empty, its `first_command` is zero and its status "no_safe_step". The CoM itself is not
     checked (as in the original implementation): only footholds touch the terrain.
 
 Duplicates

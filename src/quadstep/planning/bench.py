@@ -1,4 +1,4 @@
-"""`quadstep bench planner`: the planner alone, timed on planning problems from the paper's scenarios.
+"""`quadstep bench planner`: the planner alone, timed on problems from the paper's scenarios.
 
 A problem is a touchdown state on a straight approach to a scenario's goal (CoM every
 `--step` metres from the start to the goal, at each of `--speeds` in steady state, the

@@ -61,7 +61,7 @@ class PlannerState:
     @classmethod
     def from_feet_rel_B(cls, p_com_W, yaw, feet_rel_B, v_com_B=(0, 0, 0), v_com_prev_B=(0, 0, 0),
                         v_ref=(0, 0, 0), v_ref_prev=(0, 0, 0), next_swing_diagonal=0):
-        """A state from feet given relative to the CoM in the base frame ((4, 2), (4, 3) or (8,))."""
+        """A state from feet relative to the CoM in the base frame ((4, 2), (4, 3) or (8,))."""
         feet = np.asarray(feet_rel_B, float)
         feet = feet.reshape(4, -1)[:, :2]
         p = np.asarray(p_com_W, float).reshape(-1)[:2]
