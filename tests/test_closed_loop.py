@@ -10,15 +10,16 @@ from quadstep.scenario import LoadScenario
 
 def test_blind_walks_to_a_near_goal_on_flat():
     scenario = LoadScenario(None, "flat")
-    scenario.goal.x = 0.6
-    scenario.time_limit = 5.0
+    scenario.goal.x = 1.0
+    scenario.time_limit = 6.0
     outcome = RunTraversal(scenario, "flat", planner="blind", seed=0)
     result = outcome.result
     assert result["reached_goal"] and result["success"] and not result["fell"]
     assert result["unsafe_footholds"] == 0
-    # About 0.3 s per footstep at 0.5 m/s after the response lag.
-    assert 4 <= result["footsteps"] <= 20
-    assert result["sim_time_s"] < 5.0
+    # 0.95 m at 0.5 m/s, about 0.15 m per footstep: 6-7 footsteps (2 s), allowing for
+    # the start from rest and the response lag.
+    assert 5 <= result["footsteps"] <= 10
+    assert 1.8 < result["sim_time_s"] < 3.5
 
 
 def test_seed_perturbs_the_start_reproducibly():
