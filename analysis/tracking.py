@@ -209,6 +209,14 @@ def checks(runs):
                      "at 0.5 m/s", f"{e.get('footsteps')} footsteps, edges per footstep "
                      f"min {e.get('min')} max {e.get('max')}; totals {s['touchdowns']} / "
                      f"{s['full_stance_events']}", ok))
+    phases = [s for s in runs if s["name"].startswith("phase_")]
+    for speed in sorted({s["command"][0] for s in phases}):
+        group = [s for s in phases if s["command"][0] == speed]
+        falls = sum(s["fell"] for s in group)
+        rows.append((f"(extra) blind over the 6 cm step up and down at {speed:.1f} m/s, "
+                     f"{len(group)} start phases: no fall",
+                     f"{len(group) - falls} of {len(group)} crossed; max roll/pitch "
+                     f"{max(s['max_abs_roll_pitch_deg'] for s in group):.1f} deg", falls == 0))
     for name in sorted(n for n in by if n.startswith("rtf_")):
         s = by[name]
         rows.append((f"real-time factor ({name}: 10 s at 0.5 m/s, point contact, SAP)",
@@ -264,7 +272,7 @@ def report(runs, tag):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="*", default=None,
-                        choices=["step", "sweep", "omni", "blind", "long", "rtf"],
+                        choices=["step", "sweep", "omni", "blind", "long", "rtf", "phases"],
                         help="run only these groups (default: all)")
     parser.add_argument("--sweep-duration", type=float, default=20.0)
     parser.add_argument("--long-duration", type=float, default=60.0)
@@ -301,6 +309,15 @@ def main(argv=None):
     if "blind" in groups:
         for name, scenario, speed, duration in blind_scenarios():
             summaries.append(run_case(name, scenario, [(0.0, (speed, 0.0, 0.0))], duration)[1])
+    if "phases" in groups:
+        # The 6 cm step (up at 2.30 m, down at 2.90 m) from 8 start offsets, 4 cm apart (the
+        # gait meets the edge in 8 phases of a 1 m/s stride), at 0.3, 0.6 and 1.0 m/s.
+        for speed, duration in ((0.3, 6.0), (0.6, 3.5), (1.0, 2.6)):
+            for k in range(8):
+                scenario = blind_scenarios()[1][1]
+                scenario.start.x = 1.6 + 0.04 * k
+                summaries.append(run_case(f"phase_{speed:.1f}_{k}", scenario,
+                                          [(0.0, (speed, 0.0, 0.0))], duration)[1])
     if "rtf" in groups:
         # Real-time factor at the default 1 ms plant step and at 2 ms (point contact, SAP).
         for dt in (0.001, 0.002):
@@ -313,7 +330,7 @@ def main(argv=None):
                                   args.long_duration)[1])
     merged = dict(previous)
     merged.update({s["name"]: s for s in summaries})
-    order = sorted(merged.values(), key=lambda s: ("step vx_ omni stairs scenario long rtf".find(
+    order = sorted(merged.values(), key=lambda s: ("step vx_ omni stairs scenario phase long rtf".find(
         s["name"].split("_")[0][:5]), s["name"]))
     _write_atomic(json_path, json.dumps({"runs": order}, indent=1) + "\n")
     _write_atomic(os.path.join(RESULTS, f"tracking_runs{args.tag}.md"), markdown(order))

@@ -13,18 +13,24 @@ def foot_forces_from_contact_results(contact_results, calf_body_indices) -> np.n
 
     Args:
         contact_results: a ContactResults (point contact).
-        calf_body_indices: the four calf BodyIndex values (the foot spheres belong to them).
+        calf_body_indices: the four calf BodyIndex values (the foot spheres belong to them),
+            or a dict from int(BodyIndex) to leg.
     """
-    forces = np.zeros(3 * 4).reshape(4, 3)
-    leg_of = {int(index): leg for leg, index in enumerate(calf_body_indices)}
+    leg_of = calf_body_indices if isinstance(calf_body_indices, dict) else {
+        int(index): leg for leg, index in enumerate(calf_body_indices)}
+    forces = [None, None, None, None]
     for i in range(contact_results.num_point_pair_contacts()):
         info = contact_results.point_pair_contact_info(i)
-        a, b = int(info.bodyA_index()), int(info.bodyB_index())
-        if b in leg_of:
-            forces[leg_of[b]] += info.contact_force()
-        elif a in leg_of:
-            forces[leg_of[a]] -= info.contact_force()
-    return np.sqrt(np.sum(forces * forces, axis=1))
+        leg = leg_of.get(int(info.bodyB_index()))
+        sign = 1.0
+        if leg is None:
+            leg = leg_of.get(int(info.bodyA_index()))
+            sign = -1.0
+            if leg is None:
+                continue
+        f = info.contact_force() * sign
+        forces[leg] = f if forces[leg] is None else forces[leg] + f
+    return np.array([0.0 if f is None else float(np.sqrt(f @ f)) for f in forces])
 
 
 class FootContactForces(LeafSystem):
@@ -45,8 +51,8 @@ class FootContactForces(LeafSystem):
 
     def __init__(self, plant, robot):
         super().__init__()
-        self._calves = [plant.GetBodyByName(name, robot).index()
-                        for name in aliengo.CALF_BODY_NAMES]
+        self._calves = {int(plant.GetBodyByName(name, robot).index()): leg
+                        for leg, name in enumerate(aliengo.CALF_BODY_NAMES)}
         self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
         self.DeclareVectorOutputPort("foot_forces", 4, self._calc_foot_forces)
 
