@@ -42,6 +42,7 @@ def test_gait_waits_for_late_touchdown_and_for_all_feet_down():
     assert gait.gait_step(state, 0.38, late, TIMING).mode == gait.FULL_STANCE
     full = gait.GaitState(gait.FULL_STANCE, 0, 0.0, 1)
     assert gait.gait_step(full, 0.05, late, TIMING).mode == gait.FULL_STANCE
+    assert gait.gait_step(full, 0.14, late, TIMING).mode == gait.SWING   # not for ever
 
 
 def test_swing_trajectory_lift_travel_descend_with_clearance():

@@ -1,8 +1,8 @@
 """The trot gait scheduler: diagonal swings separated by a short full-stance phase.
 
 The gait alternates two modes. In FULL_STANCE all four feet are down; after
-`full_stance_duration_s`, and only once all four feet are really down, the next
-diagonal lifts (diagonal 0 = FL + RR, 1 = FR + RL; they alternate). In SWING a diagonal
+`full_stance_duration_s`, and only once all four feet are really down (or after
+`max_swing_extension_s` more at most), the next diagonal lifts (diagonal 0 = FL + RR, 1 = FR + RL; they alternate). In SWING a diagonal
 follows its swing trajectory for `swing_duration_s`; a swing foot that touches down after
 half its swing stays down (early touchdown); the gait returns to FULL_STANCE when the swing
 time is over and both swing feet are down, or after `max_swing_extension_s` more at most
@@ -56,7 +56,9 @@ def gait_step(state: GaitState, time_s: float, feet_down: np.ndarray,
     # (A tolerance, so that a period that is a whole number of ticks is not one tick late.)
     elapsed = time_s - state.mode_start_s + 1e-9
     if state.mode == FULL_STANCE:
-        if elapsed >= timing.full_stance_duration_s and bool(np.all(feet_down)):
+        # Wait for all four feet, but not for ever (a foot over a hole: the blind robot steps on).
+        waited = elapsed >= timing.full_stance_duration_s + timing.max_swing_extension_s
+        if (elapsed >= timing.full_stance_duration_s and bool(np.all(feet_down))) or waited:
             next_diagonal = 0 if state.diagonal != 0 else 1
             return GaitState(SWING, next_diagonal, time_s, state.footsteps)
         return state

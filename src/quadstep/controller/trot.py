@@ -31,6 +31,8 @@ from quadstep.controller.swing import raibert_footholds, swing_trajectory
 from quadstep.scenario import ControllerConfig
 
 GRAVITY = 9.81
+# A foot counts as firmly down (for lifting the next diagonal) after this long in contact.
+FIRM_CONTACT_S = 0.010
 # Rough whole-body rotational inertia about the CoM in the stand pose (trunk frame, kg m^2):
 # the trunk's plus the legs' masses at their hips.
 BODY_INERTIA_B = np.diag([0.35, 0.90, 1.00])
@@ -44,7 +46,7 @@ class MemoryLayout:
             ("initialised", 1), ("gait_mode", 1), ("gait_diagonal", 1), ("gait_mode_start", 1),
             ("footsteps", 1), ("reference", 3), ("p_ref_xy", 2), ("yaw_ref", 1),
             ("ground_z", 1), ("foot_down", 4), ("liftoff_W", 12), ("touchdown_z", 4),
-            ("landed", 4), ("command", 3), ("command_clamped", 1), ("command_non_finite", 1),
+            ("landed", 4), ("down_since", 4), ("command", 3), ("command_clamped", 1), ("command_non_finite", 1),
             ("q_desired", 12), ("v_desired", 12), ("tau_feedforward", 12), ("swing_phase", 1),
         ]
         self.slices = {}
@@ -195,6 +197,7 @@ class TrotController:
             out[L.ground_z] = np.mean(p_WF[:, 2]) - aliengo.FOOT_RADIUS_M
             out[L.liftoff_W] = p_WF.ravel()
             out[L.gait_mode_start] = time_s
+            out[L.down_since] = time_s - FIRM_CONTACT_S
 
         # 1. Command path.
         used, clamped, non_finite = sanitise_command(command, self.lower, self.upper)
@@ -207,15 +210,24 @@ class TrotController:
 
         # 2. Contact (hysteresis) and gait.
         down = out[L.foot_down] > 0.5
-        down = (forces >= c.touchdown_force_n) | (down & (forces > self.liftoff_force))
+        now_down = (forces >= c.touchdown_force_n) | (down & (forces > self.liftoff_force))
+        down_since = np.where(now_down & ~down, time_s, out[L.down_since])
+        out[L.down_since] = down_since
+        down = now_down
         out[L.foot_down] = down
+        # Down for a while (not a bounce off an edge): what lets the next diagonal lift.
+        firmly_down = down & (time_s - down_since >= FIRM_CONTACT_S - 1e-9)
         before = gait_lib.GaitState(int(out[L.gait_mode][0]), int(out[L.gait_diagonal][0]),
                                     float(out[L.gait_mode_start][0]), int(out[L.footsteps][0]))
         landed = out[L.landed] > 0.5
         if before.mode == gait_lib.SWING:
             s_now = gait_lib.swing_phase(before, time_s, self.timing)
             landed = landed | (down & (s_now > 0.5) & gait_lib.DIAGONAL_LEGS[before.diagonal])
-        after = gait_lib.gait_step(before, time_s, down | landed, self.timing)
+        # A swing foot that touched down counts as down for ending its swing, but the next
+        # diagonal lifts only once all four feet carry load now (a foot that touched a riser
+        # and slid off must get back to the ground first).
+        feet_down = (down | landed) if before.mode == gait_lib.SWING else firmly_down
+        after = gait_lib.gait_step(before, time_s, feet_down, self.timing)
         if after.mode != before.mode:
             if after.mode == gait_lib.SWING:
                 legs = gait_lib.DIAGONAL_LEGS[after.diagonal]
