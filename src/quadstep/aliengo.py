@@ -15,6 +15,8 @@ The functions take leading (4,) arrays for the four legs so that a controller ti
 vectorised operations.
 """
 
+import math
+
 import numpy as np
 
 from quadstep import resource_path
@@ -106,37 +108,39 @@ def leg_jacobians(q_legs: np.ndarray) -> np.ndarray:
     return J
 
 
+_HIP_X = tuple(float(v) for v in HIP_OFFSETS_B[:, 0])
+_HIP_Y = tuple(float(v) for v in HIP_OFFSETS_B[:, 1])
+_THIGH_Y = tuple(float(v) for v in THIGH_OFFSET_M * MIRROR)
+
+
 def leg_kinematics(q_legs: np.ndarray):
-    """(p_BF (4, 3), Jacobians (4, 3, 3)) at once: the controller's per-tick call."""
-    q = np.asarray(q_legs, dtype=float).reshape(4, 3)
-    angles = np.empty((4, 3))
-    angles[:, :2] = q[:, :2]
-    angles[:, 2] = q[:, 1] + q[:, 2]
-    sines, cosines = np.sin(angles), np.cos(angles)
-    s0, s1, s12 = sines.T
-    c0, c1, c12 = cosines.T
+    """(p_BF (4, 3), Jacobians (4, 3, 3)) at once: the controller's per-tick call.
+
+    Written with scalar math: for four 3-link legs that is several times faster than numpy
+    on tiny arrays (the tests check it against leg_forward_kinematics and leg_jacobians).
+    """
+    q = np.asarray(q_legs, dtype=float).reshape(12).tolist()
+    sin, cos = math.sin, math.cos
     l1, l2 = THIGH_LENGTH_M, CALF_LENGTH_M
-    y = THIGH_OFFSET_M * MIRROR
-    x = -l1 * s1 - l2 * s12
-    z = -l1 * c1 - l2 * c12
-    p = np.empty((4, 3))
-    p[:, 0] = x
-    p[:, 1] = c0 * y - s0 * z
-    p[:, 2] = s0 * y + c0 * z
-    p += HIP_OFFSETS_B
-    dz2 = l2 * s12
-    dz1 = l1 * s1 + dz2
-    J = np.empty((4, 3, 3))
-    J[:, 0, 0] = 0.0
-    J[:, 0, 1] = z
-    J[:, 0, 2] = -l2 * c12
-    J[:, 1, 0] = -(p[:, 2] - HIP_OFFSETS_B[:, 2])
-    J[:, 1, 1] = -s0 * dz1
-    J[:, 1, 2] = -s0 * dz2
-    J[:, 2, 0] = p[:, 1] - HIP_OFFSETS_B[:, 1]
-    J[:, 2, 1] = c0 * dz1
-    J[:, 2, 2] = c0 * dz2
-    return p, J
+    p = [0.0] * 12
+    J = [0.0] * 36
+    for i in range(4):
+        abad, thigh, calf = q[3 * i], q[3 * i + 1], q[3 * i + 2]
+        s0, c0 = sin(abad), cos(abad)
+        s1, c1 = sin(thigh), cos(thigh)
+        s12, c12 = sin(thigh + calf), cos(thigh + calf)
+        y = _THIGH_Y[i]
+        z = -l1 * c1 - l2 * c12
+        py = c0 * y - s0 * z
+        pz = s0 * y + c0 * z
+        p[3 * i] = -l1 * s1 - l2 * s12 + _HIP_X[i]
+        p[3 * i + 1] = py + _HIP_Y[i]
+        p[3 * i + 2] = pz
+        dz2 = l2 * s12
+        dz1 = l1 * s1 + dz2
+        J[9 * i:9 * i + 9] = (0.0, z, -l2 * c12, -pz, -s0 * dz1, -s0 * dz2, py, c0 * dz1,
+                              c0 * dz2)
+    return np.array(p).reshape(4, 3), np.array(J).reshape(4, 3, 3)
 
 
 def leg_inverse_kinematics(p_BF: np.ndarray, legs=None) -> np.ndarray:
@@ -148,26 +152,27 @@ def leg_inverse_kinematics(p_BF: np.ndarray, legs=None) -> np.ndarray:
 
     Targets out of reach are pulled onto the reachable shell, so the result is always finite.
     """
-    legs = np.arange(4) if legs is None else np.asarray(legs, dtype=int).reshape(-1)
-    p = np.asarray(p_BF, dtype=float).reshape(-1, 3) - HIP_OFFSETS_B[legs]
+    legs = list(range(4)) if legs is None else [int(k) for k in np.asarray(legs).reshape(-1)]
+    targets = np.asarray(p_BF, dtype=float).reshape(-1, 3).tolist()
     l1, l2 = THIGH_LENGTH_M, CALF_LENGTH_M
-    d = _thigh_offsets()[legs]
-    py, pz = p[:, 1], p[:, 2]
-    r2 = py * py + pz * pz
-    z_leg = -np.sqrt(np.maximum(r2 - d * d, 1e-6))
-    abad = np.arctan2(pz, py) - np.arctan2(z_leg, d)
-    abad = (abad + np.pi) % (2 * np.pi) - np.pi
-    x = p[:, 0]
-    reach2 = x * x + z_leg * z_leg
     max_reach = (l1 + l2) * 0.999
-    scale = np.minimum(1.0, max_reach / np.sqrt(np.maximum(reach2, 1e-12)))
-    x = x * scale
-    z_leg = z_leg * scale
-    reach2 = x * x + z_leg * z_leg
-    cos_knee = np.clip((reach2 - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0)
-    calf = -np.arccos(cos_knee)
-    thigh = np.arctan2(-x, -z_leg) - np.arctan2(l2 * np.sin(calf), l1 + l2 * np.cos(calf))
-    return np.stack([abad, thigh, calf], axis=1)
+    out = []
+    for leg, (x, y, z) in zip(legs, targets):
+        x -= _HIP_X[leg]
+        y -= _HIP_Y[leg]
+        d = _THIGH_Y[leg]
+        z_leg = -math.sqrt(max(y * y + z * z - d * d, 1e-6))
+        abad = math.atan2(z, y) - math.atan2(z_leg, d)
+        abad = (abad + math.pi) % (2 * math.pi) - math.pi
+        reach = math.sqrt(max(x * x + z_leg * z_leg, 1e-12))
+        if reach > max_reach:
+            x *= max_reach / reach
+            z_leg *= max_reach / reach
+        cos_knee = (x * x + z_leg * z_leg - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+        calf = -math.acos(min(max(cos_knee, -1.0), 1.0))
+        thigh = math.atan2(-x, -z_leg) - math.atan2(l2 * math.sin(calf), l1 + l2 * math.cos(calf))
+        out.append((abad, thigh, calf))
+    return np.array(out).reshape(-1, 3)
 
 
 STAND_FEET_B = leg_forward_kinematics(STAND_JOINT_ANGLES)   # (4, 3)

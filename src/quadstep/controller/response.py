@@ -35,12 +35,15 @@ def sanitise_command(command, lower, upper):
 
 def response_step(v_filtered, v_command, dt, time_constant_s, acceleration_limit, enabled=True):
     """The reference one period `dt` later (3,)."""
-    v_filtered = np.asarray(v_filtered, dtype=float)
-    v_command = np.asarray(v_command, dtype=float)
     if not enabled:
-        return v_command.copy()
-    # Exact discretisation of the lag, then the acceleration limit.
-    alpha = 1.0 - np.exp(-dt / time_constant_s)
-    delta = alpha * (v_command - v_filtered)
-    max_delta = np.asarray(acceleration_limit, dtype=float) * dt
-    return v_filtered + np.minimum(np.maximum(delta, -max_delta), max_delta)
+        return np.array(v_command, dtype=float)
+    # Exact discretisation of the lag, then the acceleration limit (scalar math: 3 axes).
+    alpha = 1.0 - math.exp(-dt / time_constant_s)
+    out = []
+    for v, c, a in zip(np.asarray(v_filtered, dtype=float).tolist(),
+                       np.asarray(v_command, dtype=float).tolist(),
+                       np.asarray(acceleration_limit, dtype=float).tolist()):
+        delta = alpha * (c - v)
+        limit = a * dt
+        out.append(v + min(max(delta, -limit), limit))
+    return np.array(out)

@@ -12,6 +12,8 @@ Lifting more gently than 35 % of the swing and the flat apex are what let the pr
 trot at 1 m/s and over 6 cm steps.
 """
 
+import math
+
 import numpy as np
 
 LIFT_END = 0.40
@@ -97,14 +99,17 @@ def raibert_footholds(p_WB_xy, yaw, v_W_xy, v_ref_W_xy, yaw_rate_ref, nominal_B_
     Returns:
         (n, 2) world-frame footholds.
     """
-    t_td = np.asarray(time_to_touchdown_s, dtype=float).reshape(-1, 1)
     half_stance = 0.5 * stance_duration_s
-    yaw_at = yaw + yaw_rate_ref * (t_td[:, 0] + half_stance)
-    c, s = np.cos(yaw_at), np.sin(yaw_at)
-    nominal = np.asarray(nominal_B_xy, dtype=float).reshape(-1, 2)
-    offset = np.stack([c * nominal[:, 0] - s * nominal[:, 1],
-                       s * nominal[:, 0] + c * nominal[:, 1]], axis=1)
-    v = np.asarray(v_W_xy, dtype=float)
-    v_ref = np.asarray(v_ref_W_xy, dtype=float)
-    return (np.asarray(p_WB_xy, dtype=float) + offset + v * t_td + v_ref * half_stance
-            + gain_s * (v - v_ref))
+    nominal = np.asarray(nominal_B_xy, dtype=float).reshape(-1, 2).tolist()
+    t_all = np.broadcast_to(np.asarray(time_to_touchdown_s, dtype=float),
+                            (len(nominal),)).tolist()
+    px, py = (float(v) for v in p_WB_xy)
+    vx, vy = (float(v) for v in v_W_xy)
+    rx, ry = (float(v) for v in v_ref_W_xy)
+    out = []
+    for (nx, ny), t_td in zip(nominal, t_all):   # scalar math: two to four feet
+        yaw_at = yaw + yaw_rate_ref * (t_td + half_stance)
+        c, s = math.cos(yaw_at), math.sin(yaw_at)
+        out.append((px + c * nx - s * ny + vx * t_td + rx * half_stance + gain_s * (vx - rx),
+                    py + s * nx + c * ny + vy * t_td + ry * half_stance + gain_s * (vy - ry)))
+    return np.array(out).reshape(-1, 2)

@@ -306,7 +306,7 @@ class TrotController:
         f_B = f_W @ R_WB                       # (4, 3) forces in the trunk frame
         # tau = -J^T f on the stance legs; their PD targets follow the measured motion (the
         # force distribution does the work; the PD only damps within a control period).
-        tau[stance] = -np.einsum("nji,nj->ni", J[stance], f_B[stance])
+        tau[stance] = -(f_B[stance][:, None, :] @ J[stance])[:, 0, :]
         v_joints = state.v_joints.reshape(4, 3)
         v_des[stance] = v_joints[stance]
         q_des[stance] += 0.5 * self.dt * v_joints[stance]
