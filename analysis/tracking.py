@@ -213,10 +213,14 @@ def checks(runs):
     for speed in sorted({s["command"][0] for s in phases}):
         group = [s for s in phases if s["command"][0] == speed]
         falls = sum(s["fell"] for s in group)
+        crossed = [s for s in group if not s["fell"]]
+        tilt = max((s["max_abs_roll_pitch_deg"] for s in crossed), default=float("nan"))
+        failed = ", ".join(f"{s['name']} (fell at {s['fall_time_s']:.2f} s)"
+                           for s in group if s["fell"])
         rows.append((f"(extra) blind over the 6 cm step up and down at {speed:.1f} m/s, "
                      f"{len(group)} start phases: no fall",
-                     f"{len(group) - falls} of {len(group)} crossed; max roll/pitch "
-                     f"{max(s['max_abs_roll_pitch_deg'] for s in group):.1f} deg", falls == 0))
+                     f"{len(crossed)} of {len(group)} crossed (max roll/pitch {tilt:.1f} deg)"
+                     + (f"; fell: {failed}" if failed else ""), falls == 0))
     for name in sorted(n for n in by if n.startswith("rtf_")):
         s = by[name]
         rows.append((f"real-time factor ({name}: 10 s at 0.5 m/s, point contact, SAP)",
@@ -226,10 +230,12 @@ def checks(runs):
 
 
 def report(runs, tag):
+    options = f" --time-step {TIME_STEP} --tag {tag}" if tag else ""
     lines = [f"# Controller surrogate: velocity tracking (issue 3){' ' + tag if tag else ''}", "",
-             "Written by `.venv/bin/python analysis/tracking.py"
-             + (f" --time-step {TIME_STEP} --tag {tag}" if tag else "") + "` (then `--only rtf`"
-             " for the real-time rows); every run is in `tracking" + tag + ".json` and the table "
+             "Written by `.venv/bin/python analysis/tracking.py" + options + "` and then `"
+             ".venv/bin/python analysis/tracking.py" + options + " --only phases"
+             + ("" if tag else " rtf") + "` (about 10 and 3 minutes on this machine); "
+             "every run is in `tracking" + tag + ".json` and the table "
              "`tracking_runs" + tag + ".md`; figures `analysis/figures/tracking" + tag + ".png`, "
              "`tracking_sweep" + tag + ".png`.", "",
              "| requirement | measured | pass |", "| --- | --- | --- |"]
@@ -266,7 +272,31 @@ def report(runs, tag):
         "factor divides by this process's CPU time instead, which does not count the time that "
         "other engineers' jobs took the machine's two cores (the load average was 4-5 during "
         "these runs).", ""]
+    lines += NOTES
     return "\n".join(lines) + "\n"
+
+
+NOTES = [
+    "## Notes", "",
+    "- The 1 ms and 2 ms plant steps give the same tracking (compare `tracking.md` with "
+    "`tracking_dt2ms.md`); 2 ms is about 1.4x faster and crossed the 6 cm step in all 24 "
+    "phase/speed cases. The real-time factor target (>= 3) holds at 1 ms only on a quiet "
+    "machine (3.5 here; 1.3-2 while the other engineers' jobs ran), at 2 ms with margin.",
+    "- The one fall (1 ms, 1.0 m/s, start 1.88 m): the first swing of FL, launched from rest "
+    "0.18 m before the riser, lands on the step's edge (foot centre 2 cm before it), slides "
+    "off and does not carry load again; with only its diagonal partner down the trunk rolls "
+    "over. A blind controller cannot avoid a foothold on an edge; the planner's unsafe-edge "
+    "cells (within 2 cm of a 3 cm jump) exclude exactly these footholds.",
+    "- Response: the per-footstep mean speed covers 0.22-0.24 of a command step in the first "
+    "footstep after it, 0.92-1.02 in the second and overshoots by 11-15 % in the third, "
+    "settling after four. The real Aliengo covers 0.49-0.65, 0.95-1.07 and overshoots a few "
+    "to 15 % at its second step (analysis/results/response_model_real.md, whose fit gave the "
+    "response model's defaults): the surrogate is about half a footstep slower, by the trunk "
+    "dynamics behind the reference. `command_gain` (default 1) reproduces the real robot's "
+    "steady-state under-tracking (about 0.95) when wanted.",
+    "- Tilt: up to 5 deg at 1 m/s on flat ground and 9-15 deg on the blind step and stairs "
+    "(the trunk's height follows the mean touchdown height of the feet, so it pitches while "
+    "two feet are up and two down).", ""]
 
 
 def main(argv=None):
@@ -279,10 +309,12 @@ def main(argv=None):
     parser.add_argument("--time-step", type=float, default=None,
                         help="plant time step for every run (default: the scenario's, 1 ms)")
     parser.add_argument("--tag", default="", help="suffix of the output files, e.g. _dt2ms")
+    parser.add_argument("--report-only", action="store_true",
+                        help="rewrite the .md files from the JSON without simulating")
     args = parser.parse_args(argv)
     global TIME_STEP
     TIME_STEP = args.time_step
-    groups = args.only or ["step", "sweep", "omni", "blind", "long"]
+    groups = [] if args.report_only else (args.only or ["step", "sweep", "omni", "blind", "long"])
     os.makedirs(RESULTS, exist_ok=True)
     os.makedirs(FIGURES, exist_ok=True)
     json_path = os.path.join(RESULTS, f"tracking{args.tag}.json")
@@ -335,7 +367,8 @@ def main(argv=None):
     _write_atomic(json_path, json.dumps({"runs": order}, indent=1) + "\n")
     _write_atomic(os.path.join(RESULTS, f"tracking_runs{args.tag}.md"), markdown(order))
     _write_atomic(os.path.join(RESULTS, f"tracking{args.tag}.md"), report(order, args.tag))
-    figure_sweep(order, os.path.join(FIGURES, f"tracking_sweep{args.tag}.png"))
+    if not args.report_only:
+        figure_sweep(order, os.path.join(FIGURES, f"tracking_sweep{args.tag}.png"))
     return 0
 
 
