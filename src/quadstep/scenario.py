@@ -131,6 +131,8 @@ class ControllerConfig:
     command_upper: typing.List[float] = dc.field(default_factory=lambda: [1.0, 0.3, 0.6])
     # Trunk PD (accelerations per unit error): horizontal position (integral on velocity).
     position_kp: float = 40.0
+    # Fraction of the reference's acceleration fed forward to the trunk (0: feedback only).
+    acceleration_feedforward: float = 1.0
     velocity_kd: float = 10.0
     # Anti-windup: the integrated position reference stays within this of the trunk (m).
     position_error_limit_m: float = 0.10

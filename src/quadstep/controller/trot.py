@@ -204,9 +204,12 @@ class TrotController:
         out[L.command] = used
         out[L.command_clamped] = float(clamped)
         out[L.command_non_finite] = float(non_finite)
-        reference = response_step(out[L.reference], used * self.gain, self.dt,
+        previous_reference = out[L.reference].copy()
+        reference = response_step(previous_reference, used * self.gain, self.dt,
                                   c.response_time_constant_s, self.accel, c.response_model)
         out[L.reference] = reference
+        # The reference's acceleration, fed forward to the trunk (base frame, vx and vy).
+        accel_ref_B = (reference - previous_reference) / self.dt * c.acceleration_feedforward
 
         # 2. Contact (hysteresis) and gait.
         down = out[L.foot_down] > 0.5
@@ -291,7 +294,8 @@ class TrotController:
         # 4. Stance feet: trunk wrench -> foot forces -> joint torques.
         stance = ~swinging
         a = np.empty(3)
-        a[:2] = (c.position_kp * (p_ref - p_WB[:2]) + c.velocity_kd * (v_ref_W[:2] - v_WB[:2]))
+        a[:2] = (c.position_kp * (p_ref - p_WB[:2]) + c.velocity_kd * (v_ref_W[:2] - v_WB[:2])
+                 + (R_yaw[:2, :2] @ accel_ref_B[:2]))
         a[2] = c.height_kp * (ground_z + c.stand_height - p_WB[2]) - c.height_kd * v_WB[2]
         force = self.mass * (a + np.array([0.0, 0.0, GRAVITY]))
         R_err = _rotz(yaw_ref) @ R_WB.T
