@@ -168,6 +168,13 @@ def test_controller_surrogate_system_outputs():
     np.testing.assert_allclose(dut.GetOutputPort("feedforward_torque").Eval(context), 0.0)
     dut.GetInputPort("robot_state").FixValue(context, _standing_state())
     dut.GetInputPort("foot_forces").FixValue(context, np.full(4, 57.0))
+    dut.GetInputPort("velocity_command").FixValue(context, np.zeros(3))
+    _tick(dut, context)
+    # Standing: the knees (calf) push the trunk up, about m g / 4 per foot.
+    tau = dut.GetOutputPort("feedforward_torque").Eval(context).reshape(4, 3)
+    _, J = aliengo.leg_kinematics(aliengo.STAND_JOINT_ANGLES)
+    f_B = np.array([np.linalg.solve(-J[i].T, tau[i]) for i in range(4)])
+    np.testing.assert_allclose(f_B[:, 2].sum(), aliengo.TOTAL_MASS_KG * 9.81, rtol=0.05)
     dut.GetInputPort("velocity_command").FixValue(context, [2.0, 0.5, -1.0])
     _tick(dut, context)
     np.testing.assert_allclose(dut.GetOutputPort("clamped_command").Eval(context), [1.0, 0.3, -0.6])
@@ -176,11 +183,6 @@ def test_controller_surrogate_system_outputs():
     # One 5 ms tick of the lag, capped by the acceleration limit (3 m/s^2).
     np.testing.assert_allclose(reference[0], 3.0 * 0.005)
     np.testing.assert_allclose(dut.GetOutputPort("gait_state").Eval(context)[:2], [0, -1])
-    # Standing: the knees (calf) push the trunk up, about m g / 4 per foot.
-    tau = dut.GetOutputPort("feedforward_torque").Eval(context).reshape(4, 3)
-    _, J = aliengo.leg_kinematics(aliengo.STAND_JOINT_ANGLES)
-    f_B = np.array([np.linalg.solve(-J[i].T, tau[i]) for i in range(4)])
-    np.testing.assert_allclose(f_B[:, 2].sum(), aliengo.TOTAL_MASS_KG * 9.81, rtol=0.05)
     # A non-finite command becomes a stop and is flagged.
     dut.GetInputPort("velocity_command").FixValue(context, [np.nan, 0.0, 0.0])
     _tick(dut, context)
