@@ -14,7 +14,8 @@ as the paper's authors did on the real robot (original-implementation.md):
 Commands change only at full-stance touchdowns (the `ScheduleCommander` waits
 for the stance detector's edge), so no sample sees a command change mid-swing;
 the rule is still enforced when the samples are extracted (a step whose swing saw
-two commands is dropped, see motion_models/touchdowns.py).
+two commands is dropped, see motion_models/touchdowns.py), as is the check that the
+labelled swing diagonal is the pair of feet that moved.
 
 Each episode is one simulation on open ground with its own seed, run in parallel
 over the machine's cores. A finished episode is saved at once under
@@ -33,6 +34,9 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 FORWARD_SPEEDS = tuple(round(0.1 * k, 1) for k in range(11))  # the paper's action set
 LATERAL_SPEEDS = (-0.3, -0.2, -0.1, 0.1, 0.2, 0.3)
 YAW_RATES = (-0.6, -0.4, -0.2, 0.2, 0.4, 0.6)
+MIXED_FORWARD_SPEEDS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
+MIXED_LATERAL_SPEEDS = (-0.1, 0.0, 0.1)
+MIXED_YAW_RATES = (-0.2, 0.0, 0.2)
 HOLD_RANGE_S = (0.6, 0.9)
 STEADY_HOLD_S = 12.0
 # Transitions per episode: episodes stay short so that the workers share the load.
@@ -78,8 +82,10 @@ def MakeProtocol(repetitions: int = 5, mixed_episodes: int = 24, seed: int = 0,
             commands = np.array([(vx, 0.0, 0.0) for vx in speeds])
             episodes.append(Episode(f"transitions_r{r}_{j:02d}", "transitions", commands,
                                     _holds(rng, len(commands)), seed=2000 + 100 * r + j))
-    combined = [(vx, vy, w) for vx in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
-                for vy in (-0.2, 0.0, 0.2) for w in (-0.4, 0.0, 0.4)]
+    # The widened action set of the planner (PlannerConfig: lateral +-0.1 m/s, yaw +-0.2
+    # rad/s): the models must know what the planner may ask for, not the controller's limits.
+    combined = [(vx, vy, w) for vx in MIXED_FORWARD_SPEEDS
+                for vy in MIXED_LATERAL_SPEEDS for w in MIXED_YAW_RATES]
     for e in range(mixed_episodes):
         rng = np.random.default_rng([seed, 2, e])
         picks = rng.integers(0, len(combined), size=MIXED_SEGMENTS_PER_EPISODE)
@@ -228,6 +234,7 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
     from tqdm import tqdm
 
     from quadstep.motion_models.dataset import concatenate_samples, write_dataset
+    from quadstep.motion_models.touchdowns import drop_mismatched_diagonals
     from quadstep.scenario import ControllerConfig, SensingConfig
 
     episodes = MakeProtocol(repetitions, mixed_episodes, seed, steady_hold_s)
@@ -255,11 +262,13 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
         samples, info = _load_part(_part_path(parts_dir, e.episode_id))
         parts.append(samples)
         infos.append(info)
-    samples = concatenate_samples(parts)
+    # Parts written before a drop rule existed get it here (the rule is idempotent).
+    samples, late_mismatches = drop_mismatched_diagonals(concatenate_samples(parts))
     dropped = {}
     for info in infos:
         for reason, count in info["dropped"].items():
             dropped[reason] = dropped.get(reason, 0) + count
+    dropped["swing_diagonal_mismatch"] = dropped.get("swing_diagonal_mismatch", 0) + late_mismatches
     meta = {
         "source": {"kind": "quadstep collect", "protocol": {
             "repetitions": repetitions, "mixed_episodes": mixed_episodes,

@@ -36,6 +36,37 @@ class TouchdownRecord:
     command_changed_mid_swing: bool = False
 
 
+# The swinging diagonal's feet must have moved at least this much more than the stance
+# pair's (mean displacement, m) when the two disagree with the stance detector's label.
+DIAGONAL_MARGIN_M = 0.01
+
+
+def drop_mismatched_diagonals(samples):
+    """Drops the samples whose labelled swing diagonal is not the pair that moved.
+
+    The stance detector names the diagonal that lifted before a full stance; in rare
+    steps (a foot that lifts early during a hard turn) it names the stance pair, and the
+    swing-foot label would then be the stance feet's few millimetres. Such a sample is
+    dropped when the other pair moved more than DIAGONAL_MARGIN_M further.
+
+    Returns:
+        (samples, number dropped).
+    """
+    from quadstep.motion_models.dataset import DIAGONAL_FEET, FOOT_DISPLACEMENT
+    n = len(samples["time_s"])
+    if n == 0:
+        return samples, 0
+    feet = np.stack([np.asarray(samples[c], dtype=float) for c in FOOT_DISPLACEMENT],
+                    axis=1).reshape(n, 4, 2)
+    moved = np.linalg.norm(feet, axis=2)
+    pair_moved = np.stack([moved[:, list(pair)].mean(axis=1) for pair in DIAGONAL_FEET], axis=1)
+    label = np.asarray(samples["swing_diagonal"]).astype(int)
+    swing = pair_moved[np.arange(n), label]
+    other = pair_moved[np.arange(n), 1 - label]
+    keep = ~(other > swing + DIAGONAL_MARGIN_M)
+    return {name: np.asarray(column)[keep] for name, column in samples.items()}, int(n - keep.sum())
+
+
 def _wrap(angle):
     return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
@@ -49,14 +80,15 @@ def samples_from_touchdowns(records: typing.Sequence[TouchdownRecord], run_id: s
     v_ref(t-1) the one before (record k's). A sample needs records k - 1, k and k + 1;
     it is dropped when the step took longer than `max_step_s` (a stall, not a
     footstep), when the command changed mid-swing, or when the swinging diagonal is
-    unknown.
+    unknown, or when the labelled swing diagonal is not the pair that moved
+    (`drop_mismatched_diagonals`).
 
     Returns:
         (samples, dropped) with dropped a dict reason -> count.
     """
     n = len(records)
     dropped = {"no_history": 0, "command_changed_mid_swing": 0, "long_step": 0,
-               "unknown_diagonal": 0}
+               "unknown_diagonal": 0, "swing_diagonal_mismatch": 0}
     keep = []
     for k in range(1, n - 1):
         step_s = records[k + 1].time_s - records[k].time_s
