@@ -279,22 +279,21 @@ def report(runs, tag):
 NOTES = [
     "## Notes", "",
     "- The 1 ms and 2 ms plant steps give the same tracking (compare `tracking.md` with "
-    "`tracking_dt2ms.md`); 2 ms is about 1.4x faster and crossed the 6 cm step in all 24 "
-    "phase/speed cases. The real-time factor target (>= 3) holds at 1 ms only on a quiet "
-    "machine (3.5 here; 1.3-2 while the other engineers' jobs ran), at 2 ms with margin.",
-    "- The one fall (1 ms, 1.0 m/s, start 1.88 m): the first swing of FL, launched from rest "
-    "0.18 m before the riser, lands on the step's edge (foot centre 2 cm before it), slides "
-    "off and does not carry load again; with only its diagonal partner down the trunk rolls "
-    "over. A blind controller cannot avoid a foothold on an edge; the planner's unsafe-edge "
-    "cells (within 2 cm of a 3 cm jump) exclude exactly these footholds.",
-    "- Response: the per-footstep mean speed covers 0.22-0.24 of a command step in the first "
-    "footstep after it, 0.92-1.02 in the second and overshoots by 11-15 % in the third, "
-    "settling after four. The real Aliengo covers 0.49-0.65, 0.95-1.07 and overshoots a few "
-    "to 15 % at its second step (analysis/results/response_model_real.md, whose fit gave the "
-    "response model's defaults): the surrogate is about half a footstep slower, by the trunk "
-    "dynamics behind the reference. `command_gain` (default 1) reproduces the real robot's "
-    "steady-state under-tracking (about 0.95) when wanted.",
-    "- Tilt: up to 5 deg at 1 m/s on flat ground and 9-15 deg on the blind step and stairs "
+    "`tracking_dt2ms.md`); 2 ms is about 1.4x faster. The real-time factor target (>= 3) "
+    "holds at 1 ms only on a quiet machine (3.5 here; 1.3-2 while the other engineers' jobs "
+    "shared the two cores), at 2 ms with margin (4.9).",
+    "- Response: the per-footstep mean speed covers about 0.4 of a command step in the first "
+    "footstep after it (the command changes at a full-stance touchdown, as the planner sends "
+    "it), 0.93-0.97 in the second and 1.01-1.05 in the third, settled after 2-3 footsteps. "
+    "The real Aliengo covers 0.49-0.65, 0.95-1.07 and overshoots a few to 15 % at its second "
+    "step (analysis/results/response_model_real.md, whose fit gave the response model's "
+    "defaults, tau 0.1 s and 3 m/s^2). `command_gain` (default 1) reproduces the real "
+    "robot's steady-state under-tracking (about 0.95) when wanted.",
+    "- Blind edges: a foot can land on a step's edge; the swing aims below the expected ground, "
+    "a swing foot that touched down but slid off no longer counts as down, and the next "
+    "diagonal lifts only when all four feet have carried load for 10 ms, which is what lets "
+    "all 24 phase/speed cases cross. The planner's unsafe-edge cells exclude such footholds.",
+    "- Tilt: up to 5 deg at 1 m/s on flat ground and 10-15 deg on the blind step and stairs "
     "(the trunk's height follows the mean touchdown height of the feet, so it pitches while "
     "two feet are up and two down).", ""]
 
