@@ -225,3 +225,14 @@ def test_command_gain_scales_the_reference():
         memory = controller.tick(memory, k * 0.005, state, np.full(4, 57.0), [1.0, 0.2, 0.0])
     np.testing.assert_allclose(memory[LAYOUT.reference], [0.95, 0.2, 0.0], atol=1e-5)
     np.testing.assert_allclose(memory[LAYOUT.command], [1.0, 0.2, 0.0])
+
+
+def test_bad_controller_configuration_is_a_usage_error_naming_the_field():
+    from quadstep.controller.trot import TrotController
+    from quadstep.errors import UsageError
+    with pytest.raises(UsageError, match="controller.control_period_s"):
+        TrotController(ControllerConfig(control_period_s=0.0))
+    with pytest.raises(UsageError, match="controller.command_lower"):
+        TrotController(ControllerConfig(command_lower=[1.0, 0.0, 0.0], command_upper=[0.5, 0.3, 0.6]))
+    with pytest.raises(UsageError, match="controller.command_gain"):
+        TrotController(ControllerConfig(command_gain=[1.0, 1.0]))

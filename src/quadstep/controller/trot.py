@@ -20,6 +20,7 @@ One tick:
 """
 
 import dataclasses as dc
+import math
 
 import numpy as np
 
@@ -140,6 +141,36 @@ class StateIndices:
                           w_WB=y[7:10], v_WB=y[10:13], q_joints=y[13:25], v_joints=y[25:37])
 
 
+def ValidateControllerConfig(config: ControllerConfig):
+    """Every problem with the controller's configuration, each naming its field."""
+    problems = []
+    for name in ("control_period_s", "swing_duration_s", "response_time_constant_s",
+                 "stand_height", "swing_clearance_m", "friction_coefficient"):
+        value = getattr(config, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            problems.append(f"field 'controller.{name}' must be a positive number, got {value}")
+    for name in ("full_stance_duration_s", "max_swing_extension_s", "min_normal_force_n",
+                 "touchdown_force_n"):
+        value = getattr(config, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            problems.append(f"field 'controller.{name}' must be a number >= 0, got {value}")
+    for name in ("response_acceleration_limit", "command_gain", "command_lower", "command_upper"):
+        value = getattr(config, name)
+        if len(value) != 3 or not all(math.isfinite(v) for v in value):
+            problems.append(f"field 'controller.{name}' must be three numbers, got {value}")
+    if not problems:
+        if any(a <= 0 for a in config.response_acceleration_limit):
+            problems.append("field 'controller.response_acceleration_limit' must be positive, "
+                            f"got {config.response_acceleration_limit}")
+        if any(lo > hi for lo, hi in zip(config.command_lower, config.command_upper)):
+            problems.append(f"field 'controller.command_lower' {config.command_lower} exceeds "
+                            f"'controller.command_upper' {config.command_upper}")
+        if config.control_period_s > config.swing_duration_s / 4:
+            problems.append(f"field 'controller.control_period_s' ({config.control_period_s}) "
+                            "must be at most a quarter of the swing")
+    return problems
+
+
 def _rotz(yaw):
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -162,6 +193,10 @@ class TrotController:
     """
 
     def __init__(self, config: ControllerConfig, indices: StateIndices = None):
+        problems = ValidateControllerConfig(config)
+        if problems:
+            from quadstep.errors import UsageError
+            raise UsageError(problems[0])
         self.config = config
         self.indices = indices or StateIndices()
         self.timing = gait_lib.GaitTiming(config.swing_duration_s, config.full_stance_duration_s,
