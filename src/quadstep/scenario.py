@@ -81,8 +81,9 @@ class Terrain:
 @dc.dataclass
 class PlantConfig:
     """The MultibodyPlant: discrete, point contact, SAP."""
-    # Discrete time step of the plant.
-    time_step: float = 0.001
+    # Discrete time step of the plant. 2 ms tracks as well as 1 ms (analysis/results/
+    # tracking_dt2ms.md against tracking.md) at about 1.4 times the speed.
+    time_step: float = 0.002
     # "point" or "hydroelastic_with_fallback".
     contact_model: str = "point"
     # "sap", "lagged", "similar" or "tamsi" (deprecated).
