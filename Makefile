@@ -20,10 +20,10 @@ check-system:
 	@ldconfig -p 2>/dev/null | grep -q libEGL.so.1 || echo "note: libEGL not found: the depth camera needs Debian's libegl1 and libegl-mesa0"
 
 demo: $(STAMP) check-system
-	@echo "quadstep demo: the closed-loop planner is not built yet; running the most complete job that exists:"
-	@echo "  the robot standing on scenario_1 under joint PD, exported as a Meshcat replay."
 	@mkdir -p out
-	$(BIN)/quadstep stand --scenario scenario_1 --duration 3 --html out/demo.html
+	@echo "quadstep demo: scenario_1 (two gaps), the A* planner at horizon 5 on the depth camera's map"
+	$(BIN)/quadstep simulate --scenario scenario_1 --planner astar --horizon 5 --map camera --html out/demo.html --json out/demo.json
+	@echo "replay: out/demo.html (open it in a browser; it needs no network)"
 
 test: $(STAMP) check-system
 	$(BIN)/python -m pytest -q

@@ -169,9 +169,11 @@ def test_protocol_covers_every_ordered_pair_of_forward_speeds():
                 pairs |= {(round(a, 1), round(b, 1)) for a, b in zip(vx[0::2], vx[1::2])}
         assert len(pairs) == len(FORWARD_SPEEDS) * (len(FORWARD_SPEEDS) - 1)
     for e in episodes:
-        if e.kind != "steady":
+        if e.kind in ("transitions", "mixed"):
             assert np.all((e.holds_s >= 0.6) & (e.holds_s <= 0.9))
     kinds = {e.kind for e in episodes}
-    assert kinds == {"steady", "transitions", "mixed"}
+    assert kinds == {"steady", "transitions", "mixed", "stepwise"}
+    stepwise = [e for e in episodes if e.kind == "stepwise"]
+    assert all(np.all(e.holds_s == 0) for e in stepwise)
     assert any(np.any(e.commands[:, 1] != 0) for e in episodes)
     assert any(np.any(e.commands[:, 2] != 0) for e in episodes)

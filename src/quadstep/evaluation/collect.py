@@ -9,7 +9,10 @@ as the paper's authors did on the real robot (original-implementation.md):
   (up and down), hold a for a random 0.6-0.9 s, switch at a touchdown, hold b for
   0.6-0.9 s; repeated `--repetitions` times with a new order and seed each time;
 - **mixed**: random sequences over combined forward, lateral and yaw-rate commands
-  with the same random holds, so that the lateral and yaw models see transitions too.
+  with the same random holds, so that the lateral and yaw models see transitions too;
+- **stepwise**: a new random command at every touchdown, as a receding-horizon planner
+  sends them (beyond the paper's protocol: its holds of 0.6-0.9 s never show the
+  controller a command that changes at every step, which the planner does often).
 
 Commands change only at full-stance touchdowns (the `ScheduleCommander` waits
 for the stance detector's edge), so no sample sees a command change mid-swing;
@@ -42,6 +45,7 @@ STEADY_HOLD_S = 12.0
 # Transitions per episode: episodes stay short so that the workers share the load.
 TRANSITION_PAIRS_PER_EPISODE = 22
 MIXED_SEGMENTS_PER_EPISODE = 60
+STEPWISE_STEPS_PER_EPISODE = 60
 # Records dropped before a fall (the steps that led to it are not normal trotting).
 RECORDS_DROPPED_BEFORE_FALL = 3
 
@@ -60,8 +64,9 @@ def _holds(rng, m):
     return rng.uniform(*HOLD_RANGE_S, size=m)
 
 
-def MakeProtocol(repetitions: int = 5, mixed_episodes: int = 24, seed: int = 0,
-                 steady_hold_s: float = STEADY_HOLD_S) -> typing.List[Episode]:
+def MakeProtocol(repetitions: int = 5, mixed_episodes: int = 30, seed: int = 0,
+                 steady_hold_s: float = STEADY_HOLD_S,
+                 stepwise_episodes: int = 24) -> typing.List[Episode]:
     """The whole protocol as a list of episodes (deterministic for a seed)."""
     episodes = []
     # Steady trotting: forward speeds, then lateral and yaw alone and with 0.5 m/s forward.
@@ -92,6 +97,18 @@ def MakeProtocol(repetitions: int = 5, mixed_episodes: int = 24, seed: int = 0,
         commands = np.array([combined[k] for k in picks])
         episodes.append(Episode(f"mixed_{e:03d}", "mixed", commands,
                                 _holds(rng, len(commands)), seed=3000 + e))
+    # Stepwise: a hold of 0 s ends a segment at the next touchdown. Three in four episodes
+    # use the paper's forward speeds, the others the widened set.
+    for e in range(stepwise_episodes):
+        rng = np.random.default_rng([seed, 3, e])
+        if e % 4 == 3:
+            picks = rng.integers(0, len(combined), size=STEPWISE_STEPS_PER_EPISODE)
+            commands = np.array([combined[k] for k in picks])
+        else:
+            speeds = rng.choice(FORWARD_SPEEDS, size=STEPWISE_STEPS_PER_EPISODE)
+            commands = np.stack([speeds, np.zeros_like(speeds), np.zeros_like(speeds)], axis=1)
+        episodes.append(Episode(f"stepwise_{e:03d}", "stepwise", commands,
+                                np.zeros(len(commands)), seed=4000 + e))
     return episodes
 
 
@@ -226,8 +243,9 @@ def _load_part(path):
     return samples, info
 
 
-def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 24,
-            steady_hold_s: float = STEADY_HOLD_S, seed: int = 0, limit: int = None):
+def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 30,
+            steady_hold_s: float = STEADY_HOLD_S, seed: int = 0, limit: int = None,
+            stepwise_episodes: int = 24):
     """Runs the protocol (resuming finished episodes) and writes the dataset to `out`."""
     import multiprocessing
 
@@ -237,7 +255,7 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
     from quadstep.motion_models.touchdowns import drop_mismatched_diagonals
     from quadstep.scenario import ControllerConfig, SensingConfig
 
-    episodes = MakeProtocol(repetitions, mixed_episodes, seed, steady_hold_s)
+    episodes = MakeProtocol(repetitions, mixed_episodes, seed, steady_hold_s, stepwise_episodes)
     if limit is not None:
         episodes = episodes[:limit]
     parts_dir = os.path.abspath(out).rstrip("/") + ".parts"
@@ -272,6 +290,7 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
     meta = {
         "source": {"kind": "quadstep collect", "protocol": {
             "repetitions": repetitions, "mixed_episodes": mixed_episodes,
+            "stepwise_episodes": stepwise_episodes,
             "steady_hold_s": steady_hold_s, "hold_range_s": list(HOLD_RANGE_S), "seed": seed,
             "episodes": len(episodes), "forward_speeds": list(FORWARD_SPEEDS),
             "lateral_speeds": list(LATERAL_SPEEDS), "yaw_rates": list(YAW_RATES)},
@@ -301,8 +320,10 @@ def add_arguments(parser):
                         help="parallel simulations (default: the machine's cores)")
     parser.add_argument("--repetitions", type=int, default=5,
                         help="repetitions of the forward-speed transitions (default: 5)")
-    parser.add_argument("--mixed-episodes", type=int, default=24,
-                        help="episodes of random combined forward/lateral/yaw commands (default: 24)")
+    parser.add_argument("--mixed-episodes", type=int, default=30,
+                        help="episodes of random combined forward/lateral/yaw commands (default: 30)")
+    parser.add_argument("--stepwise-episodes", type=int, default=24,
+                        help="episodes with a new random command at every touchdown (default: 24)")
     parser.add_argument("--steady-hold", type=float, default=STEADY_HOLD_S, metavar="S",
                         help=f"seconds each steady command is held (default: {STEADY_HOLD_S})")
     parser.add_argument("--seed", type=int, default=0, help="protocol seed (default: 0)")
@@ -314,10 +335,11 @@ def run(args):
     from quadstep.errors import UsageError
     if args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
-    if args.repetitions < 0 or args.mixed_episodes < 0:
-        raise UsageError("--repetitions and --mixed-episodes must be non-negative")
+    if min(args.repetitions, args.mixed_episodes, args.stepwise_episodes) < 0:
+        raise UsageError("--repetitions, --mixed-episodes and --stepwise-episodes must be "
+                         "non-negative")
     if not args.steady_hold > 0:
         raise UsageError(f"--steady-hold must be positive, got {args.steady_hold}")
     Collect(args.out, args.workers, args.repetitions, args.mixed_episodes, args.steady_hold,
-            args.seed, args.limit)
+            args.seed, args.limit, args.stepwise_episodes)
     return 0
