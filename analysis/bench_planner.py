@@ -16,7 +16,6 @@ figures beside ours and the command lines.
 
 import argparse
 import datetime
-import json
 import os
 import platform
 import sys

@@ -12,7 +12,6 @@ open ground unless said otherwise.
 """
 
 import argparse
-import dataclasses as dc
 import json
 import math
 import os

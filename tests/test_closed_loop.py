@@ -1,7 +1,6 @@
 """Short closed-loop smoke tests of the whole diagram (a few simulated seconds each)."""
 
 import numpy as np
-import pytest
 
 from quadstep.evaluation.collect import Episode, RunEpisode
 from quadstep.evaluation.runs import PerturbedStart, RunTraversal

@@ -5,7 +5,6 @@ import json
 import os
 
 import numpy as np
-import pytest
 
 from quadstep import resource_path
 from quadstep.motion_models import MotionModelSet, read_dataset

@@ -36,19 +36,6 @@ class Traversal:
     camera: typing.Any = None
 
 
-def default_models_dir() -> str:
-    """The model set that the planner uses by default: the one learned from our surrogate,
-    or, until it exists, the one learned from the real robot's logs."""
-    import os
-
-    from quadstep import resource_path
-    for name in ("surrogate", "aliengo_real"):
-        path = resource_path("models", "motion", name)
-        if os.path.isdir(path):
-            return path
-    return resource_path("models", "motion", "surrogate")
-
-
 def _plan_stats(plan):
     """(replans, planning_time_ms, first_step_cost, status code) of the planner's output."""
     if plan is None:
@@ -69,7 +56,8 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
         horizon: the planner's horizon in footsteps (default: scenario.planner.horizon).
         map_source: "truth" (the exact terrain heights) or "camera" (the depth camera's
             elevation map).
-        models: a MotionModelSet or a model-set folder (default: default_models_dir()).
+        models: a MotionModelSet or a model-set folder (default:
+            quadstep.motion_models.default_model_set_dir(), the surrogate's).
         blind_speed: the blind baseline's forward command (m/s).
         seed: the run's seed (measurement noise).
         meshcat: a Meshcat to visualise in, or None.
@@ -120,12 +108,12 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
 def _add_perceptive_planner(builder, traversal, scenario, world, horizon,
                             map_source, models):
     """Adds the map, the costmap builder and the A* planner; returns the planner."""
-    from quadstep.motion_models import MotionModelSet
+    from quadstep.motion_models import MotionModelSet, default_model_set_dir
     from quadstep.perception.systems import AddPerception
     from quadstep.planning.system import PlannerSystem
 
     if models is None or isinstance(models, str):
-        models = MotionModelSet.load(models or default_models_dir())
+        models = MotionModelSet.load(models or default_model_set_dir())
     planner_config = dc.replace(scenario.planner)
     if horizon is not None:
         planner_config.horizon = int(horizon)

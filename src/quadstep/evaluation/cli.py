@@ -27,9 +27,8 @@ def _check_run_arguments(args):
 def _models_arg(args):
     if args.planner != "astar":
         return None
-    from quadstep.motion_models import MotionModelSet
-    from quadstep.diagram import default_models_dir
-    path = args.models or default_models_dir()
+    from quadstep.motion_models import MotionModelSet, default_model_set_dir
+    path = args.models or default_model_set_dir()
     try:
         return MotionModelSet.load(path)
     except UsageError:
@@ -122,9 +121,8 @@ def _evaluate_one(job):
     scenario = LoadScenario(scenario_file, name)
     models = None
     if planner == "astar":
-        from quadstep.motion_models import MotionModelSet
-        from quadstep.diagram import default_models_dir
-        models = MotionModelSet.load(models_dir or default_models_dir())
+        from quadstep.motion_models import MotionModelSet, default_model_set_dir
+        models = MotionModelSet.load(models_dir or default_model_set_dir())
     try:
         return RunTraversal(scenario, name, planner=planner, horizon=horizon, map_source=map_source,
                             models=models, blind_speed=blind_speed, seed=seed).result

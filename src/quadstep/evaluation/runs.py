@@ -7,6 +7,7 @@ import typing
 
 import numpy as np
 
+from quadstep.errors import UsageError
 from quadstep.evaluation import metrics
 from quadstep.scenario import Pose2, Scenario
 
@@ -105,11 +106,11 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar", horiz
     samples, _ = samples_from_touchdowns(records, run_id=f"{name}/seed{seed}")
     model_set = traversal.models
     if model_set is None:
-        from quadstep.diagram import default_models_dir
-        from quadstep.motion_models import MotionModelSet
+        # The blind baseline: score the planner's default models on what it did.
+        from quadstep.motion_models import MotionModelSet, default_model_set_dir
         try:
-            model_set = MotionModelSet.load(default_models_dir())
-        except Exception:
+            model_set = MotionModelSet.load(default_model_set_dir())
+        except UsageError:
             model_set = None
     if planner == "astar":
         planning_times, first_costs = replan_statistics(log)

@@ -160,13 +160,12 @@ def run_bench(*, scenario_file=None, names=("scenario_1", "scenario_2", "scenari
               repeats=3, widened=True, lateral=DEFAULT_LATERAL, yaw_rates=DEFAULT_YAW_RATES,
               generic=False, goal_lateral_tolerance_m=None, progress=None) -> dict:
     """The whole benchmark as a JSON-ready dict (see the module docstring)."""
-    from quadstep import resource_path
-    from quadstep.motion_models import MotionModelSet
+    from quadstep.motion_models import MotionModelSet, default_model_set_dir
     from quadstep.planning.actions import action_set_from_config
     from quadstep.planning.astar import linearize
     from quadstep.scenario import PlannerConfig
 
-    models_dir = models_dir or resource_path("models", "motion", "aliengo_real")
+    models_dir = models_dir or default_model_set_dir()
     raw_models = MotionModelSet.load(models_dir)
     models = raw_models if generic else linearize(raw_models)
     wide_models = models
@@ -249,7 +248,7 @@ def add_arguments(parser):
     p.add_argument("--scenario", nargs="+", default=["scenario_1", "scenario_2", "scenario_3"],
                    metavar="NAME", help="scenarios to take problems from (default: scenario_1..3)")
     p.add_argument("--models", default=None, metavar="DIR",
-                   help="motion model set (default: models/motion/aliengo_real)")
+                   help="motion model set (default: models/motion/surrogate, the planner's)")
     p.add_argument("--speeds", type=float, nargs="+", default=[0.0, 0.3, 0.6, 0.9], metavar="V",
                    help="approach speeds in m/s (default: 0 0.3 0.6 0.9)")
     p.add_argument("--step", type=float, default=0.05, metavar="M",

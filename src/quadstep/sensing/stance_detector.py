@@ -13,7 +13,6 @@ they saw (for example in a periodic or per-step discrete update that returns
 EventStatus.DidNothing() when it is unchanged).
 """
 
-import dataclasses as dc
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
