@@ -40,3 +40,16 @@ def test_a_collection_episode_yields_samples_with_one_command_per_step():
     assert set(np.round(samples["v_ref_vx_mps"], 3)) <= {0.3, 0.6, 0.0}
     # The CoM moves forward in every step, less than a 0.6 m/s step could carry it.
     assert np.all(samples["com_dx_m"] > 0) and np.all(samples["com_dx_m"] < 0.3)
+
+
+def test_committed_traversal_diagram_names_every_system():
+    from quadstep import resource_path
+    from quadstep.diagram import MakeTraversalDiagram
+    traversal = MakeTraversalDiagram(LoadScenario(None, "scenario_1"), map_source="truth")
+    dot = open(resource_path("diagrams", "traversal.dot")).read()
+    names = [system.get_name() for system in traversal.diagram.GetSystems()]
+    for name in ("plant", "controller", "stance_detector", "high_level_state", "planner",
+                 "costmap_builder", "truth_elevation_mapper", "log"):
+        assert name in names
+    for name in names:
+        assert f"name={name}" in dot, name
