@@ -53,3 +53,14 @@ def test_committed_traversal_diagram_names_every_system():
         assert name in names
     for name in names:
         assert f"name={name}" in dot, name
+
+
+def test_astar_crosses_a_gap_without_an_unsafe_foothold():
+    from quadstep.scenario import LoadScenarioFromString
+    scenario = LoadScenarioFromString(
+        "gap:\n  goal: {x: 1.4, y: 0.0}\n  time_limit: 8.0\n  terrain:\n    features:\n"
+        "    - !Gap {x: 0.70, width: 0.12}\n", "gap")
+    result = RunTraversal(scenario, "gap", planner="astar", horizon=5, map_source="truth").result
+    assert result["success"], result["reason"]
+    assert result["unsafe_footholds"] == 0 and result["replans"] >= result["footsteps"]
+    assert result["planning_time_ms"]["max"] < 50.0
