@@ -226,8 +226,12 @@ class ElevationMapConfig:
     points_per_cell: float = 3.0
     # Depth points inside this box in the trunk frame are the robot itself and dropped:
     # [x_min, x_max, y_min, y_max, z_min, z_max] (m).
+    # It reaches 0.60 m fore and aft: a swing foot reaches 0.50 m ahead of the trunk at
+    # 1 m/s, and a foot that the map took for terrain is a 5 cm bump that makes the cells
+    # around it unsafe, so that the planner cannot step near its own feet (in closed loop
+    # with 0.40 the robot stopped before scenario_3's first gap, and fell on scenario_2).
     self_filter_box: typing.List[float] = dc.field(
-        default_factory=lambda: [-0.45, 0.40, -0.30, 0.30, -0.60, 0.25])
+        default_factory=lambda: [-0.60, 0.60, -0.30, 0.30, -0.60, 0.25])
     # An unknown cell on which at least this many pixels would land were it level floor
     # counts as looked at: no ground there (a hole, or hidden behind an edge), so its
     # neighbours are at an edge. Unknown cells never looked at are merely unexplored.
