@@ -3,7 +3,7 @@
     .venv/bin/python analysis/bench_planner.py [--repeats 3] [--quick]
 
 Runs the `quadstep bench planner` benchmark (quadstep.planning.bench) three ways on the
-same problems, all with models/motion/aliengo_real:
+same problems, all with the planner's default model set (models/motion/surrogate):
   1. the default configuration, the paper's action set and the widened one
      (-> bench_planner.json, the contract's shape plus extras);
   2. the generic model path (MotionModelSet.predict per expansion, no affine fast path);

@@ -37,6 +37,7 @@ OUT = "analysis/results/response_model_real"
 FIGURE = "analysis/figures/response_model/real_step_response.png"
 SIM_DT_S = 0.01
 SKIP_STEPS = 3              # steps after a session start left out of the continuous fit (unknown initial state)
+# The surrogate's first defaults, before this fit made them 0.1 s and 3 m/s^2.
 SURROGATE_DEFAULTS = {"response_time_constant_s": 0.4, "response_acceleration_limit_vx_mps2": 1.0}
 
 
@@ -232,7 +233,7 @@ def main(argv=None):
             ax.plot(ks, meas.T, color="0.8", lw=0.6)
             ax.plot(ks, meas.mean(0), "ko-", ms=4, label=f"real, mean of {len(segs)}")
             ax.plot(ks, model.mean(0), "b^--", ms=4, label=f"fit: tau {tau:.3g} s, a_max {a_max:g}, K {gain:.3f}")
-            ax.plot(ks, dflt.mean(0), "rs:", ms=3, label=f"lag model with the surrogate's defaults (tau 0.4 s, a_max 1.0), K {defaults_gain[2]:.3f}")
+            ax.plot(ks, dflt.mean(0), "rs:", ms=3, label=f"lag model with the surrogate's first defaults (tau 0.4 s, a_max 1.0), K {defaults_gain[2]:.3f}")
             if surrogate and surrogate["responses"][(u0, u1)]:
                 sur = np.array([x["s"][c - 2:c + 3] for x, c in surrogate["responses"][(u0, u1)]])
                 ax.plot(ks, sur.mean(0), "mD-", ms=4, label=f"surrogate (quadstep collect), mean of {len(sur)}")
@@ -307,7 +308,7 @@ restart the simulation. Fitted on the 2023-02-05 files, checked on 2023-01-31.
 | per step: s_k = a s_(k-1) + b u_k | alpha = {d['alpha_per_step']:.3f} of the remaining error closed per step, gain K = {d['gain']:.3f} (tau equivalent {d['tau_equivalent_s']:.3f} s at T = {d['mean_step_s']:.3f} s) | {d['rmse_mps']:.4f} | (refit on the test day: alpha {discrete_test['alpha_per_step']:.3f}, K {discrete_test['gain']:.3f}, RMSE {discrete_test['rmse_mps']:.4f}) |
 | continuous lag + acceleration limit (surrogate's form), best fit | tau = {tau:.3g} s, acceleration limit {best_a}, K = {gain:.3f} | {rmse:.4f} | {test_rmse:.4f} |
 | continuous lag only | tau = {lag_only[0]:.3g} s, K = {lag_only[2]:.3f} | {lag_only[3]:.4f} | {test_rmse_lag_only:.4f} |
-| surrogate's current defaults | tau = 0.4 s, limit 1.0 m/s^2 (K fitted: {defaults_gain[2]:.3f}) | {defaults_gain[3]:.4f} | {test_rmse_defaults:.4f} |
+| surrogate's first defaults (before this fit) | tau = 0.4 s, limit 1.0 m/s^2 (K fitted: {defaults_gain[2]:.3f}) | {defaults_gain[3]:.4f} | {test_rmse_defaults:.4f} |
 
 Steady-state gain (step-average speed / command, the same command for the last 3 steps), by command:
 {", ".join(f"{c} m/s: {g:.3f}" for c, g in steady_gain.items())}; by file (sum of speeds / sum of commands):
@@ -322,14 +323,15 @@ Fraction of the change (from the speed before it to the speed at step 2) reached
   (it overshoots at the second step by a few to 15 % of the change, in both directions, which no
   first-order lag shows): it takes more than one step, as the paper says, but not many.
   As a continuous lag that is tau = {tau:.3g} s (with an acceleration limit of {best_a}); the surrogate's
-  current tau = 0.4 s and 1.0 m/s^2 are about three times too slow (RMSE {defaults_gain[3]:.3f} against {rmse:.3f} m/s).
+  first tau = 0.4 s and 1.0 m/s^2 were about three times too slow (RMSE {defaults_gain[3]:.3f} against {rmse:.3f} m/s).
 - Steady-state gain: {min(steady_gain.values()):.2f}-{max(steady_gain.values()):.2f} of the command, rising with speed
   (0.1 m/s: {steady_gain.get('0.1', float('nan')):.2f}; 0.6-1.0 m/s: about 0.96), and differing between days
   ({", ".join(f"{g:.3f}" for g in steady_gain_file.values())} for the three files): the logs' README's "about 0.95".
   The fits' single gain K = {gain:.3f} is weighted by the fast steps.
-- Suggested surrogate defaults: `response_time_constant_s = {tau:.3g}`, vx acceleration limit {best_a},
-  and a velocity gain of about 0.95 on the command (the surrogate has no gain parameter yet; its owner
-  decides whether to add one and whether the changes keep its gait stable).
+- Surrogate defaults taken from this fit: `response_time_constant_s = {tau:.3g}`, vx acceleration
+  limit {best_a}. A velocity gain of about 0.95 (`ControllerConfig.command_gain`) would reproduce the
+  real robot's steady under-tracking; it stays 1 by default, so that the surrogate tracks the
+  commands that the issue's checks ask of it.
 
 {surrogate_section}
 """
