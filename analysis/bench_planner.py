@@ -22,6 +22,7 @@ import sys
 
 from quadstep.cli_common import write_json_atomic, write_text_atomic
 from quadstep.planning.bench import PAPER_MS, format_table, run_bench
+from quadstep.scenario import PlannerConfig
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RESULTS = os.path.join(HERE, "results")
@@ -32,6 +33,9 @@ def _row(label, stats):
             f"{stats['max_ms']:.3f} | {stats['cpu_ms']['median']:.3f} | "
             f"{stats['expansions']['median']:.0f} / {stats['expansions']['max']} | "
             f"{stats['over_10ms']} ({stats['over_10ms_cpu']} in CPU time) |")
+
+
+_config = PlannerConfig()
 
 
 def main(argv=None) -> int:
@@ -70,9 +74,11 @@ def main(argv=None) -> int:
         "costmap of its map window (truth_elevation_grid + build_costmap); each planned "
         f"{main_result['repeats']} times. Models: `{os.path.relpath(main_result['models'])}` "
         "(linearised once, as PlannerSystem does). Planner: `PlannerConfig()` defaults "
-        "(weights 1 / 100 / 500, d_max 0.12 m, clearance 0.025 m, duplicate cells 0.01 m, "
-        "time budget 8 ms, no height-change check, automatic goal test: along the heading for "
-        "the forward-only set). Times: wall clock around astar_plan, ms (the garbage "
+        f"(weights {_config.step_cost:g} / {_config.goal_weight_per_m:g} / "
+        f"{_config.foot_weight_per_m:g}, d_max 0.12 m, clearance {_config.min_foot_clearance_m:g} m, "
+        f"duplicate cells {_config.com_resolution_m:g} m, time budget "
+        f"{1e3 * _config.time_budget_s:g} ms, no height-change check, automatic goal test: along "
+        "the heading for the forward-only set). Times: wall clock around astar_plan, ms (the garbage "
         "collector is paused inside a search, as always).",
         "",
         "## Against the paper (target: median at most half of the paper's, no replan over 10 ms)",
