@@ -46,3 +46,25 @@ def write_text_atomic(path: str, text: str) -> None:
 
 def write_json_atomic(path: str, document) -> None:
     write_text_atomic(path, json.dumps(document, indent=2, sort_keys=False) + "\n")
+
+
+def replace_folder_atomically(tmp: str, path: str, keep_other_files: bool = False) -> None:
+    """Moves the finished folder `tmp` to `path`, replacing what was there in one rename.
+
+    Args:
+        tmp: a folder beside `path` (same file system) holding the new contents.
+        path: the destination; an existing folder there is replaced.
+        keep_other_files: copy the old folder's files that `tmp` lacks (e.g. a README).
+    """
+    import shutil
+    if not os.path.isdir(path):
+        os.replace(tmp, path)
+        return
+    if keep_other_files:
+        for entry in os.listdir(path):
+            if not os.path.exists(os.path.join(tmp, entry)):
+                shutil.copy2(os.path.join(path, entry), os.path.join(tmp, entry))
+    old = path + ".old-" + os.path.basename(tmp)
+    os.replace(path, old)
+    os.replace(tmp, path)
+    shutil.rmtree(old, ignore_errors=True)

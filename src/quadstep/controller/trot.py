@@ -30,6 +30,7 @@ from quadstep.controller.response import response_step, sanitise_command
 from quadstep.controller.stance import distribute_forces
 from quadstep.controller.swing import raibert_footholds, swing_trajectory
 from quadstep.scenario import ControllerConfig
+from quadstep.sensing.high_level_state import rotation_from_quaternion
 
 GRAVITY = 9.81
 # A foot counts as firmly down (for lifting the next diagonal) after this long in contact.
@@ -69,15 +70,6 @@ def default_memory() -> np.ndarray:
     memory[LAYOUT.foot_down] = 1
     memory[LAYOUT.q_desired] = aliengo.STAND_JOINT_ANGLES
     return memory
-
-
-def quaternion_to_rotation(w, x, y, z) -> np.ndarray:
-    n = w * w + x * x + y * y + z * z
-    s = 2.0 / n
-    return np.array([
-        [1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
-        [s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)],
-        [s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)]])
 
 
 @dc.dataclass
@@ -137,7 +129,7 @@ class StateIndices:
             self._all = np.concatenate([self.quaternion, self.position, self.angular,
                                         self.linear, self.joint_q, self.joint_v])
         y = x[self._all]   # one gather, then views
-        return RobotState(p_WB=y[4:7], R_WB=quaternion_to_rotation(y[0], y[1], y[2], y[3]),
+        return RobotState(p_WB=y[4:7], R_WB=rotation_from_quaternion(y[0:4]),
                           w_WB=y[7:10], v_WB=y[10:13], q_joints=y[13:25], v_joints=y[25:37])
 
 

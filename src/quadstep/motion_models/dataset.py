@@ -34,6 +34,7 @@ import tempfile
 
 import numpy as np
 
+from quadstep.cli_common import replace_folder_atomically
 from quadstep.errors import UsageError
 
 FORMAT = "quadstep-footsteps"
@@ -196,13 +197,7 @@ def write_dataset(path, samples, meta):
         with open(os.path.join(tmp, META_NAME), "w") as f:
             json.dump(full_meta, f, indent=2)
             f.write("\n")
-        if os.path.isdir(path):
-            old = path + ".old-" + os.path.basename(tmp)
-            os.replace(path, old)
-            os.replace(tmp, path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, path)
+        replace_folder_atomically(tmp, path)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

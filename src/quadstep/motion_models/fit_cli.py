@@ -6,6 +6,8 @@ import os
 import shutil
 import tempfile
 
+from quadstep.cli_common import replace_folder_atomically
+
 DEFAULT_DATA = os.path.join("data", "surrogate")
 DEFAULT_OUT = os.path.join("models", "motion", "surrogate")
 
@@ -44,17 +46,7 @@ def write_model_set(out, documents):
             with open(os.path.join(tmp, f"{name}.json"), "w") as f:
                 json.dump(document, f, indent=1)
                 f.write("\n")
-        if os.path.isdir(out):
-            # keep any other files (e.g. a README) of an existing model set
-            for entry in os.listdir(out):
-                if not os.path.exists(os.path.join(tmp, entry)):
-                    shutil.copy2(os.path.join(out, entry), os.path.join(tmp, entry))
-            old = out + ".old-" + os.path.basename(tmp)
-            os.replace(out, old)
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
+        replace_folder_atomically(tmp, out, keep_other_files=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
