@@ -319,8 +319,11 @@ class PlannerConfig:
     # infinite for a forward-only action set (which cannot undo a sideways offset; the
     # original implementation tested x only) and 0 otherwise.
     goal_lateral_tolerance_m: float = -1.0
-    # How often the planner system checks its full-stance input for a rising edge.
-    poll_period_s: float = 0.001
+    # How often the planner system checks its full-stance input for a rising edge: the
+    # stance detector's period (SensingConfig.sensing_period_s), since its count changes
+    # no more often. Each check is an unrestricted update, which copies the plan held in
+    # the Context: at 1 ms those copies took a fifth of a traversal's time.
+    poll_period_s: float = 0.005
 
 
 @dc.dataclass

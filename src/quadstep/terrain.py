@@ -136,6 +136,11 @@ class Terrain3D:
         return Terrain3D(boxes=boxes, x_min=x_min, x_max=x_max, half_width=half_width,
                          open_ground=terrain.open_ground)
 
+    @property
+    def top_z(self) -> float:
+        """The highest top of any terrain box (no terrain surface lies above it)."""
+        return max(box.top_z for box in self.boxes)
+
     def height_at(self, x, y) -> np.ndarray:
         """The exact height of the terrain's top surface at world (x, y), vectorised.
 

@@ -26,6 +26,11 @@ def roll_pitch_of(R_WB: np.ndarray):
 
 def fall_reason(p_trunk_W, R_WB, terrain: Terrain3D):
     """Why the robot counts as fallen, or None when it has not fallen."""
+    roll, pitch = roll_pitch_of(R_WB)
+    if abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD:
+        return f"trunk tilted (roll {np.degrees(roll):.0f} deg, pitch {np.degrees(pitch):.0f} deg)"
+    if float(p_trunk_W[2]) - terrain.top_z >= FALL_TRUNK_CLEARANCE_M:
+        return None  # higher above every box than a fall allows: no height look-up needed
     ground = float(terrain.height_at(p_trunk_W[0], p_trunk_W[1]))
     if not np.isfinite(ground):
         # Beyond the walkway there is no ground: the robot walked off it once its trunk
@@ -34,9 +39,6 @@ def fall_reason(p_trunk_W, R_WB, terrain: Terrain3D):
     clearance = float(p_trunk_W[2]) - ground
     if clearance < FALL_TRUNK_CLEARANCE_M:
         return f"trunk {clearance:.3f} m above the terrain (under {FALL_TRUNK_CLEARANCE_M} m)"
-    roll, pitch = roll_pitch_of(R_WB)
-    if abs(roll) > FALL_TILT_RAD or abs(pitch) > FALL_TILT_RAD:
-        return f"trunk tilted (roll {np.degrees(roll):.0f} deg, pitch {np.degrees(pitch):.0f} deg)"
     return None
 
 
