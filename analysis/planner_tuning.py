@@ -21,11 +21,12 @@ SETTINGS = [
      "{foot_weight_per_m: 500, min_foot_clearance_m: 0.025}"),
     ("foot term off (the original's final experiments), clearance 0.025 m",
      "{foot_weight_per_m: 0, min_foot_clearance_m: 0.025}"),
-    ("foot weight 50, clearance 0.05 m", "{foot_weight_per_m: 50, min_foot_clearance_m: 0.05}"),
-    ("quadstep's defaults: foot weight 10, clearance 0.05 m",
-     "{foot_weight_per_m: 10, min_foot_clearance_m: 0.05}"),
+    ("foot weight 10, clearance 0.05 m", "{foot_weight_per_m: 10, min_foot_clearance_m: 0.05}"),
+    ("foot weight 5, clearance 0.07 m", "{foot_weight_per_m: 5, min_foot_clearance_m: 0.07}"),
+    ("quadstep's defaults: foot weight 5, clearance 0.025 m",
+     "{foot_weight_per_m: 5, min_foot_clearance_m: 0.025}"),
     ("defaults plus lateral commands +-0.1 m/s",
-     "{foot_weight_per_m: 10, min_foot_clearance_m: 0.05, lateral_speeds_mps: [-0.1, 0.1]}"),
+     "{foot_weight_per_m: 5, min_foot_clearance_m: 0.025, lateral_speeds_mps: [-0.1, 0.1]}"),
 ]
 
 

@@ -294,11 +294,9 @@ class PlannerConfig:
     com_resolution_m: float = 0.01
     yaw_resolution_rad: float = 0.0
     # A swing foothold must be known, safe, at least this far from an unsafe cell ...
-    # The paper's 0.025 m admits footholds one cell from an edge; in closed loop the
-    # models' errors next to steps (FDM MAE 0.04 m on scenario_2) then put feet on the
-    # edge (unsafe touchdowns in 4 of 9 runs at N = 5); 0.05 m gave none
-    # (analysis/results/planner_tuning.md).
-    min_foot_clearance_m: float = 0.05
+    # (the paper's 0.025 m; 0.05 and 0.07 m did worse in closed loop: they leave fewer
+    # footholds between a step's edges, analysis/results/planner_tuning.md).
+    min_foot_clearance_m: float = 0.025
     # ... and at most this much higher or lower than where that foot was. Default inf: no
     # check (the paper has none: the costmap's edges bound height changes; the original
     # implementation checked 0.05 m).
@@ -307,11 +305,12 @@ class PlannerConfig:
     # of max(0, d_max - d); h = goal_weight * |CoM - goal| (the original's 1 and 100).
     # The original's foot weight of 500 (which its final experiments switched off) makes a
     # foothold near an edge cost as much as 0.47 m of progress: the planner then creeps up
-    # to a gap and stops where no step can cross it (3 of 9 runs stuck at N = 5). 10 keeps
-    # the margin as a tie-breaker (analysis/results/planner_tuning.md).
+    # to a gap and stops where no step can cross it (2 of 9 successes at N = 5). A weight of
+    # 5 keeps the margin as a tie-breaker (24 of 27 on the paper's scenarios, as with the
+    # term off: analysis/results/planner_tuning.md, table2.md).
     step_cost: float = 1.0
     goal_weight_per_m: float = 100.0
-    foot_weight_per_m: float = 10.0
+    foot_weight_per_m: float = 5.0
     # The search returns the best plan found so far after this wall-clock time.
     time_budget_s: float = 0.008
     # > 0: the goal also counts as reached within the goal tolerance along the heading and
