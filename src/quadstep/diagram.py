@@ -59,7 +59,7 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
         models: a MotionModelSet or a model-set folder (default:
             quadstep.motion_models.default_model_set_dir(), the surrogate's).
         blind_speed: the blind baseline's forward command (m/s).
-        seed: the run's seed (measurement noise).
+        seed: the run's seed (measurement and depth noise).
         meshcat: a Meshcat to visualise in, or None.
         log_period_s: the log's sampling period (default: the sensing period).
     """
@@ -89,7 +89,7 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
             blind_speed, scenario.goal_tolerance, state_type=HighLevelState()))
     else:
         system = _add_perceptive_planner(
-            builder, traversal, scenario, world, horizon, map_source, models)
+            builder, traversal, scenario, world, horizon, map_source, models, seed)
     builder.Connect(state_port, system.GetInputPort("high_level_state"))
     # Both planners decide at the rising edges of full stance (touchdown count increments).
     builder.Connect(detector.GetOutputPort("touchdown_count"), system.GetInputPort("full_stance"))
@@ -106,7 +106,7 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
 
 
 def _add_perceptive_planner(builder, traversal, scenario, world, horizon,
-                            map_source, models):
+                            map_source, models, seed):
     """Adds the map, the costmap builder and the A* planner; returns the planner."""
     from quadstep.motion_models import MotionModelSet, default_model_set_dir
     from quadstep.perception.systems import AddPerception
@@ -117,7 +117,7 @@ def _add_perceptive_planner(builder, traversal, scenario, world, horizon,
     planner_config = dc.replace(scenario.planner)
     if horizon is not None:
         planner_config.horizon = int(horizon)
-    perception = AddPerception(builder, world, scenario, source=map_source)
+    perception = AddPerception(builder, world, scenario, source=map_source, seed=seed)
     system = builder.AddNamedSystem("planner", PlannerSystem(
         models, planner_config, goal_tolerance_m=scenario.goal_tolerance,
         d_max_m=scenario.costmap.d_max))
