@@ -253,7 +253,7 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
 
     from quadstep.motion_models.dataset import concatenate_samples, write_dataset
     from quadstep.motion_models.touchdowns import drop_mismatched_diagonals
-    from quadstep.scenario import ControllerConfig, SensingConfig
+    from quadstep.scenario import ControllerConfig, PlantConfig, SensingConfig
 
     episodes = MakeProtocol(repetitions, mixed_episodes, seed, steady_hold_s, stepwise_episodes)
     if limit is not None:
@@ -297,7 +297,8 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
             "terrain": "open ground"},
         "controller": {"id": "quadstep-surrogate",
                        "config": dc.asdict(ControllerConfig()),
-                       "sensing": dc.asdict(SensingConfig())},
+                       "sensing": dc.asdict(SensingConfig()),
+                       "plant": dc.asdict(PlantConfig())},
         "dropped": dropped,
         "falls": [i["episode"] for i in infos if i["fell"]],
         "sim_time_s": float(sum(i["sim_time_s"] for i in infos)),
