@@ -29,7 +29,7 @@ def test_committed_models_name_their_dataset_and_predict_the_sample():
     assert dataset["footsteps_sha256"] in json.dumps(meta)
     sample = read_dataset(SAMPLE)
     cdm, fdm, cvm = _errors(MotionModelSet.load(MODELS), sample)
-    # x-only one-step errors on trotting the models saw (Table I: 0.009 / 0.019 / 0.030).
+    # x-only one-step errors on trotting the models saw (Table I: 0.009 / 0.017 / 0.030).
     assert cdm < 0.015 and fdm < 0.03 and cvm < 0.05
 
 
