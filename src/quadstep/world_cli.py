@@ -38,16 +38,10 @@ def ExportDiagram(diagram, out_dir: str, name: str, max_depth: int = 1):
 
 def _diagrams(scenario):
     """(name, diagram) of every diagram quadstep exports, the most complete first."""
+    from quadstep.diagram import MakeTraversalDiagram
     from quadstep.world import MakeStandingDiagram
-    found = []
-    try:
-        from quadstep.diagram import MakeTraversalDiagram
-    except ImportError:
-        MakeTraversalDiagram = None
-    if MakeTraversalDiagram is not None:
-        found.append(("traversal", MakeTraversalDiagram(scenario).diagram))
-    found.append(("world", MakeStandingDiagram(scenario)[0]))
-    return found
+    return [("traversal", MakeTraversalDiagram(scenario).diagram),
+            ("world", MakeStandingDiagram(scenario)[0])]
 
 
 def run(args):
