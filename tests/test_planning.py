@@ -371,3 +371,161 @@ def test_garbage_collector_is_restored_after_a_search_even_on_an_error():
     with pytest.raises(RuntimeError):
         astar_plan(start_state(), (3.0, 0.0), Broken(), costmap(corridor), Config())
     assert gc.isenabled()
+
+
+def step_up_costmap(edge_x=0.70, height=0.06):
+    """A corridor with a step up at edge_x (its edge unsafe for 2 cm either side)."""
+    cm = costmap(lambda x, y: corridor(x, y) | (np.abs(x - edge_x) <= 0.02))
+    cm.height_m[cm.geometry.cell_centers()[..., 0] > edge_x] = height
+    return cm
+
+
+def footholds_stepping_up(plan, start, edge_x=0.70):
+    """x of each planned swing foothold that lands past edge_x from a lift-off before it."""
+    feet = start.feet_W.copy()
+    landed = []
+    for footholds, diagonal in zip(plan.footholds_W, plan.swing_diagonals):
+        for foot, xy in zip(DIAGONAL_FEET[diagonal], footholds):
+            if feet[foot, 0] < edge_x < xy[0]:
+                landed.append(xy[0])
+            feet[foot] = xy
+    return np.array(landed)
+
+
+def test_level_change_margin_keeps_footholds_clear_behind_at_a_step():
+    cm = step_up_costmap()
+    models = linearize(linear_models())
+    start = start_state(x=-0.1, speed=0.5)   # unchecked, two feet land at 0.75
+    margin, clearance = 0.07, 0.025
+    checked = astar_plan(start, (1.6, 0.0), models, cm,
+                         Config(horizon=7, level_change_margin_m=margin))
+    unchecked = astar_plan(start, (1.6, 0.0), models, cm,
+                           Config(horizon=7, level_change_margin_m=0.0))
+    up_checked = footholds_stepping_up(checked, start)
+    up_unchecked = footholds_stepping_up(unchecked, start)
+    assert len(up_checked) and len(up_unchecked)
+    # The unsafe band ends at 0.72: with the check, a foot that steps up lands at least
+    # margin + clearance past it (less a cell of rounding); without it, closer.
+    assert up_checked.min() >= 0.72 + margin + clearance - 0.01
+    assert up_unchecked.min() < 0.72 + margin + clearance - 0.01
+    # Both plans are otherwise safe.
+    for plan in (checked, unchecked):
+        assert np.all(clearance_of(cm, plan.footholds_W) >= clearance)
+
+
+def test_level_change_margin_is_not_needed_on_one_level():
+    # Flat corridor with a thin unsafe strip but no height change: the check changes nothing.
+    cm = costmap(lambda x, y: corridor(x, y) | (np.abs(x - 0.70) <= 0.02))
+    models = linearize(linear_models())
+    plans = [astar_plan(start_state(speed=0.5), (1.6, 0.0), models, cm,
+                        Config(horizon=7, level_change_margin_m=m)) for m in (0.0, 0.07)]
+    assert_allclose(plans[0].commands, plans[1].commands)
+    assert_allclose(plans[0].footholds_W, plans[1].footholds_W)
+
+
+def test_heading_term_turns_a_misaligned_robot_towards_the_goal():
+    # Heading 0.1 rad to the left of a goal 3 m straight ahead, yaw-rate actions available.
+    start = start_state(yaw=0.1, speed=0.5)
+    cm = costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2))
+    models = linearize(linear_models())
+    config = Config(horizon=5, yaw_rates_radps=[-0.2, 0.2], yaw_resolution_rad=0.02,
+                    steer_cost=0.5, heading_weight_per_rad=100.0)
+    plan = astar_plan(start, (3.0, 0.0), models, cm, config)
+    assert plan.commands[0, 2] < 0.0          # turns right, towards the goal
+    final_yaw = plan.com_poses_W[-1, 2]
+    bearing = math.atan2(-plan.com_poses_W[-1, 1], 3.0 - plan.com_poses_W[-1, 0])
+    assert abs(final_yaw - bearing) < 0.1 - 0.05
+    # Without the heading term, Euclidean progress alone does not turn it (the offset costs
+    # almost nothing 3 m away) once steering has a price.
+    greedy = astar_plan(start, (3.0, 0.0), models, cm,
+                        dc.replace(config, heading_weight_per_rad=0.0))
+    assert np.all(greedy.commands[:, 2] == 0.0)
+
+
+def test_steer_cost_is_paid_per_steering_footstep():
+    start = start_state(speed=0.5)
+    cm = costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2))
+    config = Config(horizon=3, lateral_speeds_mps=[-0.1, 0.1], steer_cost=0.5)
+    # An aligned robot on a straight corridor has nothing to gain by steering.
+    plan = astar_plan(start, (3.0, 0.0), linearize(linear_models()), cm, config)
+    assert np.all(plan.commands[:, 1:] == 0.0)
+    assert_allclose(plan.step_costs, 1.0)
+    # A goal to the side makes it steer, and each steering footstep costs 1 + 0.5.
+    side = astar_plan(start, (1.0, 0.5), linearize(linear_models()), cm, config)
+    steering = np.any(side.commands[:, 1:] != 0.0, axis=1)
+    assert steering.any()
+    assert_allclose(side.step_costs[steering], 1.5)
+
+
+def quadratic_models():
+    """The linear test models plus known second-order terms (CoM dx gains 0.2 * vx * vy_com,
+    foot dy gains 0.1 * vx^2): quadratic in the inputs, not affine."""
+    base = linear_models(momentum=0.3)
+
+    class Quadratic:
+        def predict(self, v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B):
+            from quadstep.motion_models.features import stack_inputs
+            z = stack_inputs(v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B)
+            p = base.predict(v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B)
+            p.com_displacement_B = p.com_displacement_B.copy()
+            p.com_displacement_B[:, 0] += 0.2 * z[:, 6] * z[:, 1]
+            p.foot_displacement_B = p.foot_displacement_B.copy()
+            p.foot_displacement_B[:, 1] += 0.1 * z[:, 6] ** 2
+            return p
+    return Quadratic()
+
+
+def test_quadratize_identifies_a_quadratic_model_exactly():
+    from quadstep.planning import QuadraticMotionModels, fast_models, quadratize
+    models = quadratic_models()
+    assert not isinstance(linearize(models), AffineMotionModels)
+    quadratic = quadratize(models)
+    assert isinstance(quadratic, QuadraticMotionModels)
+    assert fast_models(models) is not models
+    assert quadratic.quad[0, 6, 1] == pytest.approx(0.1)       # 0.2 split over (i, j), (j, i)
+    assert quadratic.quad[4, 6, 6] == pytest.approx(0.1)          # foot dy: output 4
+    rng = np.random.default_rng(3)
+    z = rng.uniform(-1, 1, 20)
+    actions = rng.uniform(-1, 1, (7, 3))
+    rows = np.tile(z, (7, 1))
+    rows[:, 6:9] = actions
+    from quadstep.planning.astar import _predict_stacked
+    assert_allclose(quadratic.predict_actions(z, actions), _predict_stacked(models, rows),
+                    atol=1e-12)
+    # An affine model is quadratic with Q = 0, but fast_models keeps it affine; a cubic
+    # one is neither.
+    assert np.all(quadratize(linear_models()).quad == 0.0)
+    assert isinstance(fast_models(linear_models()), AffineMotionModels)
+
+    class Cubic(SyntheticMotionModels):
+        def predict(self, *args):
+            p = super().predict(*args)
+            p.com_displacement_B = p.com_displacement_B ** 3
+            return p
+    assert quadratize(Cubic()) is None and fast_models(Cubic()).__class__ is Cubic
+
+
+def test_quadratic_fast_path_plans_as_the_generic_path():
+    from quadstep.planning import fast_models
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.95)))
+    models = quadratic_models()
+    for config in (Config(horizon=5), Config(horizon=4, yaw_rates_radps=[-0.2, 0.2])):
+        slow = astar_plan(start_state(speed=0.6), (3.0, 0.0), models, cm, config)
+        fast = astar_plan(start_state(speed=0.6), (3.0, 0.0), fast_models(models), cm, config)
+        assert_allclose(fast.commands, slow.commands)
+        assert_allclose(fast.footholds_W, slow.footholds_W, atol=1e-9)
+        assert fast.expansions == slow.expansions
+
+
+def test_max_command_change_limits_each_step_but_never_a_stop():
+    cm = costmap(corridor)
+    config = Config(horizon=5, max_command_change=[0.2, math.inf, math.inf])
+    plan = astar_plan(start_state(speed=0.0), (3.0, 0.0), linearize(linear_models()), cm,
+                      config)
+    speeds = np.concatenate([[0.0], plan.commands[:, 0]])
+    assert_allclose(speeds, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
+    # A wall ahead that only a stop avoids: the stop is allowed from full speed.
+    wall = costmap(lambda x, y: corridor(x, y) | (x > 0.45))
+    stopped = astar_plan(start_state(speed=1.0), (3.0, 0.0), linearize(linear_models()), wall,
+                         config)
+    assert np.all(clearance_of(wall, stopped.footholds_W) >= 0.025)

@@ -77,3 +77,15 @@ def test_cli_exits_2_with_one_line(tmp_path):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "terrain.width" in lines[0] and str(bad) in lines[0]
+
+
+def test_unknown_model_variant_is_named():
+    message = _error_of("bad:\n  planner: {model_variant: cubic}\n")
+    assert "planner.model_variant" in message and "cubic" in message
+
+
+def test_the_scenario_knows_every_model_variant():
+    from quadstep.motion_models.features import VARIANTS
+    for variant in VARIANTS:
+        scenario = LoadScenarioFromString(f"ok:\n  planner: {{model_variant: {variant}}}\n", "ok")
+        assert scenario.planner.model_variant == variant

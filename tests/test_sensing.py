@@ -178,3 +178,20 @@ def test_high_level_state_noise_is_seeded_and_off_by_default():
     np.testing.assert_allclose(make(3, 0.05), make(3, 0.05))
     assert not np.allclose(make(3, 0.05), make(4, 0.05))
     assert not np.allclose(make(3, 0.05), [1.0, 0.0, 0.3])
+
+
+@pytest.mark.parametrize("swinging", [0, 1])
+def test_a_stance_foot_unloading_mid_swing_does_not_relabel_the_step(swinging):
+    # While one diagonal swings, a foot of the other (stance) diagonal unloads for 6 ms, as
+    # a rear foot does when the trunk pitches onto a step. The step is still the swinging
+    # diagonal's (labelling by the last foot to lift off called it the other one's).
+    legs_stance = [1, 2] if swinging == 0 else [0, 3]
+    sequence = step_cycle(swinging)
+    unloaded = np.array(sequence[60], dtype=float)
+    unloaded[legs_stance[1]] = 2.0
+    sequence[60:63] = [unloaded] * 3
+    states = run_forces(sequence)
+    assert states[-1, L.TOUCHDOWN_COUNT] == 1
+    assert states[-1, L.LAST_SWING_DIAGONAL] == swinging
+    # The per-diagonal air time starts again at each edge.
+    assert np.all(states[-1, L.AIR_UPDATES] == 0.0)

@@ -113,7 +113,8 @@ def _add_perceptive_planner(builder, traversal, scenario, world, horizon,
     from quadstep.planning.system import PlannerSystem
 
     if models is None or isinstance(models, str):
-        models = MotionModelSet.load(models or default_model_set_dir())
+        models = MotionModelSet.load(models or default_model_set_dir(),
+                                     scenario.planner.model_variant)
     planner_config = dc.replace(scenario.planner)
     if horizon is not None:
         planner_config.horizon = int(horizon)

@@ -279,6 +279,9 @@ class PlannerConfig:
     """The A* planner over velocity commands (see planning/)."""
     # Planning horizon in footsteps.
     horizon: int = 5
+    # The motion-model variant the planner predicts with (motion_models.features.VARIANTS):
+    # "full" is the paper's linear regression; "poly2" adds second-order terms.
+    model_variant: str = "full"
     # Forward speeds of the action set: min..max in steps of step (the paper: 0.0..1.0 by 0.1).
     forward_speed_min_mps: float = 0.0
     forward_speed_max_mps: float = 1.0
@@ -290,6 +293,12 @@ class PlannerConfig:
     # The original implementation's rule: from a zero command the next one is at most one
     # action step in each component (0.1 m/s forward).
     limit_start_from_rest: bool = False
+    # A command may differ from the one before it by at most this much per footstep, in
+    # (vx m/s, vy m/s, yaw rate rad/s); a stop (all zero) is always allowed. The models are
+    # least accurate in large transitions (their error grows with the change). Default: no
+    # limit (the paper).
+    max_command_change: typing.List[float] = dc.field(
+        default_factory=lambda: [math.inf, math.inf, math.inf])
     # Duplicate detection: CoM cell size, and yaw cell size (0: yaw not in the key, the paper).
     com_resolution_m: float = 0.01
     yaw_resolution_rad: float = 0.0
@@ -301,6 +310,16 @@ class PlannerConfig:
     # check (the paper has none: the costmap's edges bound height changes; the original
     # implementation checked 0.05 m).
     max_foot_height_change_m: float = math.inf
+    # A swing foothold on another level than where that foot lifted off (terrain heights
+    # differing by more than level_change_m, or unknown) must also be usable (known, safe,
+    # min_foot_clearance_m clear) level_change_margin_m behind it along the heading; 0
+    # (default) switches the check off. The models are learned on flat ground, and at 6 cm
+    # steps swing feet landed 0.06-0.13 m short of their prediction; but in closed loop a
+    # margin of 0.07 m did not raise success (12 + 12 of 27 runs with it, 15 + 15 without,
+    # truth + camera map, 9 seeds at N = 5): behind a step down the camera's shadow is
+    # unknown, and the robot waits on the step.
+    level_change_m: float = 0.03
+    level_change_margin_m: float = 0.0
     # Cost weights: g adds step_cost per footstep plus foot_weight * sum over the swing feet
     # of max(0, d_max - d); h = goal_weight * |CoM - goal| (the original's 1 and 100).
     # The original's foot weight of 500 (which its final experiments switched off) makes a
@@ -311,6 +330,14 @@ class PlannerConfig:
     step_cost: float = 1.0
     goal_weight_per_m: float = 100.0
     foot_weight_per_m: float = 5.0
+    # h also adds heading_weight_per_rad * |bearing to the goal - heading|, faded in over the
+    # last heading_ramp_m before the goal: with yaw-rate actions the robot keeps facing the
+    # goal instead of drifting sideways from a small heading error (0: off, the paper).
+    heading_weight_per_rad: float = 0.0
+    heading_ramp_m: float = 0.5
+    # g adds this per footstep whose command has a lateral or yaw-rate component, so that
+    # the greedy search steers only where that pays (0: the paper).
+    steer_cost: float = 0.0
     # The search returns the best plan found so far after this wall-clock time.
     time_budget_s: float = 0.008
     # > 0: the goal also counts as reached within the goal tolerance along the heading and
@@ -478,6 +505,10 @@ def ValidateScenario(scenario: Scenario) -> typing.List[str]:
             if not (_finite(y_min) and _finite(y_max)) or y_min >= y_max:
                 problems.append(f"field '{prefix}.y_min/y_max' is an empty range: "
                                 f"[{y_min}, {y_max}]")
+    known_variants = ("full", "no_history", "no_feet", "poly2", "bayes")  # features.VARIANTS
+    if scenario.planner.model_variant not in known_variants:
+        problems.append(f"field 'planner.model_variant' is not a model variant: "
+                        f"'{scenario.planner.model_variant}' (known: {', '.join(known_variants)})")
     if not terrain.open_ground and not problems:
         x_max = terrain.x_min + terrain.length
         for field, point in (("goal", scenario.goal), ("start", scenario.start)):

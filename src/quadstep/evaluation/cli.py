@@ -24,13 +24,13 @@ def _check_run_arguments(args):
         raise UsageError(f"--models {args.models}: no such model-set folder")
 
 
-def _models_arg(args):
+def _models_arg(args, variant: str = "full"):
     if args.planner != "astar":
         return None
     from quadstep.motion_models import MotionModelSet, default_model_set_dir
     path = args.models or default_model_set_dir()
     try:
-        return MotionModelSet.load(path)
+        return MotionModelSet.load(path, variant)
     except UsageError:
         raise
     except Exception as e:
@@ -83,7 +83,8 @@ def run_simulate(args):
         meshcat = StartMeshcat()
     from quadstep.evaluation.runs import RunTraversal
     outcome = RunTraversal(scenario, args.scenario, planner=args.planner, horizon=horizon,
-                           map_source=args.map, models=_models_arg(args),
+                           map_source=args.map,
+                           models=_models_arg(args, scenario.planner.model_variant),
                            blind_speed=args.blind_speed, seed=args.seed, meshcat=meshcat,
                            keep_plans=bool(args.html))
     print(_summary_line(outcome.result))
@@ -122,7 +123,8 @@ def _evaluate_one(job):
     models = None
     if planner == "astar":
         from quadstep.motion_models import MotionModelSet, default_model_set_dir
-        models = MotionModelSet.load(models_dir or default_model_set_dir())
+        models = MotionModelSet.load(models_dir or default_model_set_dir(),
+                                     scenario.planner.model_variant)
     try:
         return RunTraversal(scenario, name, planner=planner, horizon=horizon, map_source=map_source,
                             models=models, blind_speed=blind_speed, seed=seed).result
@@ -145,8 +147,10 @@ def run_evaluate(args):
     from quadstep.evaluation.metrics import summarise_runs
     from quadstep.scenario import LoadScenario
     _check_run_arguments(args)
+    variants = set()
     for name in args.scenario:
-        LoadScenario(args.scenario_file, name)  # fail early, with the file and scenario named
+        # Fail early, with the file and scenario named.
+        variants.add(LoadScenario(args.scenario_file, name).planner.model_variant)
     if args.attempts < 1:
         raise UsageError(f"--attempts must be at least 1, got {args.attempts}")
     if any(h < 1 for h in args.horizons):
@@ -154,7 +158,8 @@ def run_evaluate(args):
     if args.json:
         check_writable(args.json)
     if args.planner == "astar":
-        _models_arg(args)  # fail early on a bad model set
+        for variant in sorted(variants):
+            _models_arg(args, variant)  # fail early on a bad model set
     horizons = args.horizons if args.planner == "astar" else [0]
     jobs = [(args.scenario_file, name, args.planner, horizon, args.map, args.models,
              args.blind_speed, seed)

@@ -20,12 +20,13 @@ time_s). It is imported lazily, so that the search itself never imports pydrake.
 """
 
 from quadstep.planning.actions import ActionSet, action_set_from_config, make_action_set
-from quadstep.planning.astar import (STATUSES, AffineMotionModels, Plan, astar_plan, linearize)
+from quadstep.planning.astar import (STATUSES, AffineMotionModels, Plan, QuadraticMotionModels,
+                                     astar_plan, fast_models, linearize, quadratize)
 from quadstep.planning.state import DIAGONAL_FEET, PlannerState
 
 __all__ = ["ActionSet", "AffineMotionModels", "DIAGONAL_FEET", "Plan", "PlannerState",
-           "PlannerSystem", "STATUSES", "action_set_from_config", "astar_plan", "linearize",
-           "make_action_set"]
+           "PlannerSystem", "QuadraticMotionModels", "STATUSES", "action_set_from_config",
+           "astar_plan", "fast_models", "linearize", "make_action_set", "quadratize"]
 
 
 def __getattr__(name):

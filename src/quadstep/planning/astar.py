@@ -13,8 +13,11 @@ Successors
     displacements rotated into the world with the node's yaw (eqs. (3), (4)); the
     stance diagonal stays; the new feet relative to the CoM come from eq. (5) with the
     new yaw. A successor is kept only if both predicted swing footholds are known, safe,
-    at least `min_foot_clearance_m` from the nearest unsafe cell and (optional, off by
-    default) at most `max_foot_height_change_m` above or below where that foot was.
+    at least `min_foot_clearance_m` from the nearest unsafe cell, (optional, off by
+    default) at most `max_foot_height_change_m` above or below where that foot was, and,
+    where it lands on another level than it lifted off (by more than `level_change_m`),
+    also usable `level_change_margin_m` behind it along the heading (at steps the robot
+    lands short of the flat-ground models' prediction; 0 switches this off).
     Nothing unsafe is ever returned: when the start has no safe successor the plan is
     empty, its `first_command` is zero and its status "no_safe_step". The CoM itself is not
     checked (as in the original implementation): only footholds touch the terrain.
@@ -36,12 +39,17 @@ Duplicates
 Cost (the weights are PlannerConfig fields)
     g(n) = sum over its footsteps of  step_cost + foot_weight_per_m * sum over the two
            swing feet of max(0, d_max - d)            (d: distance to the nearest unsafe cell)
+           [+ steer_cost if its command has a lateral or yaw-rate component]
     h(n) = goal_weight_per_m * |p_com(n) - goal|       (xy, metres)
+           [+ heading_weight_per_rad * |bearing to the goal - yaw| * min(1, |p - goal| /
+              heading_ramp_m)]
     f = g + h; the open list is ordered by f.
-    Defaults: step_cost 1, goal_weight 100 /m (the original implementation's G and H),
-    foot_weight 500 /m with d_max 0.12 m (the paper's foot term, which the original's
-    final experiments had switched off). The paper's "cost of the first step"
-    (cumulative cost, Table II) is `Plan.first_step_cost` = g of the first footstep.
+    Weights: step_cost 1, goal_weight 100 /m (the original implementation's G and H),
+    the paper's foot term with d_max 0.12 m and foot_weight 5 /m (the original's 500 makes
+    dead ends; its final experiments switched the term off: PlannerConfig). The bracketed
+    terms are ours, for action sets with yaw rates (0 in the paper). The paper's "cost of
+    the first step" (cumulative cost, Table II) is `Plan.first_step_cost` = g of the first
+    footstep.
 
 Admissibility, honestly
     h is not admissible. An admissible h for "reach the goal in the fewest footsteps"
@@ -53,7 +61,8 @@ Admissibility, honestly
     what the paper's replanning times imply; the price is that the plan returned is not
     guaranteed to minimise f among all safe N-step sequences. Within that greedy order
     the foot term still trades progress against margin: 1 cm of margin deficit on one
-    foot costs 5, as much as 5 cm of progress. The horizon also makes this a
+    foot costs 0.05 at the default weight, as much as 0.5 mm of progress (a tie-breaker;
+    at the original's 500, as much as 5 cm). The horizon also makes this a
     bounded-depth search: a depth-N node is a "goal" of the search, and N-step
     lookahead is myopic (a plan may end at speed just before an obstacle; the receding
     horizon then brakes in time only if N steps cover the braking distance, see
@@ -215,6 +224,92 @@ def linearize(models, seed: int = 0, tolerance: float = 1e-9):
     if not np.isfinite(error) or error > tolerance * scale:
         return models
     return AffineMotionModels(source=models, weights=weights, bias=bias)
+
+
+@dc.dataclass
+class QuadraticMotionModels:
+    """A motion model set whose prediction is a quadratic polynomial in its inputs:
+    y_o = b_o + z @ W[:, o] + z @ Q[o] @ z (see quadratize), e.g. the "poly2" variant.
+
+    z = (v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B) (20,); y as in
+    AffineMotionModels. Within one expansion only v_ref (the action, z[6:9]) changes, so
+    the M predictions are y(z_c) + A @ G(z_c) + q(A), with z_c the node's inputs with
+    v_ref = 0, G the gradient in v_ref at z_c and q(A) the action-only quadratic terms
+    (memoised per action set): three small products instead of M feature expansions.
+    """
+    source: typing.Any
+    bias: np.ndarray      # (8,)
+    weights: np.ndarray   # (20, 8)
+    quad: np.ndarray      # (8, 20, 20), symmetric in its last two axes
+    _action_terms: dict = dc.field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self):
+        # (20, 8, 20): quad with outputs in the middle, for z @ (.) -> (8, 20) products.
+        self._quad_zoz = np.ascontiguousarray(self.quad.transpose(1, 0, 2))
+        self._quad_actions = np.ascontiguousarray(self.quad[:, 6:9, :])   # (8, 3, 20)
+        self._weights_actions = self.weights[6:9]                           # (3, 8)
+
+    def predict(self, v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B):
+        return self.source.predict(v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B)
+
+    def predict_actions(self, z_common: np.ndarray, commands: np.ndarray) -> np.ndarray:
+        """(M, 8) predictions for each row of `commands` (M, 3) as v_ref, the other inputs
+        being z_common (20,) (whose v_ref entries are ignored)."""
+        z = np.array(z_common, float)
+        z[6:9] = 0.0
+        key = id(commands)
+        memo = self._action_terms.get(key)
+        if memo is None or memo[0] is not commands:
+            A = np.asarray(commands, float)
+            memo = (commands, np.einsum("mi,oij,mj->mo", A, self.quad[:, 6:9, 6:9], A))
+            self._action_terms[key] = memo
+        y_common = self.bias + z @ self.weights + np.einsum("i,ioj,j->o", z, self._quad_zoz, z)
+        gradient = self._weights_actions + 2.0 * (self._quad_actions @ z).T    # (3, 8)
+        return y_common + commands @ gradient + memo[1]
+
+
+def quadratize(models, seed: int = 0, tolerance: float = 1e-9):
+    """`QuadraticMotionModels` if `models.predict` is a polynomial of degree at most two in
+    its inputs, else None (fast_models prefers `linearize` for affine ones).
+
+    Probes 0, +-e_i and e_i + e_j (i < j) to identify b, W and Q, then checks them on 64
+    random points (drawn from a generator seeded with `seed`).
+    """
+    if isinstance(models, QuadraticMotionModels):
+        return models
+    try:
+        eye = np.eye(20)
+        i, j = np.triu_indices(20, 1)
+        points = np.vstack([np.zeros(20), eye, -eye, eye[i] + eye[j]])
+        y = _predict_stacked(models, points)
+        y0, yp, ym, yij = y[0], y[1:21], y[21:41], y[41:]
+        weights = (yp - ym) / 2.0                       # (20, 8)
+        diagonal = (yp + ym) / 2.0 - y0                 # (20, 8): Q_ii
+        quad = np.zeros((8, 20, 20))
+        quad[:, np.arange(20), np.arange(20)] = diagonal.T
+        # y(e_i + e_j) = y0 + W_i + W_j + Q_ii + Q_jj + 2 Q_ij
+        off = (yij - y0 - weights[i] - weights[j] - diagonal[i] - diagonal[j]) / 2.0
+        quad[:, i, j] = off.T
+        quad[:, j, i] = off.T
+        z = np.random.default_rng(seed).uniform(-1.0, 1.0, (64, 20))
+        expected = y0 + z @ weights + np.einsum("ni,oij,nj->no", z, quad, z)
+        error = np.max(np.abs(_predict_stacked(models, z) - expected))
+    except Exception:
+        return None
+    scale = 1.0 + np.max(np.abs(weights)) + np.max(np.abs(quad)) + np.max(np.abs(y0))
+    if not np.isfinite(error) or error > tolerance * scale:
+        return None
+    return QuadraticMotionModels(source=models, bias=y0, weights=weights, quad=quad)
+
+
+def fast_models(models):
+    """The fastest exact form of a model set for the search: AffineMotionModels,
+    QuadraticMotionModels, or the model set itself."""
+    affine = linearize(models)
+    if isinstance(affine, AffineMotionModels):
+        return affine
+    quadratic = quadratize(models)
+    return quadratic if quadratic is not None else models
 
 
 # ----------------------------------------------------------------------------------------
@@ -395,6 +490,26 @@ def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv
     return pq
 
 
+def _usable_behind(table, costmap, raw, margin, c, s, border_unusable) -> np.ndarray:
+    """(M, 2) usable distance (<= 0: unknown or unsafe) of the points `margin` behind the
+    swing footholds of a successor table, along the heading (c, s)."""
+    if raw is None:
+        points = (table[:, _AX:_BX + 2] - margin * np.array([c, s, c, s])).reshape(-1, 2)
+        q = costmap.query(points)
+        return np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
+                        np.asarray(q.distance_m, float), -1.0).reshape(len(table), 2)
+    back = margin * raw.inv_resolution
+    shifted = table[:, _GA:_GB + 2] - (back * c, back * s, back * c, back * s)
+    if border_unusable:
+        cells = shifted.astype(np.int64).view(np.uint64)
+        flat = np.minimum(cells, raw.grid_last).view(np.int64) @ raw.flatten
+        return raw.usable_distance_m.take(flat)
+    cells = (shifted.astype(np.int64) - 1).view(np.uint64)
+    flat = np.minimum(cells, raw.grid_last).view(np.int64) @ raw.flatten
+    inside = cells < raw.grid_size
+    return np.where(inside[:, 0::2] & inside[:, 1::2], raw.usable_distance_m.take(flat), -1.0)
+
+
 def _at_goal(dx: float, dy: float, yaw: float, tolerance: float, lateral_tolerance: float) -> bool:
     """Within `tolerance` of the goal (dx, dy: goal minus CoM, world), or, with a lateral
     tolerance > 0, within `tolerance` along the heading and `lateral_tolerance` across."""
@@ -463,17 +578,40 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     clearance = float(config.min_foot_clearance_m)
     max_dh = float(config.max_foot_height_change_m)
     check_height = max_dh < math.inf
+    level_change = float(config.level_change_m)
+    level_margin = float(config.level_change_margin_m)
+    check_level = level_margin > 0.0
+    track_heights = check_height or check_level
     step_cost = float(config.step_cost)
     w_goal = float(config.goal_weight_per_m)
     w_foot = float(config.foot_weight_per_m)
     limit_from_rest = bool(config.limit_start_from_rest)
+    change_limit = np.asarray(config.max_command_change, float).reshape(3)
+    limit_change = bool(np.any(change_limit < math.inf))
+    is_stop = ~np.any(commands != 0.0, axis=1)
     foot_weights = np.array([-w_foot, -w_foot])
     foot_cost_zero = step_cost + 2.0 * w_foot * d_max_m
+    w_heading = float(config.heading_weight_per_rad)
+    heading_ramp = max(float(config.heading_ramp_m), 1e-9)
+    # Per action: steer_cost if it has a lateral or yaw-rate component (a (M,) array).
+    steer = float(config.steer_cost) * np.any(commands[:, 1:] != 0.0, axis=1)
+    steer_list = steer.tolist()
+    any_steer = bool(np.any(steer))
 
-    def step_cost_of(clear_pair) -> float:
-        """g's increment of one footstep from its swing pair's clearances (2,)."""
+    def step_cost_of(clear_pair, row) -> float:
+        """g's increment of one footstep from its swing pair's clearances (2,) and its
+        action's row."""
         da, db = clear_pair.tolist()
-        return step_cost + w_foot * (max(0.0, d_max_m - da) + max(0.0, d_max_m - db))
+        return (step_cost + steer_list[row]
+                + w_foot * (max(0.0, d_max_m - da) + max(0.0, d_max_m - db)))
+
+    def heading_h(gx, gy, yaw):
+        """h's heading term (arrays): w_heading * |bearing to the goal - yaw|, faded in
+        over the last heading_ramp_m (the bearing is meaningless at the goal); (gx, gy):
+        CoM minus goal, scaled by goal_scale."""
+        distance = np.hypot(gx, gy) / goal_scale
+        error = np.angle(np.exp(1j * (np.arctan2(-gy, -gx) - yaw)))
+        return w_heading * np.abs(error) * np.minimum(1.0, distance / heading_ramp)
 
     x0, y0, yaw0 = float(start.p_com_W[0]), float(start.p_com_W[1]), float(start.yaw)
     lateral_tolerance = float(config.goal_lateral_tolerance_m)
@@ -506,6 +644,7 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     # The table's goal columns come scaled by w_goal: their norm is h itself.
     goal_scale = w_goal if w_goal > 0 else 1.0
     affine = isinstance(models, AffineMotionModels)
+    quadratic = isinstance(models, QuadraticMotionModels)
     if affine:
         pq_maps = _affine_maps(models, commands, inv_grid, inv_com, inv_yaw, goal_scale,
                                grid_offset)
@@ -518,7 +657,7 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
 
     feet0 = start.feet_W.ravel().tolist()
     feet_h0 = [math.nan] * 4
-    if check_height:
+    if track_heights:
         if raw is not None:
             feet_h0 = [raw.height_at(feet0[i], feet0[i + 1]) for i in range(0, 8, 2)]
         else:
@@ -560,8 +699,9 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
         c, s = math.cos(yaw), math.sin(yaw)
         a, b = DIAGONAL_FEET_LIST[swing]
         ax, ay, bx, by = feet[2 * a], feet[2 * a + 1], feet[2 * b], feet[2 * b + 1]
-        if check_height:
+        if track_heights:
             ha, hb = feet_h[a], feet_h[b]
+        if check_height:
             holds, limits = np.array([(ha if ha == ha else 0.0, hb if hb == hb else 0.0),
                                       (max_dh if ha == ha else math.inf,
                                        max_dh if hb == hb else math.inf)])
@@ -578,6 +718,11 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
             table = (pq[:p_size].reshape(n_actions, _COLUMNS)
                      + np.array(v_com + v_com_prev + v_ref + feet_rel + z_off)
                      @ pq[p_size:].reshape(n_z, _COLUMNS))
+        elif quadratic:
+            prediction = models.predict_actions(
+                np.array(v_com + v_com_prev + v_ref + v_ref + feet_rel), commands)
+            table = (prediction @ np.dot(coefficients, t_maps).reshape(8, _COLUMNS)
+                     + np.array(z_off) @ q_off + action_column)
         else:
             pred = models.predict(np.array(v_com), np.array(v_com_prev), commands,
                                   np.array(v_ref), np.array(feet_rel))
@@ -601,7 +746,7 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
                 inside = cells < grid_size                                # (M, 4)
                 clear = np.where(inside[:, 0::2] & inside[:, 1::2], grid_distance.take(flat),
                                  -1.0)
-            height = grid_height.take(flat) if check_height else None
+            height = grid_height.take(flat) if track_heights else None
         else:
             q = costmap.query(table[:, _AX:_BX + 2].reshape(-1, 2))
             clear = np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
@@ -612,9 +757,19 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
             both = (clear >= clearance) & (np.abs(height - holds) <= limits)
         else:
             both = clear >= clearance
+        if check_level:
+            # A foothold on another level than its foot's lift-off (NaN: unknown, counts as
+            # another level) must also be usable level_change_margin_m behind it along the
+            # heading: at level changes the robot lands short (see PlannerConfig).
+            level = ~(np.abs(height - (ha, hb)) <= level_change)
+            if level.any():
+                both &= ~level | (_usable_behind(table, costmap, raw, level_margin, c, s,
+                                                 border_unusable) >= clearance)
         ok = both[:, 0] & both[:, 1]
         if limit_from_rest and not any(v_ref):
             ok &= actions.from_rest
+        if limit_change:
+            ok &= is_stop | np.all(np.abs(commands - v_ref) <= change_limit + 1e-9, axis=1)
         # f = g + step cost + h, the step cost being
         # step_cost + w_foot * sum over the pair of max(0, d_max - d).
         if w_goal > 0:
@@ -622,6 +777,10 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
                 np.hypot(table[:, _GOAL], table[:, _GOAL + 1]) + (g + foot_cost_zero))
         else:
             f_new = np.minimum(clear, d_max_m) @ foot_weights + (g + foot_cost_zero)
+        if any_steer:
+            f_new += steer
+        if w_heading > 0:
+            f_new += heading_h(table[:, _GOAL], table[:, _GOAL + 1], table[:, _YAW])
         f_list, ok_list = f_new.tolist(), ok.tolist()
         rows = all_rows if all(ok_list) else [r for r in all_rows if ok_list[r]]
         if depth + 1 >= horizon:
@@ -675,13 +834,15 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
             feet[2 * moved_a], feet[2 * moved_a + 1] = values[_AX], values[_AX + 1]
             feet[2 * moved_b], feet[2 * moved_b + 1] = values[_BX], values[_BX + 1]
             feet_h = parent[4]
-            if check_height:
+            if track_heights:
                 feet_h = list(feet_h)
                 feet_h[moved_a], feet_h[moved_b] = batch[2][row].tolist()
             # g = f - h (h is the norm of the pre-scaled goal columns).
             g_row = f_list_row = batch[5][row]
             if w_goal > 0:
                 g_row = f_list_row - math.hypot(values[_GOAL], values[_GOAL + 1])
+            if w_heading > 0:
+                g_row -= float(heading_h(values[_GOAL], values[_GOAL + 1], values[_YAW]))
             node = (batch_id, row, g_row, feet, feet_h,
                     values[_V:_V + 3],
                     parent[5], commands_list[row], 1 - batch[10], depth,
@@ -711,7 +872,7 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     chain.reverse()
     values = np.array([batches[b][0][r] for b, r in chain])
     k = len(chain)
-    step_costs = np.array([step_cost_of(batches[b][1][r]) for b, r in chain])
+    step_costs = np.array([step_cost_of(batches[b][1][r], r) for b, r in chain])
     return Plan(commands=commands[[r for _, r in chain]],
                 com_poses_W=values[:, _X:_YAW + 1],
                 footholds_W=values[:, _AX:_BX + 2].reshape(k, 2, 2),

@@ -8,7 +8,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from quadstep.planning.actions import action_set_from_config
-from quadstep.planning.astar import Plan, astar_plan, linearize
+from quadstep.planning.astar import Plan, astar_plan, fast_models
 from quadstep.planning.state import PlannerState
 
 
@@ -71,7 +71,7 @@ class PlannerSystem(LeafSystem):
     def __init__(self, models, config, goal_tolerance_m: float = 0.05, d_max_m: float = 0.12,
                  state_type=None, costmap_type=None):
         super().__init__()
-        self._models = linearize(models)
+        self._models = fast_models(models)
         self._config = config
         self._actions = action_set_from_config(config)
         untrained = set(getattr(models, "untrained_inputs", ()))

@@ -8,6 +8,12 @@ bounces (forces of 1-2 kN, then a few ms of near zero) and the single-tick zero 
 the contact forces before the first plant step neither end nor start a full stance. Each
 rising edge of the flag increments the touchdown count: one per footstep.
 
+The swing diagonal of a footstep is the diagonal whose feet spent more updates out of
+contact since the previous rising edge (summed over its two feet). A stance foot that
+unloads for a moment, as a rear foot does while the trunk pitches onto a step, does not
+relabel the step: labelling by the last foot to lift off did, and then the planner
+predicted the wrong pair's footholds for the next step.
+
 Other systems act on the rising edge by comparing `touchdown_count` with the last value
 they saw (for example in a periodic or per-step discrete update that returns
 EventStatus.DidNothing() when it is unchanged).
@@ -28,9 +34,10 @@ class DetectorLayout:
     FULL_STANCE = 6
     TOUCHDOWN_COUNT = 7
     LAST_SWING_DIAGONAL = 8
-    PENDING_DIAGONAL = 9   # the diagonal of the foot that lifted off last
+    PENDING_DIAGONAL = 9   # the diagonal of the foot that lifted off last (a fallback)
     LAST_TOUCHDOWN_TIME = 10
-    SIZE = 11
+    AIR_UPDATES = slice(11, 13)   # per diagonal: foot-updates out of contact since the edge
+    SIZE = 13
 
 
 def initial_detector_state() -> np.ndarray:
@@ -58,6 +65,8 @@ def detector_step(x, foot_forces, time_s, liftoff_force_n=5.0, touchdown_force_n
     if len(lifted):
         x[L.PENDING_DIAGONAL] = DIAGONAL_OF_LEG[lifted[0]]
     x[L.CONTACT] = contact
+    for leg in np.flatnonzero(~contact):
+        x[L.AIR_UPDATES.start + DIAGONAL_OF_LEG[leg]] += 1.0
     candidate = float(np.all(contact))
     if candidate != x[L.CANDIDATE]:
         x[L.CANDIDATE] = candidate
@@ -66,7 +75,10 @@ def detector_step(x, foot_forces, time_s, liftoff_force_n=5.0, touchdown_force_n
         x[L.FULL_STANCE] = candidate
         if candidate:
             x[L.TOUCHDOWN_COUNT] += 1
-            x[L.LAST_SWING_DIAGONAL] = x[L.PENDING_DIAGONAL]
+            air = x[L.AIR_UPDATES]
+            x[L.LAST_SWING_DIAGONAL] = (float(np.argmax(air)) if air[0] != air[1]
+                                        else x[L.PENDING_DIAGONAL])
+            x[L.AIR_UPDATES] = 0.0
             x[L.LAST_TOUCHDOWN_TIME] = time_s
     return x
 
@@ -87,8 +99,8 @@ class StanceDetector(LeafSystem):
         - last_touchdown_time
 
     ``full_stance`` is 1 or 0; ``touchdown_count`` increments once per rising edge of full
-    stance; ``last_swing_diagonal`` is the diagonal (0 = FL+RR, 1 = FR+RL) whose feet lifted
-    before that edge (-1 before the first); ``foot_contact`` (4) the per-foot hysteresis;
+    stance; ``last_swing_diagonal`` is the diagonal (0 = FL+RR, 1 = FR+RL) whose feet were
+    longest in the air before that edge (-1 before the first); ``foot_contact`` (4) the per-foot hysteresis;
     ``last_touchdown_time`` the time of the last rising edge (-1 before the first).
 
     Args:
