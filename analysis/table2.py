@@ -5,6 +5,11 @@ baseline and the paper's figures.
     .venv/bin/python analysis/table2.py            # ground-truth and camera maps, and blind
     .venv/bin/python analysis/table2.py --maps truth
 
+The A* sweeps use scenarios/paper.yaml as it is: the paper's terrains with quadstep's
+planner settings (its `planner:` blocks: yaw-rate actions and the heading term). One more
+sweep, on the ground-truth map, uses the paper's own action set (forward speeds only): the
+same file without those blocks, written to a temporary folder.
+
 Runs `quadstep evaluate` (its commands are printed and written into the table) and writes
 analysis/results/table2.md and analysis/results/table2.json (the evaluate JSON of all the
 sweeps together, with each sweep's command).
@@ -13,8 +18,10 @@ sweeps together, with each sweep's command).
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
+import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -36,6 +43,17 @@ PAPER_MAE = {"scenario_1": (0.0079, 0.0198, 0.0317), "scenario_2": (0.0036, 0.02
 def quadstep():
     local = os.path.join(ROOT, ".venv", "bin", "quadstep")
     return [local] if os.path.exists(local) else [sys.executable, "-m", "quadstep"]
+
+
+def forward_only_scenarios(folder):
+    """scenarios/paper.yaml without its `planner:` lines (the paper's action set)."""
+    with open(os.path.join(ROOT, "scenarios", "paper.yaml")) as f:
+        text = f.read()
+    stripped = re.sub(r"(?m)^  planner: .*\n", "", text)
+    path = os.path.join(folder, "paper_forward_only.yaml")
+    with open(path, "w") as f:
+        f.write(stripped)
+    return path
 
 
 def run_sweep(name, extra, attempts, out_json):
@@ -100,6 +118,8 @@ def main():
     parser.add_argument("--maps", nargs="+", default=["truth", "camera"], choices=["truth", "camera"])
     parser.add_argument("--attempts", type=int, default=3)
     parser.add_argument("--no-blind", action="store_true", help="skip the blind baseline")
+    parser.add_argument("--no-forward-only", action="store_true",
+                        help="skip the sweep with the paper's action set")
     args = parser.parse_args()
     os.makedirs(RESULTS, exist_ok=True)
     sweeps = {}
@@ -107,6 +127,16 @@ def main():
         sweeps[f"A* planner, {map_source} map"] = run_sweep(
             map_source, ["--planner", "astar", "--map", map_source, "--horizons", *map(str, HORIZONS)],
             args.attempts, os.path.join(RESULTS, f".table2_{map_source}.json"))
+    if not args.no_forward_only:
+        with tempfile.TemporaryDirectory() as folder:
+            path = forward_only_scenarios(folder)
+            document = run_sweep(
+                "forward_only", ["--scenario-file", path, "--planner", "astar", "--map", "truth",
+                                 "--horizons", *map(str, HORIZONS)],
+                args.attempts, os.path.join(RESULTS, ".table2_forward_only.json"))
+            document["command"] = document["command"].replace(
+                path, "<scenarios/paper.yaml without its planner: lines>")
+            sweeps["A* planner, the paper's action set (forward speeds only), truth map"] = document
     if not args.no_blind:
         sweeps["blind baseline (0.5 m/s)"] = run_sweep(
             "blind", ["--planner", "blind"], args.attempts, os.path.join(RESULTS, ".table2_blind.json"))
@@ -120,7 +150,7 @@ def main():
     with open(os.path.join(RESULTS, "table2.json"), "w") as f:
         json.dump(merged, f, indent=1)
         f.write("\n")
-    for name in ("truth", "camera", "blind"):
+    for name in ("truth", "camera", "blind", "forward_only"):
         path = os.path.join(RESULTS, f".table2_{name}.json")
         if os.path.exists(path):
             os.remove(path)

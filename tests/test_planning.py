@@ -373,56 +373,6 @@ def test_garbage_collector_is_restored_after_a_search_even_on_an_error():
     assert gc.isenabled()
 
 
-def step_up_costmap(edge_x=0.70, height=0.06):
-    """A corridor with a step up at edge_x (its edge unsafe for 2 cm either side)."""
-    cm = costmap(lambda x, y: corridor(x, y) | (np.abs(x - edge_x) <= 0.02))
-    cm.height_m[cm.geometry.cell_centers()[..., 0] > edge_x] = height
-    return cm
-
-
-def footholds_stepping_up(plan, start, edge_x=0.70):
-    """x of each planned swing foothold that lands past edge_x from a lift-off before it."""
-    feet = start.feet_W.copy()
-    landed = []
-    for footholds, diagonal in zip(plan.footholds_W, plan.swing_diagonals):
-        for foot, xy in zip(DIAGONAL_FEET[diagonal], footholds):
-            if feet[foot, 0] < edge_x < xy[0]:
-                landed.append(xy[0])
-            feet[foot] = xy
-    return np.array(landed)
-
-
-def test_level_change_margin_keeps_footholds_clear_behind_at_a_step():
-    cm = step_up_costmap()
-    models = linearize(linear_models())
-    start = start_state(x=-0.1, speed=0.5)   # unchecked, two feet land at 0.75
-    margin, clearance = 0.07, 0.025
-    checked = astar_plan(start, (1.6, 0.0), models, cm,
-                         Config(horizon=7, level_change_margin_m=margin))
-    unchecked = astar_plan(start, (1.6, 0.0), models, cm,
-                           Config(horizon=7, level_change_margin_m=0.0))
-    up_checked = footholds_stepping_up(checked, start)
-    up_unchecked = footholds_stepping_up(unchecked, start)
-    assert len(up_checked) and len(up_unchecked)
-    # The unsafe band ends at 0.72: with the check, a foot that steps up lands at least
-    # margin + clearance past it (less a cell of rounding); without it, closer.
-    assert up_checked.min() >= 0.72 + margin + clearance - 0.01
-    assert up_unchecked.min() < 0.72 + margin + clearance - 0.01
-    # Both plans are otherwise safe.
-    for plan in (checked, unchecked):
-        assert np.all(clearance_of(cm, plan.footholds_W) >= clearance)
-
-
-def test_level_change_margin_is_not_needed_on_one_level():
-    # Flat corridor with a thin unsafe strip but no height change: the check changes nothing.
-    cm = costmap(lambda x, y: corridor(x, y) | (np.abs(x - 0.70) <= 0.02))
-    models = linearize(linear_models())
-    plans = [astar_plan(start_state(speed=0.5), (1.6, 0.0), models, cm,
-                        Config(horizon=7, level_change_margin_m=m)) for m in (0.0, 0.07)]
-    assert_allclose(plans[0].commands, plans[1].commands)
-    assert_allclose(plans[0].footholds_W, plans[1].footholds_W)
-
-
 def test_heading_term_turns_a_misaligned_robot_towards_the_goal():
     # Heading 0.1 rad to the left of a goal 3 m straight ahead, yaw-rate actions available.
     start = start_state(yaw=0.1, speed=0.5)
@@ -515,17 +465,3 @@ def test_quadratic_fast_path_plans_as_the_generic_path():
         assert_allclose(fast.commands, slow.commands)
         assert_allclose(fast.footholds_W, slow.footholds_W, atol=1e-9)
         assert fast.expansions == slow.expansions
-
-
-def test_max_command_change_limits_each_step_but_never_a_stop():
-    cm = costmap(corridor)
-    config = Config(horizon=5, max_command_change=[0.2, math.inf, math.inf])
-    plan = astar_plan(start_state(speed=0.0), (3.0, 0.0), linearize(linear_models()), cm,
-                      config)
-    speeds = np.concatenate([[0.0], plan.commands[:, 0]])
-    assert_allclose(speeds, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0])
-    # A wall ahead that only a stop avoids: the stop is allowed from full speed.
-    wall = costmap(lambda x, y: corridor(x, y) | (x > 0.45))
-    stopped = astar_plan(start_state(speed=1.0), (3.0, 0.0), linearize(linear_models()), wall,
-                         config)
-    assert np.all(clearance_of(wall, stopped.footholds_W) >= 0.025)

@@ -108,8 +108,9 @@ class ControllerConfig:
     full_stance_duration_s: float = 0.04
     # A swing that has not touched down by its end keeps descending for at most this long (s).
     max_swing_extension_s: float = 0.10
-    # Swing apex above the higher of lift-off and expected ground (m).
-    swing_clearance_m: float = 0.08
+    # Swing apex above the higher of lift-off and expected ground (m): the paper's Aliengo
+    # collected its data with a 10 cm step height (0.08 until the models of 2026-12-12).
+    swing_clearance_m: float = 0.10
     # The swing aims this far below the expected ground, so early or late touchdowns hold (m).
     swing_target_below_ground_m: float = 0.03
     # Raibert foothold feedback gain on the velocity error (s).
@@ -293,51 +294,42 @@ class PlannerConfig:
     # The original implementation's rule: from a zero command the next one is at most one
     # action step in each component (0.1 m/s forward).
     limit_start_from_rest: bool = False
-    # A command may differ from the one before it by at most this much per footstep, in
-    # (vx m/s, vy m/s, yaw rate rad/s); a stop (all zero) is always allowed. The models are
-    # least accurate in large transitions (their error grows with the change). Default: no
-    # limit (the paper).
-    max_command_change: typing.List[float] = dc.field(
-        default_factory=lambda: [math.inf, math.inf, math.inf])
     # Duplicate detection: CoM cell size, and yaw cell size (0: yaw not in the key, the paper).
     com_resolution_m: float = 0.01
     yaw_resolution_rad: float = 0.0
     # A swing foothold must be known, safe, at least this far from an unsafe cell ...
-    # (the paper's 0.025 m; 0.05 and 0.07 m did worse in closed loop: they leave fewer
-    # footholds between a step's edges, analysis/results/planner_tuning.md).
-    min_foot_clearance_m: float = 0.025
+    # 0.05 m, not the paper's 0.025: on the 0.02 m grid distances come in steps of a cell,
+    # so 0.025 admits a foot 0.04 m from an unsafe cell, about 0.05 m from the true edge,
+    # and the models' foothold error at speed changes and steps is often more than the
+    # 0.03 m left before the contract's 0.02 m band. Closed loop, 9 seeds x scenario_1..3
+    # at N = 5: 22 + 20 of 27 successes (truth + camera map) at 0.025, 26 + 22 at 0.05,
+    # 22 + 19 at 0.07 (analysis/results/planner_tuning.md).
+    min_foot_clearance_m: float = 0.05
     # ... and at most this much higher or lower than where that foot was. Default inf: no
     # check (the paper has none: the costmap's edges bound height changes; the original
     # implementation checked 0.05 m).
     max_foot_height_change_m: float = math.inf
-    # A swing foothold on another level than where that foot lifted off (terrain heights
-    # differing by more than level_change_m, or unknown) must also be usable (known, safe,
-    # min_foot_clearance_m clear) level_change_margin_m behind it along the heading; 0
-    # (default) switches the check off. The models are learned on flat ground, and at 6 cm
-    # steps swing feet landed 0.06-0.13 m short of their prediction; but in closed loop a
-    # margin of 0.07 m did not raise success (12 + 12 of 27 runs with it, 15 + 15 without,
-    # truth + camera map, 9 seeds at N = 5): behind a step down the camera's shadow is
-    # unknown, and the robot waits on the step.
-    level_change_m: float = 0.03
-    level_change_margin_m: float = 0.0
     # Cost weights: g adds step_cost per footstep plus foot_weight * sum over the swing feet
     # of max(0, d_max - d); h = goal_weight * |CoM - goal| (the original's 1 and 100).
     # The original's foot weight of 500 (which its final experiments switched off) makes a
     # foothold near an edge cost as much as 0.47 m of progress: the planner then creeps up
     # to a gap and stops where no step can cross it (2 of 9 successes at N = 5). A weight of
-    # 5 keeps the margin as a tie-breaker (24 of 27 on the paper's scenarios, as with the
-    # term off: analysis/results/planner_tuning.md, table2.md).
+    # 5 keeps the margin as a tie-breaker (30 raised no success rate with the clearance of
+    # 0.05: analysis/results/planner_tuning.md).
     step_cost: float = 1.0
     goal_weight_per_m: float = 100.0
     foot_weight_per_m: float = 5.0
-    # h also adds heading_weight_per_rad * |bearing to the goal - heading|, faded in over the
-    # last heading_ramp_m before the goal: with yaw-rate actions the robot keeps facing the
-    # goal instead of drifting sideways from a small heading error (0: off, the paper).
-    heading_weight_per_rad: float = 0.0
+    # With yaw-rate actions, h also adds heading_weight_per_rad * |bearing to the goal -
+    # heading|, faded in over the last heading_ramp_m before the goal, so that the robot
+    # keeps facing the goal instead of drifting sideways from a small heading error: the
+    # Euclidean h alone barely sees a sideways offset far from the goal (0: off). No effect
+    # on a forward-only action set (the paper's).
+    heading_weight_per_rad: float = 20.0
     heading_ramp_m: float = 0.5
     # g adds this per footstep whose command has a lateral or yaw-rate component, so that
-    # the greedy search steers only where that pays (0: the paper).
-    steer_cost: float = 0.0
+    # the greedy search steers only where that pays: without it, model noise of a few mm
+    # decides between turning and not (0: off; no effect on a forward-only action set).
+    steer_cost: float = 0.3
     # The search returns the best plan found so far after this wall-clock time.
     time_budget_s: float = 0.008
     # > 0: the goal also counts as reached within the goal tolerance along the heading and

@@ -13,11 +13,8 @@ Successors
     displacements rotated into the world with the node's yaw (eqs. (3), (4)); the
     stance diagonal stays; the new feet relative to the CoM come from eq. (5) with the
     new yaw. A successor is kept only if both predicted swing footholds are known, safe,
-    at least `min_foot_clearance_m` from the nearest unsafe cell, (optional, off by
-    default) at most `max_foot_height_change_m` above or below where that foot was, and,
-    where it lands on another level than it lifted off (by more than `level_change_m`),
-    also usable `level_change_margin_m` behind it along the heading (at steps the robot
-    lands short of the flat-ground models' prediction; 0 switches this off).
+    at least `min_foot_clearance_m` from the nearest unsafe cell and (optional, off by
+    default) at most `max_foot_height_change_m` above or below where that foot was.
     Nothing unsafe is ever returned: when the start has no safe successor the plan is
     empty, its `first_command` is zero and its status "no_safe_step". The CoM itself is not
     checked (as in the original implementation): only footholds touch the terrain.
@@ -490,26 +487,6 @@ def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv
     return pq
 
 
-def _usable_behind(table, costmap, raw, margin, c, s, border_unusable) -> np.ndarray:
-    """(M, 2) usable distance (<= 0: unknown or unsafe) of the points `margin` behind the
-    swing footholds of a successor table, along the heading (c, s)."""
-    if raw is None:
-        points = (table[:, _AX:_BX + 2] - margin * np.array([c, s, c, s])).reshape(-1, 2)
-        q = costmap.query(points)
-        return np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
-                        np.asarray(q.distance_m, float), -1.0).reshape(len(table), 2)
-    back = margin * raw.inv_resolution
-    shifted = table[:, _GA:_GB + 2] - (back * c, back * s, back * c, back * s)
-    if border_unusable:
-        cells = shifted.astype(np.int64).view(np.uint64)
-        flat = np.minimum(cells, raw.grid_last).view(np.int64) @ raw.flatten
-        return raw.usable_distance_m.take(flat)
-    cells = (shifted.astype(np.int64) - 1).view(np.uint64)
-    flat = np.minimum(cells, raw.grid_last).view(np.int64) @ raw.flatten
-    inside = cells < raw.grid_size
-    return np.where(inside[:, 0::2] & inside[:, 1::2], raw.usable_distance_m.take(flat), -1.0)
-
-
 def _at_goal(dx: float, dy: float, yaw: float, tolerance: float, lateral_tolerance: float) -> bool:
     """Within `tolerance` of the goal (dx, dy: goal minus CoM, world), or, with a lateral
     tolerance > 0, within `tolerance` along the heading and `lateral_tolerance` across."""
@@ -578,20 +555,15 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     clearance = float(config.min_foot_clearance_m)
     max_dh = float(config.max_foot_height_change_m)
     check_height = max_dh < math.inf
-    level_change = float(config.level_change_m)
-    level_margin = float(config.level_change_margin_m)
-    check_level = level_margin > 0.0
-    track_heights = check_height or check_level
+    track_heights = check_height
     step_cost = float(config.step_cost)
     w_goal = float(config.goal_weight_per_m)
     w_foot = float(config.foot_weight_per_m)
     limit_from_rest = bool(config.limit_start_from_rest)
-    change_limit = np.asarray(config.max_command_change, float).reshape(3)
-    limit_change = bool(np.any(change_limit < math.inf))
-    is_stop = ~np.any(commands != 0.0, axis=1)
     foot_weights = np.array([-w_foot, -w_foot])
     foot_cost_zero = step_cost + 2.0 * w_foot * d_max_m
-    w_heading = float(config.heading_weight_per_rad)
+    # The heading term steers only an action set that can turn.
+    w_heading = float(config.heading_weight_per_rad) if np.any(commands[:, 2] != 0.0) else 0.0
     heading_ramp = max(float(config.heading_ramp_m), 1e-9)
     # Per action: steer_cost if it has a lateral or yaw-rate component (a (M,) array).
     steer = float(config.steer_cost) * np.any(commands[:, 1:] != 0.0, axis=1)
@@ -757,19 +729,9 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
             both = (clear >= clearance) & (np.abs(height - holds) <= limits)
         else:
             both = clear >= clearance
-        if check_level:
-            # A foothold on another level than its foot's lift-off (NaN: unknown, counts as
-            # another level) must also be usable level_change_margin_m behind it along the
-            # heading: at level changes the robot lands short (see PlannerConfig).
-            level = ~(np.abs(height - (ha, hb)) <= level_change)
-            if level.any():
-                both &= ~level | (_usable_behind(table, costmap, raw, level_margin, c, s,
-                                                 border_unusable) >= clearance)
         ok = both[:, 0] & both[:, 1]
         if limit_from_rest and not any(v_ref):
             ok &= actions.from_rest
-        if limit_change:
-            ok &= is_stop | np.all(np.abs(commands - v_ref) <= change_limit + 1e-9, axis=1)
         # f = g + step cost + h, the step cost being
         # step_cost + w_foot * sum over the pair of max(0, d_max - d).
         if w_goal > 0:
