@@ -109,11 +109,11 @@ def main(argv=None) -> int:
         "them); `time_budget` plans hit PlannerConfig.time_budget_s (8 ms) and returned the "
         "deepest safe sequence found. The widened set is forward x {0, +-0.1 m/s lateral} x "
         "{0, +-0.2 rad/s yaw} with yaw in the duplicate key (0.02 rad). "
-        "The real-robot models never saw lateral or yaw commands (they predict them as 0, "
-        "which makes the 9 variants of each forward speed twins), so the widened set is "
-        f"timed with: {main_result['widened_models']} "
-        "(bench.isotropic_extension): its figures measure the search's cost, not a "
-        "validated sideways model.",
+        f"Models of the widened set: {main_result['widened_models']}"
+        + (" (bench.isotropic_extension: a model set that never saw lateral or yaw commands "
+           "predicts them as 0, which makes the 9 variants of each forward speed twins; "
+           "these figures then measure the search's cost, not a validated sideways model)."
+           if "synthetic" in main_result["widened_models"] else "."),
         "",
     ]
     os.makedirs(args.out, exist_ok=True)

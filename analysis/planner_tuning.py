@@ -1,10 +1,13 @@
-"""How the planner's foot weight and foot clearance decide closed-loop success.
+"""How the planner's settings decide closed-loop success.
 
     .venv/bin/python analysis/planner_tuning.py
 
-For each setting, runs `quadstep evaluate` on scenario_1..3 at horizon 5 with 3 attempts on
-the ground-truth map (the planner's settings put into a copy of scenarios/paper.yaml),
-and writes analysis/results/planner_tuning.md with success and the failures' reasons.
+For each setting, runs `quadstep evaluate` on scenario_1..3 at horizon 5 with 9 attempts
+(seed k > 0 perturbs the start by up to 3 cm and 0.03 rad), on the ground-truth and on the
+camera map, with the setting as the `planner:` block of each scenario in a copy of
+scenarios/paper.yaml (its own planner blocks removed; the rest of PlannerConfig at its
+defaults), and writes analysis/results/planner_tuning.md: successes per scenario and map,
+and each failure's reason.
 """
 
 import json
@@ -16,29 +19,34 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+SCENARIOS = ("scenario_1", "scenario_2", "scenario_3")
+ATTEMPTS = 9
 SETTINGS = [
-    ("the original's weights: foot weight 500, clearance 0.025 m",
-     "{foot_weight_per_m: 500, min_foot_clearance_m: 0.025}"),
-    ("foot term off (the original's final experiments), clearance 0.025 m",
-     "{foot_weight_per_m: 0, min_foot_clearance_m: 0.025}"),
-    ("foot weight 10, clearance 0.05 m", "{foot_weight_per_m: 10, min_foot_clearance_m: 0.05}"),
-    ("foot weight 5, clearance 0.07 m", "{foot_weight_per_m: 5, min_foot_clearance_m: 0.07}"),
-    ("quadstep's defaults: foot weight 5, clearance 0.025 m",
-     "{foot_weight_per_m: 5, min_foot_clearance_m: 0.025}"),
-    ("defaults plus lateral commands +-0.1 m/s",
-     "{foot_weight_per_m: 5, min_foot_clearance_m: 0.025, lateral_speeds_mps: [-0.1, 0.1]}"),
+    ("the paper's: forward speeds only, clearance 0.025 m",
+     "{yaw_rates_radps: [], min_foot_clearance_m: 0.025}"),
+    ("forward speeds only, clearance 0.05 m", "{yaw_rates_radps: []}"),
+    ("yaw rates +-0.1 rad/s, clearance 0.025 m",
+     "{yaw_rates_radps: [-0.1, 0.1], min_foot_clearance_m: 0.025}"),
+    ("quadstep's (scenarios/paper.yaml): yaw rates +-0.1 rad/s, clearance 0.05 m",
+     "{yaw_rates_radps: [-0.1, 0.1]}"),
+    ("yaw rates, clearance 0.07 m", "{yaw_rates_radps: [-0.1, 0.1], min_foot_clearance_m: 0.07}"),
+    ("yaw rates without the heading term and the steer cost",
+     "{yaw_rates_radps: [-0.1, 0.1], heading_weight_per_rad: 0.0, steer_cost: 0.0}"),
+    ("yaw rates, the 2nd-order models", "{yaw_rates_radps: [-0.1, 0.1], model_variant: poly2}"),
+    ("yaw rates, step-up margin 0.05 m",
+     "{yaw_rates_radps: [-0.1, 0.1], step_up_margin_m: 0.05}"),
 ]
 
 
 def scenario_file_with(planner_yaml, folder):
-    """A copy of scenarios/paper.yaml whose paper scenarios carry `planner: planner_yaml`."""
-    text = open(os.path.join(ROOT, "scenarios", "paper.yaml")).read()
-    blocks = re.split(r"\n(?=\S)", text)
-    out = [b.rstrip() + f"\n  planner: {planner_yaml}\n" if b.startswith("scenario_") else b
-           for b in blocks]
+    """A copy of scenarios/paper.yaml whose scenario_1..3 carry `planner: planner_yaml`."""
+    with open(os.path.join(ROOT, "scenarios", "paper.yaml")) as f:
+        text = re.sub(r"(?m)^  planner: .*\n", "", f.read())
+    text = re.sub(r"(?m)^(scenario_\d+:)\n", lambda m: f"{m.group(1)}\n  planner: {planner_yaml}\n",
+                  text)
     path = os.path.join(folder, "paper_variant.yaml")
     with open(path, "w") as f:
-        f.write("\n".join(out))
+        f.write(text)
     return path
 
 
@@ -46,22 +54,32 @@ def main():
     quadstep = os.path.join(ROOT, ".venv", "bin", "quadstep")
     command = [quadstep] if os.path.exists(quadstep) else [sys.executable, "-m", "quadstep"]
     lines = ["# Planner settings against closed-loop success", "",
-             "Made by `.venv/bin/python analysis/planner_tuning.py`: scenario_1..3, horizon 5, "
-             "3 attempts (seed k: start perturbed by up to 3 cm and 0.03 rad for k > 0), "
-             "ground-truth map, models/motion/surrogate.", "",
-             "| setting | successes | failures |", "| --- | --- | --- |"]
+             f"Made by `.venv/bin/python analysis/planner_tuning.py`: scenario_1..3, horizon 5, "
+             f"{ATTEMPTS} attempts (seed k: start perturbed by up to 3 cm and 0.03 rad for k > 0), "
+             "models/motion/surrogate; successes per scenario in brackets.", "",
+             "| setting | truth map | camera map | failures |", "| --- | --- | --- | --- |"]
     for name, planner_yaml in SETTINGS:
-        with tempfile.TemporaryDirectory() as folder:
-            scenario_file = scenario_file_with(planner_yaml, folder)
-            out = os.path.join(folder, "runs.json")
-            subprocess.run(command + ["evaluate", "--scenario-file", scenario_file, "--horizons", "5",
-                                      "--attempts", "3", "--json", out], check=True, cwd=ROOT,
-                           stdout=subprocess.DEVNULL)
-            runs = json.load(open(out))["runs"]
-        ok = sum(r["success"] for r in runs)
-        failures = "; ".join(f"{r['scenario']} seed {r['seed']}: {r['reason']}"
-                             for r in runs if not r["success"]) or "-"
-        lines.append(f"| {name} (`planner: {planner_yaml}`) | {ok} of {len(runs)} | {failures} |")
+        cells, failures = [], []
+        for map_source in ("truth", "camera"):
+            with tempfile.TemporaryDirectory() as folder:
+                scenario_file = scenario_file_with(planner_yaml, folder)
+                out = os.path.join(folder, "runs.json")
+                subprocess.run(command + ["evaluate", "--scenario-file", scenario_file,
+                                          "--scenario", *SCENARIOS, "--horizons", "5",
+                                          "--attempts", str(ATTEMPTS), "--map", map_source,
+                                          "--json", out],
+                               check=True, cwd=ROOT, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+                with open(out) as f:
+                    runs = json.load(f)["runs"]
+            ok = sum(r["success"] for r in runs)
+            per = ", ".join(str(sum(r["success"] for r in runs if r["scenario"] == s))
+                            for s in SCENARIOS)
+            cells.append(f"{ok} of {len(runs)} [{per}]")
+            failures += [f"{map_source} {r['scenario']} seed {r['seed']}: {r['reason']}"
+                         for r in runs if not r["success"]]
+        lines.append(f"| {name} (`planner: {planner_yaml}`) | {cells[0]} | {cells[1]} "
+                     f"| {'; '.join(failures) or '-'} |")
         print(lines[-1], flush=True)
     with open(os.path.join(HERE, "results", "planner_tuning.md"), "w") as f:
         f.write("\n".join(lines) + "\n")

@@ -465,3 +465,47 @@ def test_quadratic_fast_path_plans_as_the_generic_path():
         assert_allclose(fast.commands, slow.commands)
         assert_allclose(fast.footholds_W, slow.footholds_W, atol=1e-9)
         assert fast.expansions == slow.expansions
+
+
+def step_up_costmap(edge_x=0.70, height=0.06):
+    """A corridor with a step up at edge_x (its edge unsafe for 2 cm either side)."""
+    cm = costmap(lambda x, y: corridor(x, y) | (np.abs(x - edge_x) <= 0.02))
+    cm.height_m[cm.geometry.cell_centers()[..., 0] > edge_x] = height
+    return cm
+
+
+def footholds_stepping_up(plan, start, edge_x=0.70):
+    """x of each planned swing foothold that lands past edge_x from a lift-off before it."""
+    feet = start.feet_W.copy()
+    landed = []
+    for footholds, diagonal in zip(plan.footholds_W, plan.swing_diagonals):
+        for foot, xy in zip(DIAGONAL_FEET[diagonal], footholds):
+            if feet[foot, 0] < edge_x < xy[0]:
+                landed.append(xy[0])
+            feet[foot] = xy
+    return np.array(landed)
+
+
+def test_step_up_margin_keeps_a_foot_that_steps_up_clear_of_the_edge_behind_it():
+    models = linearize(linear_models())
+    start = start_state(x=-0.1, speed=0.5)   # unchecked, two feet land at 0.75
+    margin, clearance = 0.07, 0.025
+    config = Config(horizon=7, min_foot_clearance_m=clearance)
+    for edge_height, checked_expected in ((0.06, True), (-0.06, False)):
+        cm = step_up_costmap(height=edge_height)
+        checked = astar_plan(start, (1.6, 0.0), models, cm,
+                             dc.replace(config, step_up_margin_m=margin))
+        unchecked = astar_plan(start, (1.6, 0.0), models, cm, config)
+        up_checked = footholds_stepping_up(checked, start)
+        up_unchecked = footholds_stepping_up(unchecked, start)
+        assert len(up_checked) and len(up_unchecked)
+        assert up_unchecked.min() < 0.72 + margin + clearance - 0.01
+        if checked_expected:
+            # The unsafe band ends at 0.72: a foot that steps up lands at least
+            # margin + clearance past it (less a cell of rounding).
+            assert up_checked.min() >= 0.72 + margin + clearance - 0.01
+        else:
+            # Stepping down the check does not apply: the same plan.
+            assert_allclose(checked.footholds_W, unchecked.footholds_W)
+        for plan in (checked, unchecked):
+            assert np.all(clearance_of(cm, plan.footholds_W) >= clearance)

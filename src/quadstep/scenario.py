@@ -309,6 +309,12 @@ class PlannerConfig:
     # check (the paper has none: the costmap's edges bound height changes; the original
     # implementation checked 0.05 m).
     max_foot_height_change_m: float = math.inf
+    # A swing foot that steps up by more than step_up_height_m must also be usable
+    # (known, safe, min_foot_clearance_m clear) step_up_margin_m behind its foothold along
+    # the heading (0: off). Stepping up, swing feet land up to 0.07 m short of the
+    # flat-ground models' prediction, onto the step's edge.
+    step_up_height_m: float = 0.03
+    step_up_margin_m: float = 0.0
     # Cost weights: g adds step_cost per footstep plus foot_weight * sum over the swing feet
     # of max(0, d_max - d); h = goal_weight * |CoM - goal| (the original's 1 and 100).
     # The original's foot weight of 500 (which its final experiments switched off) makes a

@@ -151,6 +151,20 @@ class Plan:
     replan_index: int = 0
     time_s: float = math.nan
 
+    def __post_init__(self):
+        # Read-only arrays, so that copies can share them (below).
+        for field in ("commands", "com_poses_W", "footholds_W", "swing_diagonals",
+                      "com_velocities_B", "step_costs"):
+            value = getattr(self, field)
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+
+    def __deepcopy__(self, memo):
+        # A Plan is a value whose arrays are read-only: a copy shares them. The planner
+        # holds its Plan in the Context, which Drake copies at every unrestricted update
+        # (each stance poll); deep-copying the arrays took 6 % of a traversal's time.
+        return dc.replace(self)
+
     @property
     def status_code(self) -> int:
         """0 for "none", else 1 + the status's index in STATUSES (for numeric logs)."""
@@ -487,6 +501,26 @@ def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv
     return pq
 
 
+def _usable_behind(table, costmap, raw, margin, c, s, border_unusable) -> np.ndarray:
+    """(M, 2) usable distance (<= 0: unknown or unsafe) of the points `margin` behind the
+    swing footholds of a successor table, along the heading (c, s)."""
+    if raw is None:
+        points = (table[:, _AX:_BX + 2] - margin * np.array([c, s, c, s])).reshape(-1, 2)
+        q = costmap.query(points)
+        return np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
+                        np.asarray(q.distance_m, float), -1.0).reshape(len(table), 2)
+    back = margin * raw.inv_resolution
+    shifted = table[:, _GA:_GB + 2] - (back * c, back * s, back * c, back * s)
+    if border_unusable:
+        cells = shifted.astype(np.int64).view(np.uint64)
+        flat = np.minimum(cells, raw.grid_last).view(np.int64) @ raw.flatten
+        return raw.usable_distance_m.take(flat)
+    cells = (shifted.astype(np.int64) - 1).view(np.uint64)
+    flat = np.minimum(cells, raw.grid_last).view(np.int64) @ raw.flatten
+    inside = cells < raw.grid_size
+    return np.where(inside[:, 0::2] & inside[:, 1::2], raw.usable_distance_m.take(flat), -1.0)
+
+
 def _at_goal(dx: float, dy: float, yaw: float, tolerance: float, lateral_tolerance: float) -> bool:
     """Within `tolerance` of the goal (dx, dy: goal minus CoM, world), or, with a lateral
     tolerance > 0, within `tolerance` along the heading and `lateral_tolerance` across."""
@@ -555,7 +589,9 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     clearance = float(config.min_foot_clearance_m)
     max_dh = float(config.max_foot_height_change_m)
     check_height = max_dh < math.inf
-    track_heights = check_height
+    step_up_margin = float(config.step_up_margin_m)
+    step_up_height = float(config.step_up_height_m)
+    track_heights = check_height or step_up_margin > 0.0
     step_cost = float(config.step_cost)
     w_goal = float(config.goal_weight_per_m)
     w_foot = float(config.foot_weight_per_m)
@@ -729,6 +765,13 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
             both = (clear >= clearance) & (np.abs(height - holds) <= limits)
         else:
             both = clear >= clearance
+        if step_up_margin > 0.0:
+            # A foot that steps up must also be clear that far behind its foothold (along
+            # the heading): stepping up, the robot lands short of the prediction.
+            up = (height - (ha, hb)) > step_up_height
+            if up.any():
+                both &= ~up | (_usable_behind(table, costmap, raw, step_up_margin, c, s,
+                                              border_unusable) >= clearance)
         ok = both[:, 0] & both[:, 1]
         if limit_from_rest and not any(v_ref):
             ok &= actions.from_rest
