@@ -509,3 +509,21 @@ def test_step_up_margin_keeps_a_foot_that_steps_up_clear_of_the_edge_behind_it()
             assert_allclose(checked.footholds_W, unchecked.footholds_W)
         for plan in (checked, unchecked):
             assert np.all(clearance_of(cm, plan.footholds_W) >= clearance)
+
+
+def test_clearance_grows_with_the_speed_change():
+    gap = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.95)))
+    models = linearize(linear_models())   # the CoM velocity after a step is its command
+    per_mps = 0.1
+    plans = {k: astar_plan(start_state(speed=1.0), (3.0, 0.0), models, gap,
+                           Config(horizon=5, min_foot_clearance_m=0.025,
+                                  clearance_per_speed_change_s=k)) for k in (0.0, per_mps)}
+
+    def deficits(plan):
+        """Per step: clearance minus what the speed-dependent rule asks (< 0: too close)."""
+        v_before = np.concatenate([[1.0], plan.commands[:-1, 0]])
+        needed = 0.025 + per_mps * np.abs(plan.commands[:, 0] - v_before)
+        return clearance_of(gap, plan.footholds_W).reshape(-1, 2).min(axis=1) - needed
+
+    assert plans[per_mps].depth == 5 and np.all(deficits(plans[per_mps]) >= -1e-9)
+    assert np.any(deficits(plans[0.0]) < 0)     # the fixed clearance plan would break it

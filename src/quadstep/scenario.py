@@ -309,6 +309,12 @@ class PlannerConfig:
     # check (the paper has none: the costmap's edges bound height changes; the original
     # implementation checked 0.05 m).
     max_foot_height_change_m: float = math.inf
+    # The clearance grows by this much (m per m/s, i.e. s) of difference between a step's
+    # forward command and the CoM's forward velocity: the models' foothold error grows with
+    # the speed change (FDM x RMSE 0.006 m below 0.1 m/s of change, 0.02 m at 0.3-0.5 m/s,
+    # 0.03 m above 0.7; analysis/results/table1.md's figure). 0 (default): a fixed
+    # clearance; 0.05 s traded scenario_3's steps for scenario_2's in our closed-loop tests.
+    clearance_per_speed_change_s: float = 0.0
     # A swing foot that steps up by more than step_up_height_m must also be usable
     # (known, safe, min_foot_clearance_m clear) step_up_margin_m behind its foothold along
     # the heading (0: off). Stepping up, swing feet land up to 0.07 m short of the

@@ -590,6 +590,8 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     max_dh = float(config.max_foot_height_change_m)
     check_height = max_dh < math.inf
     step_up_margin = float(config.step_up_margin_m)
+    clearance_per_mps = float(config.clearance_per_speed_change_s)
+    commands_vx = commands[:, 0]
     step_up_height = float(config.step_up_height_m)
     track_heights = check_height or step_up_margin > 0.0
     step_cost = float(config.step_cost)
@@ -760,11 +762,16 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
             clear = np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
                              np.asarray(q.distance_m, float), -1.0).reshape(n_actions, 2)
             height = np.asarray(q.height_m, float).reshape(n_actions, 2)
+        needed = clearance
+        if clearance_per_mps > 0.0:
+            # More clearance where the command departs from the CoM's velocity: the models'
+            # foothold error grows with the speed change (PlannerConfig).
+            needed = (clearance + clearance_per_mps * np.abs(commands_vx - v_com[0]))[:, None]
         if check_height:
             # A foot whose old height is unknown may land anywhere (limit inf).
-            both = (clear >= clearance) & (np.abs(height - holds) <= limits)
+            both = (clear >= needed) & (np.abs(height - holds) <= limits)
         else:
-            both = clear >= clearance
+            both = clear >= needed
         if step_up_margin > 0.0:
             # A foot that steps up must also be clear that far behind its foothold (along
             # the heading): stepping up, the robot lands short of the prediction.
