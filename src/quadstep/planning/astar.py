@@ -501,24 +501,41 @@ def _affine_maps(models: AffineMotionModels, commands: np.ndarray, inv_grid, inv
     return pq
 
 
-def _usable_behind(table, costmap, raw, margin, c, s, border_unusable) -> np.ndarray:
-    """(M, 2) usable distance (<= 0: unknown or unsafe) of the points `margin` behind the
-    swing footholds of a successor table, along the heading (c, s)."""
-    if raw is None:
-        points = (table[:, _AX:_BX + 2] - margin * np.array([c, s, c, s])).reshape(-1, 2)
-        q = costmap.query(points)
-        return np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
-                        np.asarray(q.distance_m, float), -1.0).reshape(len(table), 2)
-    back = margin * raw.inv_resolution
-    shifted = table[:, _GA:_GB + 2] - (back * c, back * s, back * c, back * s)
+def _usable_at_cells(cell_columns, raw, border_unusable):
+    """Usable distances (M, 2) (<= 0: unknown or unsafe) at the footholds A, B given by grid
+    columns (M, 4) of cell + offset (see the search), and their flat cell indices (M, 2).
+
+    Cells as unsigned: a point below the window wraps to a huge index, so one comparison
+    tests "inside" and one minimum clips."""
     if border_unusable:
-        cells = shifted.astype(np.int64).view(np.uint64)
+        cells = cell_columns.astype(np.int64).view(np.uint64)
         flat = np.minimum(cells, raw.grid_last).view(np.int64) @ raw.flatten
-        return raw.usable_distance_m.take(flat)
-    cells = (shifted.astype(np.int64) - 1).view(np.uint64)
+        return raw.usable_distance_m.take(flat), flat
+    cells = (cell_columns.astype(np.int64) - 1).view(np.uint64)
     flat = np.minimum(cells, raw.grid_last).view(np.int64) @ raw.flatten
     inside = cells < raw.grid_size
-    return np.where(inside[:, 0::2] & inside[:, 1::2], raw.usable_distance_m.take(flat), -1.0)
+    return (np.where(inside[:, 0::2] & inside[:, 1::2], raw.usable_distance_m.take(flat), -1.0),
+            flat)
+
+
+def _usable_queried(costmap, points_xy, n_rows):
+    """What _usable_at_cells gives, from an object with FootCostmap's `.query`; also the
+    heights (n_rows, 2)."""
+    q = costmap.query(points_xy.reshape(-1, 2))
+    usable = np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
+                      np.asarray(q.distance_m, float), -1.0).reshape(n_rows, 2)
+    return usable, np.asarray(q.height_m, float).reshape(n_rows, 2)
+
+
+def _usable_behind(table, costmap, raw, margin, c, s, border_unusable) -> np.ndarray:
+    """(M, 2) usable distance of the points `margin` behind the swing footholds of a
+    successor table, along the heading (c, s)."""
+    if raw is None:
+        return _usable_queried(costmap, table[:, _AX:_BX + 2] - margin * np.array([c, s, c, s]),
+                               len(table))[0]
+    back = margin * raw.inv_resolution
+    return _usable_at_cells(table[:, _GA:_GB + 2] - (back * c, back * s, back * c, back * s),
+                            raw, border_unusable)[0]
 
 
 def _at_goal(dx: float, dy: float, yaw: float, tolerance: float, lateral_tolerance: float) -> bool:
@@ -639,8 +656,7 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     clearance = max(clearance, 1e-12)
     if raw is not None:
         inv_grid, (ox, oy) = raw.inv_resolution, raw.origin_xy
-        grid_size, grid_last, grid_flatten = raw.grid_size, raw.grid_last, raw.flatten
-        grid_distance, grid_height = raw.usable_distance_m, raw.height_m
+        grid_height = raw.height_m
         # A FootCostmap counts the outside as unsafe, so no border cell is usable: then a
         # point outside the window, clipped onto the border, is rejected without a test.
         border_unusable = raw.border_max_m < clearance
@@ -744,24 +760,10 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
                      + np.array(z_off) @ q_off + action_column)
         # The swing pair's footholds: known, safe, clear of unsafe cells, no big jump.
         if raw is not None:
-            # Cells as unsigned: a point below the window wraps to a huge index, so one
-            # comparison tests "inside" and one minimum clips.
-            if border_unusable:
-                cells = table[:, _GA:_GB + 2].astype(np.int64).view(np.uint64)
-                flat = np.minimum(cells, grid_last).view(np.int64) @ grid_flatten  # (M, 2)
-                clear = grid_distance.take(flat)
-            else:
-                cells = (table[:, _GA:_GB + 2].astype(np.int64) - 1).view(np.uint64)
-                flat = np.minimum(cells, grid_last).view(np.int64) @ grid_flatten
-                inside = cells < grid_size                                # (M, 4)
-                clear = np.where(inside[:, 0::2] & inside[:, 1::2], grid_distance.take(flat),
-                                 -1.0)
+            clear, flat = _usable_at_cells(table[:, _GA:_GB + 2], raw, border_unusable)
             height = grid_height.take(flat) if track_heights else None
         else:
-            q = costmap.query(table[:, _AX:_BX + 2].reshape(-1, 2))
-            clear = np.where(np.asarray(q.known) & ~np.asarray(q.unsafe),
-                             np.asarray(q.distance_m, float), -1.0).reshape(n_actions, 2)
-            height = np.asarray(q.height_m, float).reshape(n_actions, 2)
+            clear, height = _usable_queried(costmap, table[:, _AX:_BX + 2], n_actions)
         needed = clearance
         if clearance_per_mps > 0.0:
             # More clearance where the command departs from the CoM's velocity: the models'
