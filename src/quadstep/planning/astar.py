@@ -13,8 +13,11 @@ Successors
     displacements rotated into the world with the node's yaw (eqs. (3), (4)); the
     stance diagonal stays; the new feet relative to the CoM come from eq. (5) with the
     new yaw. A successor is kept only if both predicted swing footholds are known, safe,
-    at least `min_foot_clearance_m` from the nearest unsafe cell and (optional, off by
-    default) at most `max_foot_height_change_m` above or below where that foot was.
+    at least `min_foot_clearance_m` from the nearest unsafe cell (plus, optionally,
+    `clearance_per_speed_change_s` times the difference between the command and the CoM's
+    forward speed) and, optionally (all off by default), at most
+    `max_foot_height_change_m` above or below where that foot was, and, for a foot that
+    steps up by more than `step_up_height_m`, also usable `step_up_margin_m` behind it.
     Nothing unsafe is ever returned: when the start has no safe successor the plan is
     empty, its `first_command` is zero and its status "no_safe_step". The CoM itself is not
     checked (as in the original implementation): only footholds touch the terrain.
