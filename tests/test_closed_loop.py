@@ -64,3 +64,22 @@ def test_astar_crosses_a_gap_without_an_unsafe_foothold():
     assert result["success"], result["reason"]
     assert result["unsafe_footholds"] == 0 and result["replans"] >= result["footsteps"]
     assert result["planning_time_ms"]["max"] < 50.0
+
+
+def test_yaw_rates_and_the_heading_term_bring_a_misaligned_start_to_the_goal_disc():
+    # Started 0.05 rad off the goal's bearing, 2 m away: forward speeds alone drift 0.1 m
+    # sideways and end outside the 5 cm goal disc; with yaw rates the heading term turns
+    # the robot towards the goal.
+    from quadstep.scenario import LoadScenarioFromString
+    text = ("misaligned:\n  start: {x: 0.0, y: 0.0, yaw: 0.05}\n  goal: {x: 2.0, y: 0.0}\n"
+            "  time_limit: 6.0\n  planner: {yaw_rates_radps: %s}\n")
+
+    def run(yaw_rates):
+        scenario = LoadScenarioFromString(text % yaw_rates, "misaligned")
+        return RunTraversal(scenario, "misaligned", planner="astar", horizon=5,
+                            map_source="truth").result
+    steering = run("[-0.1, 0.1]")
+    assert steering["success"], steering["reason"]
+    forward = run("[]")
+    assert not forward["reached_goal"]
+    assert abs(forward["final_com_W"][1]) > 0.05

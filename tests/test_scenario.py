@@ -89,3 +89,12 @@ def test_the_scenario_knows_every_model_variant():
     for variant in VARIANTS:
         scenario = LoadScenarioFromString(f"ok:\n  planner: {{model_variant: {variant}}}\n", "ok")
         assert scenario.planner.model_variant == variant
+
+
+def test_an_unquoted_boolean_scenario_name_gets_a_hint(tmp_path):
+    path = tmp_path / "off.yaml"
+    path.write_text("off:\n  goal: {x: 1.0, y: 0.0}\n")
+    with pytest.raises(UsageError, match='must be quoted'):
+        LoadScenario(str(path), "off")
+    path.write_text('"off":\n  goal: {x: 1.0, y: 0.0}\n')
+    assert LoadScenario(str(path), "off").goal.x == 1.0

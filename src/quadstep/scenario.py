@@ -394,7 +394,11 @@ def _scenario_names(filename: str) -> typing.List[str]:
     try:
         document = yaml_load(filename=filename)
     except Exception as e:
-        raise UsageError(f"{filename}: not a readable YAML file: {_one_line(e)}") from None
+        hint = ""
+        if "'bool' object" in str(e):
+            # A key such as off, on, yes or no, unquoted, is a YAML 1.1 boolean.
+            hint = " (a scenario named off, on, yes or no must be quoted: \"off\":)"
+        raise UsageError(f"{filename}: not a readable YAML file: {_one_line(e)}{hint}") from None
     if not isinstance(document, dict):
         raise UsageError(f"{filename}: expected a mapping from scenario name to scenario")
     return list(document.keys())
