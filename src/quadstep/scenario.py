@@ -513,7 +513,7 @@ def ValidateScenario(scenario: Scenario) -> typing.List[str]:
             if not (_finite(y_min) and _finite(y_max)) or y_min >= y_max:
                 problems.append(f"field '{prefix}.y_min/y_max' is an empty range: "
                                 f"[{y_min}, {y_max}]")
-    known_variants = ("full", "no_history", "no_feet", "poly2", "bayes")  # features.VARIANTS
+    from quadstep.motion_models.features import VARIANTS as known_variants
     if scenario.planner.model_variant not in known_variants:
         problems.append(f"field 'planner.model_variant' is not a model variant: "
                         f"'{scenario.planner.model_variant}' (known: {', '.join(known_variants)})")

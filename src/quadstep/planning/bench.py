@@ -162,12 +162,12 @@ def run_bench(*, scenario_file=None, names=("scenario_1", "scenario_2", "scenari
     """The whole benchmark as a JSON-ready dict (see the module docstring)."""
     from quadstep.motion_models import MotionModelSet, default_model_set_dir
     from quadstep.planning.actions import action_set_from_config
-    from quadstep.planning.astar import linearize
+    from quadstep.planning.astar import fast_models
     from quadstep.scenario import PlannerConfig
 
     models_dir = models_dir or default_model_set_dir()
     raw_models = MotionModelSet.load(models_dir)
-    models = raw_models if generic else linearize(raw_models)
+    models = raw_models if generic else fast_models(raw_models)
     wide_models = models
     if widened and not generic and set(raw_models.untrained_inputs) & {
             "v_ref_vy_mps", "v_ref_yaw_rate_radps"}:
