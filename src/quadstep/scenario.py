@@ -291,6 +291,13 @@ class PlannerConfig:
     # forward x ({0} + lateral) x ({0} + yaw). Both empty: the paper's forward-only set.
     lateral_speeds_mps: typing.List[float] = dc.field(default_factory=list)
     yaw_rates_radps: typing.List[float] = dc.field(default_factory=list)
+    # Apply the model set's learned terrain correction (motion_models/terrain.py:
+    # terrain.json beside cdm/fdm/cvm.json) to every predicted footstep, from the level
+    # changes that the elevation map shows under the predicted footholds (no effect when the
+    # model set has none). Off by default: it halves the held-out foothold error of feet that
+    # step up, but closed loop on scenario_1..3 (9 seeds, N = 5) it gave 15 + 22 of 27
+    # successes (truth + camera) against 26 + 22 without (analysis/results/terrain_correction.md).
+    terrain_correction: bool = False
     # The original implementation's rule: from a zero command the next one is at most one
     # action step in each component (0.1 m/s forward).
     limit_start_from_rest: bool = False

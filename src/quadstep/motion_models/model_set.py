@@ -23,6 +23,7 @@ import numpy as np
 
 from quadstep.errors import UsageError
 from quadstep.motion_models.dataset import COM_DISPLACEMENT, SWING_FOOT_DISPLACEMENT, V_COM_NEXT
+from quadstep.motion_models.terrain import TerrainCorrection
 from quadstep.motion_models.features import INPUT_NAMES, LINEAR_KINDS, VARIANTS, poly2_expand, stack_inputs
 
 MODELS = {"cdm": list(COM_DISPLACEMENT), "fdm": list(SWING_FOOT_DISPLACEMENT), "cvm": list(V_COM_NEXT)}
@@ -105,6 +106,8 @@ class MotionModelSet:
             self._b = np.concatenate([self.models[n].intercept for n in MODELS])
         self.has_std = all(m.kind == "bayes_linear" for m in self.models.values())
         self.untrained_inputs = sorted(set().union(*[set(specs[n].get("constant_inputs", {})) for n in MODELS]))
+        # The learned terrain correction (motion_models/terrain.py), when the folder has one.
+        self.terrain = None
 
     @classmethod
     def load(cls, folder, variant="full"):
@@ -133,7 +136,9 @@ class MotionModelSet:
         if os.path.isfile(meta_path):
             with open(meta_path) as f:
                 meta = json.load(f)
-        return cls(specs, variant, meta)
+        model_set = cls(specs, variant, meta)
+        model_set.terrain = TerrainCorrection.load(folder)
+        return model_set
 
     @classmethod
     def from_coefficients(cls, cdm, fdm, cvm, input_names=None):

@@ -110,6 +110,8 @@ import weakref
 
 import numpy as np
 
+from quadstep.motion_models.terrain import HEIGHT_SCALE_M as TERRAIN_HEIGHT_SCALE_M
+from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M as TERRAIN_MAX_LEVEL_CHANGE_M
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.state import DIAGONAL_FEET, PlannerState
 
@@ -541,6 +543,35 @@ def _usable_behind(table, costmap, raw, margin, c, s, border_unusable) -> np.nda
                             raw, border_unusable)[0]
 
 
+def _correct_for_terrain(table, costmap, raw, border_unusable, feet_h, swing, maps,
+                         commands_vx_col, inv_height_scale, coefficients, t_maps):
+    """The successor table with the terrain correction applied (a new array), or the same
+    table when no successor changes level and the stance pair stands level."""
+    if raw is not None:
+        _, flat = _usable_at_cells(table[:, _GA:_GB + 2], raw, border_unusable)
+        h_to = raw.height_m.take(flat)
+    else:
+        h_to = np.asarray(costmap.query(table[:, _AX:_BX + 2].reshape(-1, 2)).height_m,
+                          float).reshape(-1, 2)
+    a, b = DIAGONAL_FEET_LIST[swing]
+    c, d = DIAGONAL_FEET_LIST[1 - swing]
+    dh = h_to - (feet_h[a], feet_h[b])
+    dh[~(np.abs(dh) <= TERRAIN_MAX_LEVEL_CHANGE_M)] = 0.0       # also NaN -> 0
+    tilt = feet_h[c] - feet_h[d]
+    if not abs(tilt) <= TERRAIN_MAX_LEVEL_CHANGE_M:
+        tilt = 0.0
+    if tilt == 0.0 and not dh.any():
+        return table
+    base = np.empty((len(table), 5))
+    np.maximum(dh, 0.0, out=base[:, 0:4:2])
+    np.minimum(dh, 0.0, out=base[:, 1:4:2])
+    base[:, 4] = tilt
+    base *= inv_height_scale
+    w_level, w_speed = maps
+    correction = base @ w_level + (base * commands_vx_col) @ w_speed      # (M, 8)
+    return table + correction @ np.dot(coefficients, t_maps).reshape(8, _COLUMNS)
+
+
 def _at_goal(dx: float, dy: float, yaw: float, tolerance: float, lateral_tolerance: float) -> bool:
     """Within `tolerance` of the goal (dx, dy: goal minus CoM, world), or, with a lateral
     tolerance > 0, within `tolerance` along the heading and `lateral_tolerance` across."""
@@ -562,7 +593,7 @@ def _empty_plan(status, expansions, t0) -> Plan:
 
 def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
                goal_tolerance_m: float = 0.05, d_max_m: float = 0.12,
-               actions: typing.Optional[ActionSet] = None) -> Plan:
+               actions: typing.Optional[ActionSet] = None, terrain=None) -> Plan:
     """Plans up to `config.horizon` footsteps of velocity commands from `start` to `goal_xy`.
 
     Args:
@@ -576,6 +607,8 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
         goal_tolerance_m: a CoM this close to the goal has reached it (the scenario's).
         d_max_m: the foot term's margin (the costmap config's d_max).
         actions: the action set; default `action_set_from_config(config)`.
+        terrain: a motion_models.terrain.TerrainCorrection to apply to each predicted
+            footstep from the costmap's heights (None: the flat-ground models alone).
 
     Returns:
         A Plan; see the module docstring for its status and what "best" means.
@@ -588,13 +621,14 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     gc.disable()
     try:
         return _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max_m,
-                           actions)
+                           actions, terrain)
     finally:
         if enabled:
             gc.enable()
 
 
-def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max_m, actions):
+def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max_m, actions,
+                terrain=None):
     t0 = time.perf_counter()
     deadline = t0 + config.time_budget_s
     if actions is None:
@@ -613,7 +647,15 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     clearance_per_mps = float(config.clearance_per_speed_change_s)
     commands_vx = commands[:, 0]
     step_up_height = float(config.step_up_height_m)
-    track_heights = check_height or step_up_margin > 0.0
+    # The terrain correction, per swing diagonal (side +1, -1): correction =
+    # base @ W_level + (base * vx_cmd) @ W_speed (motion_models/terrain.py's features).
+    correct_terrain = terrain is not None
+    if correct_terrain:
+        w = np.asarray(terrain.weights, float).reshape(4, 5, 8)
+        terrain_maps = [(w[0] + w[2], w[1] + w[3]), (w[0] - w[2], w[1] - w[3])]
+        commands_vx_col = commands[:, :1]
+        inv_height_scale = 1.0 / TERRAIN_HEIGHT_SCALE_M
+    track_heights = check_height or step_up_margin > 0.0 or correct_terrain
     step_cost = float(config.step_cost)
     w_goal = float(config.goal_weight_per_m)
     w_foot = float(config.foot_weight_per_m)
@@ -674,6 +716,8 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     goal_scale = w_goal if w_goal > 0 else 1.0
     affine = isinstance(models, AffineMotionModels)
     quadratic = isinstance(models, QuadraticMotionModels)
+    t_terrain = (_table_maps(inv_grid, inv_com, inv_yaw, goal_scale, grid_offset)[0]
+                 if correct_terrain else None)
     if affine:
         pq_maps = _affine_maps(models, commands, inv_grid, inv_com, inv_yaw, goal_scale,
                                grid_offset)
@@ -761,6 +805,10 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
                 np.asarray(pred.com_velocity_B, float).reshape(n_actions, 3)], axis=1)
             table = (prediction @ np.dot(coefficients, t_maps).reshape(8, _COLUMNS)
                      + np.array(z_off) @ q_off + action_column)
+        if correct_terrain:
+            table = _correct_for_terrain(table, costmap, raw, border_unusable, feet_h, swing,
+                                         terrain_maps[swing], commands_vx_col,
+                                         inv_height_scale, coefficients, t_terrain)
         # The swing pair's footholds: known, safe, clear of unsafe cells, no big jump.
         if raw is not None:
             clear, flat = _usable_at_cells(table[:, _GA:_GB + 2], raw, border_unusable)

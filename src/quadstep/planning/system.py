@@ -73,6 +73,9 @@ class PlannerSystem(LeafSystem):
         super().__init__()
         self._models = fast_models(models)
         self._config = config
+        # The model set's terrain correction, unless the config turns it off.
+        self._terrain = (getattr(models, "terrain", None)
+                         if getattr(config, "terrain_correction", True) else None)
         self._actions = action_set_from_config(config)
         untrained = set(getattr(models, "untrained_inputs", ()))
         if not self._actions.forward_only and untrained & {"v_ref_vy_mps", "v_ref_yaw_rate_radps"}:
@@ -129,7 +132,7 @@ class PlannerSystem(LeafSystem):
         return astar_plan(start, self._goal_port.Eval(context), self._models,
                           self._costmap_port.Eval(context), self._config,
                           goal_tolerance_m=self._goal_tolerance_m, d_max_m=self._d_max_m,
-                          actions=self._actions)
+                          actions=self._actions, terrain=self._terrain)
 
     def _calc_velocity_command(self, context, output: BasicVector):
         output.SetFromVector(context.get_discrete_state(self._memory).value()[:3])
