@@ -105,14 +105,16 @@ def main(argv=None):
                   cached[f"dh{seed}"]) for seed, reason in zip(cached["seeds"],
                                                                cached["reasons"])]
         walks = walks[:args.walks]
+        wall = float(cached["wall_s"])
     else:
         with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
             walks = pool.map(_walk, range(args.walks))
+        wall = time.perf_counter() - t0
         if args.cache:
-            np.savez(args.cache, seeds=[w[0] for w in walks], reasons=[w[1] for w in walks],
+            np.savez(args.cache, wall_s=wall, seeds=[w[0] for w in walks],
+                     reasons=[w[1] for w in walks],
                      **{f"{k}{w[0]}": w[i] for w in walks
                         for k, i in (("X", 2), ("R", 3), ("dh", 4))})
-    wall = time.perf_counter() - t0
     reasons = [w[1] for w in walks]
     held_out = [w for w in walks if w[0] % 4 == 3]
     training = [w for w in walks if w[0] % 4 != 3]
@@ -144,7 +146,8 @@ def main(argv=None):
         json.dump(report, f, indent=1)
     lines = ["# The motion models' terrain correction", "",
              "Made by `.venv/bin/python analysis/terrain_correction.py` "
-             f"({args.walks} closed-loop walks over random step terrains, {wall:.0f} s wall; "
+             f"({args.walks} closed-loop walks over random step terrains, simulated in {wall:.0f} s "
+             "wall; "
              f"{final.meta['falls_or_timeouts']} did not reach their goal, their last 3 "
              "footsteps dropped). Held out: every fourth walk "
              f"({len(held_out)} walks); the correction shown was fitted on the others.", "",
