@@ -123,3 +123,23 @@ def test_the_committed_surrogate_correction_loads_with_the_model_set():
     up_rear[0, FEATURE_NAMES.index("up_rear*vx_cmd")] = 0.06 / HEIGHT_SCALE_M
     # A rear foot climbing 6 cm at 1 m/s lands short of the level-ground prediction.
     assert models.terrain.correction(up_rear)[0, OUTPUTS.index("fdm_dx")] < -0.03
+
+
+def test_the_planners_fast_correction_is_the_features_times_the_weights():
+    models = linearize(linear_models())
+    config = Config(horizon=1, forward_speed_min_mps=0.5, forward_speed_max_mps=0.5)
+    start = start_state(x=0.3, speed=0.5)       # as above: FL + RR swing, RR steps up
+    W = np.random.default_rng(3).normal(0.0, 0.01, (len(FEATURE_NAMES), len(OUTPUTS)))
+    correction = TerrainCorrection(W)
+    up = step_costmap(0.2, 0.06)
+    plain = astar_plan(start, (3.0, 0.0), models, up, config)
+    corrected = astar_plan(start, (3.0, 0.0), models, up, config, terrain=correction)
+    # Swing FL 0.55 -> 0.85 (on top), RR 0.05 -> 0.35 (up); stance FR 0.55 (top), RL 0.05.
+    expected = correction.correction(terrain_features([[0.06, 0.0]], [[0.06, 0.06]],
+                                                      [[0.06, 0.0]], 1.0, 0.5))[0]
+    # At yaw 0 the base frame is the world's: FDM moves both swing feet, CDM the CoM pose.
+    assert_allclose(corrected.footholds_W[0] - plain.footholds_W[0], [expected[3:5]] * 2,
+                    atol=1e-9)
+    assert_allclose(corrected.com_poses_W[0] - plain.com_poses_W[0], expected[0:3], atol=1e-9)
+    assert_allclose(corrected.com_velocities_B[0] - plain.com_velocities_B[0], expected[5:8],
+                    atol=1e-9)

@@ -80,12 +80,19 @@ class TerrainCorrection:
     meta: dict = dc.field(default_factory=dict)
 
     def __post_init__(self):
-        self.weights = np.asarray(self.weights, float).reshape(len(FEATURE_NAMES), len(OUTPUTS))
+        self.weights = np.array(self.weights, float).reshape(len(FEATURE_NAMES), len(OUTPUTS))
         self.weights.setflags(write=False)
 
     def correction(self, features) -> np.ndarray:
         """(n, 8) additions to (CDM, FDM, CVM) for features (n, 20)."""
         return np.asarray(features, float) @ self.weights
+
+    def side_maps(self, side):
+        """(W_level (5, 8), W_speed (5, 8)) for one swing diagonal's side (+1 or -1), so that
+        correction = base @ W_level + (base * vx_cmd) @ W_speed, base being the 5 base
+        features (the planner's fast form of `correction(terrain_features(...))`)."""
+        w = self.weights.reshape(4, len(BASE_FEATURES), len(OUTPUTS))
+        return w[0] + side * w[2], w[1] + side * w[3]
 
     def to_document(self) -> dict:
         return {"features": list(FEATURE_NAMES), "outputs": list(OUTPUTS),

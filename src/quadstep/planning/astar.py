@@ -647,12 +647,11 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     clearance_per_mps = float(config.clearance_per_speed_change_s)
     commands_vx = commands[:, 0]
     step_up_height = float(config.step_up_height_m)
-    # The terrain correction, per swing diagonal (side +1, -1): correction =
-    # base @ W_level + (base * vx_cmd) @ W_speed (motion_models/terrain.py's features).
+    # The terrain correction, per swing diagonal (FL+RR: side +1, FR+RL: -1), in
+    # TerrainCorrection.side_maps's form.
     correct_terrain = terrain is not None
     if correct_terrain:
-        w = np.asarray(terrain.weights, float).reshape(4, 5, 8)
-        terrain_maps = [(w[0] + w[2], w[1] + w[3]), (w[0] - w[2], w[1] - w[3])]
+        terrain_maps = [terrain.side_maps(1.0), terrain.side_maps(-1.0)]   # per diagonal
         commands_vx_col = commands[:, :1]
         inv_height_scale = 1.0 / TERRAIN_HEIGHT_SCALE_M
     track_heights = check_height or step_up_margin > 0.0 or correct_terrain
