@@ -48,6 +48,19 @@ FEATURE_NAMES = tuple(
 OUTPUTS = ("cdm_dx", "cdm_dy", "cdm_dyaw", "fdm_dx", "fdm_dy", "cvm_vx", "cvm_vy", "cvm_wz")
 
 
+def base_features(dh, tilt):
+    """(n, 5) base features (module docstring) from the swing pair's level changes dh (n, 2)
+    (front, rear) and the stance pair's tilt (n,) or a scalar; NaN or beyond
+    +-MAX_LEVEL_CHANGE_M counts as 0."""
+    dh = np.asarray(dh, float).reshape(-1, 2)
+    dh = np.where(np.abs(dh) <= MAX_LEVEL_CHANGE_M, dh, 0.0)    # also NaN -> 0
+    tilt = np.broadcast_to(np.asarray(tilt, float), (len(dh),))
+    tilt = np.where(np.abs(tilt) <= MAX_LEVEL_CHANGE_M, tilt, 0.0)
+    return np.stack([np.maximum(dh[:, 0], 0.0), np.minimum(dh[:, 0], 0.0),
+                     np.maximum(dh[:, 1], 0.0), np.minimum(dh[:, 1], 0.0), tilt],
+                    axis=1) / HEIGHT_SCALE_M
+
+
 def terrain_features(h_swing_from, h_swing_to, h_stance, side, vx_command):
     """(n, 20) features (module docstring) from heights in metres.
 
@@ -59,14 +72,9 @@ def terrain_features(h_swing_from, h_swing_to, h_stance, side, vx_command):
         vx_command: (n,) the forward command of the footstep.
     """
     h_from = np.asarray(h_swing_from, float).reshape(-1, 2)
-    dh = np.asarray(h_swing_to, float).reshape(-1, 2) - h_from
-    dh = np.where(np.abs(dh) <= MAX_LEVEL_CHANGE_M, dh, 0.0)    # also NaN -> 0
     h_stance = np.asarray(h_stance, float).reshape(-1, 2)
-    tilt = h_stance[:, 0] - h_stance[:, 1]
-    tilt = np.where(np.abs(tilt) <= MAX_LEVEL_CHANGE_M, tilt, 0.0)
-    base = np.stack([np.maximum(dh[:, 0], 0.0), np.minimum(dh[:, 0], 0.0),
-                     np.maximum(dh[:, 1], 0.0), np.minimum(dh[:, 1], 0.0), tilt],
-                    axis=1) / HEIGHT_SCALE_M
+    base = base_features(np.asarray(h_swing_to, float).reshape(-1, 2) - h_from,
+                         h_stance[:, 0] - h_stance[:, 1])
     vx = np.broadcast_to(np.asarray(vx_command, float), (len(base),))[:, None]
     side = np.broadcast_to(np.asarray(side, float), (len(base),))[:, None]
     with_speed = np.concatenate([base, base * vx], axis=1)

@@ -110,8 +110,7 @@ import weakref
 
 import numpy as np
 
-from quadstep.motion_models.terrain import HEIGHT_SCALE_M as TERRAIN_HEIGHT_SCALE_M
-from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M as TERRAIN_MAX_LEVEL_CHANGE_M
+from quadstep.motion_models.terrain import base_features as terrain_base_features
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.state import DIAGONAL_FEET, PlannerState
 
@@ -544,7 +543,7 @@ def _usable_behind(table, costmap, raw, margin, c, s, border_unusable) -> np.nda
 
 
 def _correct_for_terrain(table, costmap, raw, border_unusable, feet_h, swing, maps,
-                         commands_vx_col, inv_height_scale, coefficients, t_maps):
+                         commands_vx_col, coefficients, t_maps):
     """The successor table with the terrain correction applied (a new array), or the same
     table when no successor changes level and the stance pair stands level."""
     if raw is not None:
@@ -555,18 +554,9 @@ def _correct_for_terrain(table, costmap, raw, border_unusable, feet_h, swing, ma
                           float).reshape(-1, 2)
     a, b = DIAGONAL_FEET_LIST[swing]
     c, d = DIAGONAL_FEET_LIST[1 - swing]
-    dh = h_to - (feet_h[a], feet_h[b])
-    dh[~(np.abs(dh) <= TERRAIN_MAX_LEVEL_CHANGE_M)] = 0.0       # also NaN -> 0
-    tilt = feet_h[c] - feet_h[d]
-    if not abs(tilt) <= TERRAIN_MAX_LEVEL_CHANGE_M:
-        tilt = 0.0
-    if tilt == 0.0 and not dh.any():
+    base = terrain_base_features(h_to - (feet_h[a], feet_h[b]), feet_h[c] - feet_h[d])
+    if not base.any():
         return table
-    base = np.empty((len(table), 5))
-    np.maximum(dh, 0.0, out=base[:, 0:4:2])
-    np.minimum(dh, 0.0, out=base[:, 1:4:2])
-    base[:, 4] = tilt
-    base *= inv_height_scale
     w_level, w_speed = maps
     correction = base @ w_level + (base * commands_vx_col) @ w_speed      # (M, 8)
     return table + correction @ np.dot(coefficients, t_maps).reshape(8, _COLUMNS)
@@ -653,7 +643,6 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     if correct_terrain:
         terrain_maps = [terrain.side_maps(1.0), terrain.side_maps(-1.0)]   # per diagonal
         commands_vx_col = commands[:, :1]
-        inv_height_scale = 1.0 / TERRAIN_HEIGHT_SCALE_M
     track_heights = check_height or step_up_margin > 0.0 or correct_terrain
     step_cost = float(config.step_cost)
     w_goal = float(config.goal_weight_per_m)
@@ -806,8 +795,8 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
                      + np.array(z_off) @ q_off + action_column)
         if correct_terrain:
             table = _correct_for_terrain(table, costmap, raw, border_unusable, feet_h, swing,
-                                         terrain_maps[swing], commands_vx_col,
-                                         inv_height_scale, coefficients, t_terrain)
+                                         terrain_maps[swing], commands_vx_col, coefficients,
+                                         t_terrain)
         # The swing pair's footholds: known, safe, clear of unsafe cells, no big jump.
         if raw is not None:
             clear, flat = _usable_at_cells(table[:, _GA:_GB + 2], raw, border_unusable)

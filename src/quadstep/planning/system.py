@@ -74,8 +74,7 @@ class PlannerSystem(LeafSystem):
         self._models = fast_models(models)
         self._config = config
         # The model set's terrain correction, unless the config turns it off.
-        self._terrain = (getattr(models, "terrain", None)
-                         if getattr(config, "terrain_correction", True) else None)
+        self._terrain = getattr(models, "terrain", None) if config.terrain_correction else None
         self._actions = action_set_from_config(config)
         untrained = set(getattr(models, "untrained_inputs", ()))
         if not self._actions.forward_only and untrained & {"v_ref_vy_mps", "v_ref_yaw_rate_radps"}:
