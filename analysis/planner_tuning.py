@@ -27,14 +27,18 @@ SETTINGS = [
     ("forward speeds only, clearance 0.05 m", "{yaw_rates_radps: []}"),
     ("yaw rates +-0.1 rad/s, clearance 0.025 m",
      "{yaw_rates_radps: [-0.1, 0.1], min_foot_clearance_m: 0.025}"),
-    ("quadstep's (scenarios/paper.yaml): yaw rates +-0.1 rad/s, clearance 0.05 m",
-     "{yaw_rates_radps: [-0.1, 0.1]}"),
+    ("yaw rates +-0.1 rad/s, clearance 0.05 m", "{yaw_rates_radps: [-0.1, 0.1]}"),
+    ("quadstep's (scenarios/paper.yaml): yaw rates +-0.1 rad/s, clearance 0.05 m, backward "
+     "speeds -0.2 and -0.1 m/s near rest",
+     "{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2}"),
     ("yaw rates, clearance 0.07 m", "{yaw_rates_radps: [-0.1, 0.1], min_foot_clearance_m: 0.07}"),
     ("yaw rates without the heading term and the steer cost",
      "{yaw_rates_radps: [-0.1, 0.1], heading_weight_per_rad: 0.0, steer_cost: 0.0}"),
     ("yaw rates, the 2nd-order models", "{yaw_rates_radps: [-0.1, 0.1], model_variant: poly2}"),
     ("yaw rates, step-up margin 0.05 m",
      "{yaw_rates_radps: [-0.1, 0.1], step_up_margin_m: 0.05}"),
+    ("quadstep's, step-up margin 0.05 m",
+     "{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2, step_up_margin_m: 0.05}"),
 ]
 
 

@@ -527,3 +527,24 @@ def test_clearance_grows_with_the_speed_change():
 
     assert plans[per_mps].depth == 5 and np.all(deficits(plans[per_mps]) >= -1e-9)
     assert np.any(deficits(plans[0.0]) < 0)     # the fixed clearance plan would break it
+
+
+def test_backward_commands_return_to_an_overshot_goal_but_only_from_near_rest():
+    models = linearize(linear_models())
+    cm = costmap(corridor)
+    backward = Config(forward_speed_min_mps=-0.2, reverse_max_speed_mps=0.3)
+    past_goal = dict(x=3.15)
+    # At rest 0.15 m past the goal: the forward-only set can only stand still ...
+    stuck = astar_plan(start_state(speed=0.0, **past_goal), (3.0, 0.0), models, cm, Config())
+    assert stuck.first_command[0] == 0.0
+    # ... with backward speeds the robot walks back, and the plan reaches the goal.
+    back = astar_plan(start_state(speed=0.0, **past_goal), (3.0, 0.0), models, cm, backward)
+    assert back.first_command[0] < 0.0
+    assert back.status == "goal"
+    # Trotting forward at 1 m/s, no backward command is a successor (the models never saw
+    # one), at any depth of the plan.
+    fast = astar_plan(start_state(speed=1.0, **past_goal), (3.0, 0.0), models, cm, backward)
+    assert fast.first_command[0] >= 0.0
+    speeds = np.concatenate([[1.0], fast.com_velocities_B[:-1, 0]])
+    assert np.all((fast.commands[:, 0] >= 0.0) | (np.abs(speeds) <= 0.3 + 1e-9))
+    assert np.any(fast.commands[:, 0] < 0.0)   # once it has slowed down, it backs up

@@ -84,6 +84,11 @@ def test_unknown_model_variant_is_named():
     assert "planner.model_variant" in message and "cubic" in message
 
 
+def test_negative_reverse_speed_limit_is_named():
+    message = _error_of("bad:\n  planner: {reverse_max_speed_mps: -0.1}\n")
+    assert "planner.reverse_max_speed_mps" in message and "-0.1" in message
+
+
 def test_the_scenario_knows_every_model_variant():
     from quadstep.motion_models.features import VARIANTS
     for variant in VARIANTS:

@@ -301,6 +301,10 @@ class PlannerConfig:
     # The original implementation's rule: from a zero command the next one is at most one
     # action step in each component (0.1 m/s forward).
     limit_start_from_rest: bool = False
+    # A backward command (forward_speed_min_mps < 0) is a successor only while the CoM's
+    # forward speed is at most this (m/s): the models learned no backward walking, and their
+    # extrapolation from speed is far off.
+    reverse_max_speed_mps: float = 0.3
     # Duplicate detection: CoM cell size, and yaw cell size (0: yaw not in the key, the paper).
     com_resolution_m: float = 0.01
     yaw_resolution_rad: float = 0.0
@@ -521,6 +525,10 @@ def ValidateScenario(scenario: Scenario) -> typing.List[str]:
                 problems.append(f"field '{prefix}.y_min/y_max' is an empty range: "
                                 f"[{y_min}, {y_max}]")
     from quadstep.motion_models.features import VARIANTS as known_variants
+    reverse_speed = scenario.planner.reverse_max_speed_mps
+    if not (_finite(reverse_speed) and reverse_speed >= 0):
+        problems.append(f"field 'planner.reverse_max_speed_mps' must be a non-negative number, "
+                        f"got {reverse_speed}")
     if scenario.planner.model_variant not in known_variants:
         problems.append(f"field 'planner.model_variant' is not a model variant: "
                         f"'{scenario.planner.model_variant}' (known: {', '.join(known_variants)})")

@@ -648,6 +648,10 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     w_goal = float(config.goal_weight_per_m)
     w_foot = float(config.foot_weight_per_m)
     limit_from_rest = bool(config.limit_start_from_rest)
+    # Backward commands (the models' data has none: they extrapolate) only near rest.
+    reverse = commands[:, 0] < 0.0
+    any_reverse = bool(reverse.any())
+    reverse_speed = float(config.reverse_max_speed_mps)
     foot_weights = np.array([-w_foot, -w_foot])
     foot_cost_zero = step_cost + 2.0 * w_foot * d_max_m
     # The heading term steers only an action set that can turn.
@@ -823,6 +827,8 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
         ok = both[:, 0] & both[:, 1]
         if limit_from_rest and not any(v_ref):
             ok &= actions.from_rest
+        if any_reverse and abs(v_com[0]) > reverse_speed:
+            ok &= ~reverse
         # f = g + step cost + h, the step cost being
         # step_cost + w_foot * sum over the pair of max(0, d_max - d).
         if w_goal > 0:
