@@ -10,6 +10,9 @@ planner settings (its `planner:` blocks: yaw-rate actions and the heading term).
 sweep, on the ground-truth map, uses the paper's own action set (forward speeds only): the
 same file without those blocks, written to a temporary folder.
 
+Each map's N = 5 runs run a second time one at a time (`--workers 1`), for the traversal
+diagram's real-time factor without a second simulation competing for the machine.
+
 Runs `quadstep evaluate` (its commands are printed and written into the table) and writes
 analysis/results/table2.md and analysis/results/table2.json (the evaluate JSON of all the
 sweeps together, with each sweep's command).
@@ -74,6 +77,14 @@ def _fmt(value, digits):
     return "-" if value is None else f"{value:.{digits}f}"
 
 
+def _realtime_factors(document):
+    return [r["sim_time_s"] / r["wall_time_s"] for r in document["runs"] if r.get("wall_time_s")]
+
+
+def _median(values):
+    return sorted(values)[len(values) // 2]
+
+
 def markdown(sweeps):
     lines = ["# Table II in closed loop", "",
              "Made by `.venv/bin/python analysis/table2.py`; each sweep's command is given below.",
@@ -104,11 +115,16 @@ def markdown(sweeps):
                   "succeeded." + ("" if not failures else " Failures:"), ""]
         for r in failures:
             lines.append(f"- {r['scenario']} N={r['horizon']} seed {r['seed']}: {r['reason']}")
-        realtime = [r["sim_time_s"] / r["wall_time_s"] for r in document["runs"]
-                    if r.get("wall_time_s")]
+        realtime = _realtime_factors(document)
         if realtime:
-            lines += ["", f"Whole-run real-time factor: median {sorted(realtime)[len(realtime) // 2]:.2f}, "
+            lines += ["", f"Whole-run real-time factor: median {_median(realtime):.2f}, "
                       f"min {min(realtime):.2f} (each run on one core, two runs at a time)."]
+        alone = document.get("one_at_a_time")
+        if alone:
+            realtime = _realtime_factors(alone)
+            lines += ["", f"One run at a time (`{alone['command']}`, the same runs at N = 5, "
+                      f"with the other core idle): median {_median(realtime):.2f}, "
+                      f"min {min(realtime):.2f}."]
         lines.append("")
     return "\n".join(lines) + "\n"
 
@@ -120,6 +136,9 @@ def main():
     parser.add_argument("--no-blind", action="store_true", help="skip the blind baseline")
     parser.add_argument("--no-forward-only", action="store_true",
                         help="skip the sweep with the paper's action set")
+    parser.add_argument("--no-one-at-a-time", action="store_true",
+                        help="skip re-running each map's N = 5 runs one at a time (real-time "
+                             "factor without a second simulation on the other core)")
     args = parser.parse_args()
     os.makedirs(RESULTS, exist_ok=True)
     sweeps = {}
@@ -127,6 +146,11 @@ def main():
         sweeps[f"A* planner, {map_source} map"] = run_sweep(
             map_source, ["--planner", "astar", "--map", map_source, "--horizons", *map(str, HORIZONS)],
             args.attempts, os.path.join(RESULTS, f".table2_{map_source}.json"))
+        if not args.no_one_at_a_time:
+            sweeps[f"A* planner, {map_source} map"]["one_at_a_time"] = run_sweep(
+                f"{map_source}, one at a time",
+                ["--planner", "astar", "--map", map_source, "--horizons", "5", "--workers", "1"],
+                args.attempts, os.path.join(RESULTS, f".table2_{map_source}_alone.json"))
     if not args.no_forward_only:
         with tempfile.TemporaryDirectory() as folder:
             path = forward_only_scenarios(folder)
@@ -147,10 +171,16 @@ def main():
                           for d in sweeps.values() for row in d["summary"]],
               "sweeps": {name: {"command": d["command"], "wall_time_s": d["wall_time_s"]}
                          for name, d in sweeps.items()}}
+    for name, d in sweeps.items():
+        alone = d.get("one_at_a_time")
+        if alone:
+            merged["sweeps"][name]["one_at_a_time"] = {
+                "command": alone["command"], "wall_time_s": alone["wall_time_s"],
+                "realtime_factors": [r["realtime_factor"] for r in alone["runs"]]}
     with open(os.path.join(RESULTS, "table2.json"), "w") as f:
         json.dump(merged, f, indent=1)
         f.write("\n")
-    for name in ("truth", "camera", "blind", "forward_only"):
+    for name in ("truth", "camera", "blind", "forward_only", "truth_alone", "camera_alone"):
         path = os.path.join(RESULTS, f".table2_{name}.json")
         if os.path.exists(path):
             os.remove(path)
