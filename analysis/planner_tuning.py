@@ -21,6 +21,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SCENARIOS = ("scenario_1", "scenario_2", "scenario_3")
 ATTEMPTS = 9
+QUADSTEP = "{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2"
 SETTINGS = [
     ("the paper's: forward speeds only, clearance 0.025 m",
      "{yaw_rates_radps: [], min_foot_clearance_m: 0.025}"),
@@ -28,17 +29,19 @@ SETTINGS = [
     ("yaw rates +-0.1 rad/s, clearance 0.025 m",
      "{yaw_rates_radps: [-0.1, 0.1], min_foot_clearance_m: 0.025}"),
     ("yaw rates +-0.1 rad/s, clearance 0.05 m", "{yaw_rates_radps: [-0.1, 0.1]}"),
-    ("quadstep's (scenarios/paper.yaml): yaw rates +-0.1 rad/s, clearance 0.05 m, backward "
-     "speeds -0.2 and -0.1 m/s near rest",
-     "{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2}"),
+    ("yaw rates, clearance 0.05 m, backward speeds -0.2 and -0.1 m/s near rest",
+     QUADSTEP + "}"),
+    ("quadstep's (scenarios/paper.yaml): yaw rates, clearance 0.05 m, backward speeds near "
+     "rest, step-up margin 0.05 m where both swing feet step up",
+     QUADSTEP + ", step_up_margin_m: 0.05}"),
+    ("quadstep's, step-up margin 0.03 m", QUADSTEP + ", step_up_margin_m: 0.03}"),
+    ("quadstep's, step-up margin 0.07 m", QUADSTEP + ", step_up_margin_m: 0.07}"),
+    ("quadstep's, step-up margin 0.05 m for every foot that steps up",
+     QUADSTEP + ", step_up_margin_m: 0.05, step_up_margin_feet: any}"),
     ("yaw rates, clearance 0.07 m", "{yaw_rates_radps: [-0.1, 0.1], min_foot_clearance_m: 0.07}"),
     ("yaw rates without the heading term and the steer cost",
      "{yaw_rates_radps: [-0.1, 0.1], heading_weight_per_rad: 0.0, steer_cost: 0.0}"),
     ("yaw rates, the 2nd-order models", "{yaw_rates_radps: [-0.1, 0.1], model_variant: poly2}"),
-    ("yaw rates, step-up margin 0.05 m",
-     "{yaw_rates_radps: [-0.1, 0.1], step_up_margin_m: 0.05}"),
-    ("quadstep's, step-up margin 0.05 m",
-     "{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2, step_up_margin_m: 0.05}"),
 ]
 
 

@@ -6,7 +6,8 @@ baseline and the paper's figures.
     .venv/bin/python analysis/table2.py --maps truth
 
 The A* sweeps use scenarios/paper.yaml as it is: the paper's terrains with quadstep's
-planner settings (its `planner:` blocks: yaw-rate actions and the heading term). One more
+planner settings (its `planner:` blocks: yaw-rate actions and the heading term, backward speeds
+near rest, the step-up margin). One more
 sweep, on the ground-truth map, uses the paper's own action set (forward speeds only): the
 same file without those blocks, written to a temporary folder.
 

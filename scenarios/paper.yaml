@@ -5,11 +5,13 @@
 # rates of +-0.1 rad/s, so that a robot that starts a little off heading can still reach the
 # 5 cm goal disc (PlannerConfig's heading term), and with backward speeds of -0.1 and
 # -0.2 m/s, used only near rest (PlannerConfig.reverse_max_speed_mps), so that a robot that
-# stops just past the goal disc can walk back into it; analysis/table2.py also runs these
-# scenarios without them.
+# stops just past the goal disc can walk back into it; and with a step-up margin of 0.05 m
+# where both swing feet step up (PlannerConfig.step_up_margin_m), since the pair then lands
+# about 5.5 cm short of the flat-ground models' prediction, onto the step's edge.
+# analysis/table2.py also runs these scenarios without them.
 
 scenario_1:
-  planner: &quadstep_planner {yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2}
+  planner: &quadstep_planner {yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2, step_up_margin_m: 0.05}
   description: Two symmetric gaps across the walkway, 10 cm at x = 1.00 and 15 cm at x = 2.00.
   start: {x: 0.0, y: 0.0, yaw: 0.0}
   goal: {x: 3.0, y: 0.0}

@@ -490,7 +490,7 @@ def test_step_up_margin_keeps_a_foot_that_steps_up_clear_of_the_edge_behind_it()
     models = linearize(linear_models())
     start = start_state(x=-0.1, speed=0.5)   # unchecked, two feet land at 0.75
     margin, clearance = 0.07, 0.025
-    config = Config(horizon=7, min_foot_clearance_m=clearance)
+    config = Config(horizon=7, min_foot_clearance_m=clearance, step_up_margin_feet="any")
     for edge_height, checked_expected in ((0.06, True), (-0.06, False)):
         cm = step_up_costmap(height=edge_height)
         checked = astar_plan(start, (1.6, 0.0), models, cm,
@@ -509,6 +509,73 @@ def test_step_up_margin_keeps_a_foot_that_steps_up_clear_of_the_edge_behind_it()
             assert_allclose(checked.footholds_W, unchecked.footholds_W)
         for plan in (checked, unchecked):
             assert np.all(clearance_of(cm, plan.footholds_W) >= clearance)
+
+
+def staggered_step_costmap(edge_x=0.70, height=0.06):
+    """A step up whose edge is at edge_x on the left (y > 0) and a front-to-rear foot
+    spacing earlier on the right: FL and RR (one swing diagonal) cross it together. Its
+    edges, and the seam along y = 0 between them, are unsafe for 2 cm either side."""
+    rear_edge = edge_x - (FEET[0, 0] - FEET[3, 0])
+
+    def edge(x, y):
+        return np.where(y > 0, edge_x, rear_edge)
+
+    def unsafe(x, y):
+        seam = (np.abs(y) <= 0.02) & (x >= rear_edge - 0.02) & (x <= edge_x + 0.02)
+        return corridor(x, y) | (np.abs(x - edge(x, y)) <= 0.02) | seam
+    cm = costmap(unsafe)
+    centres = cm.geometry.cell_centers()
+    cm.height_m[centres[..., 0] > edge(centres[..., 0], centres[..., 1])] = height
+    return cm, edge
+
+
+def pair_step_ups(plan, start, edge):
+    """(footstep, foot, x) of every planned swing foothold that steps up, and the set of
+    footsteps whose two swing feet both step up."""
+    feet = start.feet_W.copy()
+    ups, both = [], set()
+    for k, (footholds, diagonal) in enumerate(zip(plan.footholds_W, plan.swing_diagonals)):
+        crossed = []
+        for foot, xy in zip(DIAGONAL_FEET[diagonal], footholds):
+            e = float(edge(xy[0], xy[1]))
+            if feet[foot, 0] < e < xy[0]:
+                ups.append((k, foot, xy[0] - e))
+                crossed.append(foot)
+            feet[foot] = xy
+        if len(crossed) == 2:
+            both.add(k)
+    return ups, both
+
+
+def test_step_up_margin_both_checks_only_footsteps_whose_two_swing_feet_step_up():
+    models = linearize(linear_models())
+    start = start_state(x=-0.1, speed=0.5)
+    margin, clearance = 0.07, 0.025
+    config = Config(horizon=7, min_foot_clearance_m=clearance)
+    # One edge across the walkway: front and rear feet never step up together, so "both"
+    # plans as with no margin, and "any" does not.
+    cm = step_up_costmap()
+    unchecked = astar_plan(start, (1.6, 0.0), models, cm, config)
+    both = astar_plan(start, (1.6, 0.0), models, cm,
+                      dc.replace(config, step_up_margin_m=margin, step_up_margin_feet="both"))
+    any_ = astar_plan(start, (1.6, 0.0), models, cm,
+                      dc.replace(config, step_up_margin_m=margin, step_up_margin_feet="any"))
+    assert_allclose(both.footholds_W, unchecked.footholds_W)
+    assert any_.footholds_W.shape != unchecked.footholds_W.shape or not np.allclose(
+        any_.footholds_W, unchecked.footholds_W)
+    # A staggered edge that a diagonal crosses with both feet at once: "both" keeps those
+    # feet margin + clearance past the band (less a cell), where the unchecked plan does not.
+    cm, edge = staggered_step_costmap()
+    unchecked = astar_plan(start, (1.6, 0.0), models, cm, config)
+    both = astar_plan(start, (1.6, 0.0), models, cm,
+                      dc.replace(config, step_up_margin_m=margin, step_up_margin_feet="both"))
+    needed = 0.02 + margin + clearance - 0.01
+    ups, pairs = pair_step_ups(unchecked, start, edge)
+    assert pairs and min(d for k, _, d in ups if k in pairs) < needed
+    ups, pairs = pair_step_ups(both, start, edge)
+    assert pairs and min(d for k, _, d in ups if k in pairs) >= needed
+    for plan in (unchecked, both):
+        assert np.all(clearance_of(cm, plan.footholds_W) >= clearance)
 
 
 def test_clearance_grows_with_the_speed_change():

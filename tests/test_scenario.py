@@ -89,6 +89,15 @@ def test_negative_reverse_speed_limit_is_named():
     assert "planner.reverse_max_speed_mps" in message and "-0.1" in message
 
 
+def test_unknown_step_up_margin_feet_is_named():
+    message = _error_of("bad:\n  planner: {step_up_margin_feet: rear}\n")
+    assert "planner.step_up_margin_feet" in message and "'rear'" in message
+    for feet in ("both", "any"):
+        scenario = LoadScenarioFromString(f"ok:\n  planner: {{step_up_margin_feet: {feet}}}\n",
+                                          "ok")
+        assert scenario.planner.step_up_margin_feet == feet
+
+
 def test_the_scenario_knows_every_model_variant():
     from quadstep.motion_models.features import VARIANTS
     for variant in VARIANTS:

@@ -275,6 +275,10 @@ class CostmapConfig:
     fill_min_known_neighbours: int = 6
 
 
+# PlannerConfig.step_up_margin_feet's values.
+STEP_UP_MARGIN_FEET = ("both", "any")
+
+
 @dc.dataclass
 class PlannerConfig:
     """The A* planner over velocity commands (see planning/)."""
@@ -326,12 +330,18 @@ class PlannerConfig:
     # 0.03 m above 0.7; analysis/results/table1.md's figure). 0 (default): a fixed
     # clearance; 0.05 s traded scenario_3's steps for scenario_2's in our closed-loop tests.
     clearance_per_speed_change_s: float = 0.0
-    # A swing foot that steps up by more than step_up_height_m must also be usable
+    # Where a swing foot steps up by more than step_up_height_m, it must also be usable
     # (known, safe, min_foot_clearance_m clear) step_up_margin_m behind its foothold along
-    # the heading (0: off). Stepping up, swing feet land up to 0.07 m short of the
-    # flat-ground models' prediction, onto the step's edge.
+    # the heading (0: off): stepping up, the swing pair lands short of the flat-ground
+    # models' prediction, onto the step's edge. step_up_margin_feet says which footsteps:
+    # "both" (default), only those whose two swing feet both step up, where the trunk lifts
+    # onto the step and the pair lands 5.5 cm short on average (sd 1.2 cm; traced, 72 runs
+    # of scenario_2 and 3); "any", every foot that steps up (a foot that steps up alone
+    # lands about 4 cm short, but requiring the margin there too cost scenario_3's 0.4 m
+    # steps: analysis/results/planner_tuning.md).
     step_up_height_m: float = 0.03
     step_up_margin_m: float = 0.0
+    step_up_margin_feet: str = "both"
     # Cost weights: g adds step_cost per footstep plus foot_weight * sum over the swing feet
     # of max(0, d_max - d); h = goal_weight * |CoM - goal| (the original's 1 and 100).
     # The original's foot weight of 500 (which its final experiments switched off) makes a
@@ -529,6 +539,10 @@ def ValidateScenario(scenario: Scenario) -> typing.List[str]:
     if not (_finite(reverse_speed) and reverse_speed >= 0):
         problems.append(f"field 'planner.reverse_max_speed_mps' must be a non-negative number, "
                         f"got {reverse_speed}")
+    if scenario.planner.step_up_margin_feet not in STEP_UP_MARGIN_FEET:
+        problems.append(f"field 'planner.step_up_margin_feet' must be one of "
+                        f"{', '.join(STEP_UP_MARGIN_FEET)}, got "
+                        f"'{scenario.planner.step_up_margin_feet}'")
     if scenario.planner.model_variant not in known_variants:
         problems.append(f"field 'planner.model_variant' is not a model variant: "
                         f"'{scenario.planner.model_variant}' (known: {', '.join(known_variants)})")

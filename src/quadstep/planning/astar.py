@@ -17,7 +17,8 @@ Successors
     `clearance_per_speed_change_s` times the difference between the command and the CoM's
     forward speed) and, optionally (all off by default), at most
     `max_foot_height_change_m` above or below where that foot was, and, for a foot that
-    steps up by more than `step_up_height_m`, also usable `step_up_margin_m` behind it.
+    steps up by more than `step_up_height_m`, also usable `step_up_margin_m` behind it
+    (with `step_up_margin_feet` "both", only where both swing feet step up).
     Nothing unsafe is ever returned: when the start has no safe successor the plan is
     empty, its `first_command` is zero and its status "no_safe_step". The CoM itself is not
     checked (as in the original implementation): only footholds touch the terrain.
@@ -637,6 +638,7 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     clearance_per_mps = float(config.clearance_per_speed_change_s)
     commands_vx = commands[:, 0]
     step_up_height = float(config.step_up_height_m)
+    step_up_both = config.step_up_margin_feet == "both"
     # The terrain correction, per swing diagonal (FL+RR: side +1, FR+RL: -1), in
     # TerrainCorrection.side_maps's form.
     correct_terrain = terrain is not None
@@ -819,8 +821,11 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
             both = clear >= needed
         if step_up_margin > 0.0:
             # A foot that steps up must also be clear that far behind its foothold (along
-            # the heading): stepping up, the robot lands short of the prediction.
+            # the heading): stepping up, the robot lands short of the prediction. With
+            # "both", only where the two swing feet step up together.
             up = (height - (ha, hb)) > step_up_height
+            if step_up_both:
+                up &= up.all(axis=1, keepdims=True)
             if up.any():
                 both &= ~up | (_usable_behind(table, costmap, raw, step_up_margin, c, s,
                                               border_unusable) >= clearance)
