@@ -37,8 +37,8 @@ BASE_FEATURES_DEFAULT = ("up_front", "up_rear")
 
 
 def training_scenario(seed):
-    """A random step terrain (seeded) with the paper scenarios' planner settings."""
-    from quadstep.scenario import Gap, LoadScenario, Point2, Step, Terrain
+    """A random step terrain (seeded), with the planner that the training walks used."""
+    from quadstep.scenario import Gap, LoadScenario, PlannerConfig, Point2, Step, Terrain
     base = LoadScenario(None, "scenario_2")          # its planner block, start and limits
     rng = np.random.default_rng(1000 + seed)
     features, x = [], 0.8 + rng.uniform(0.0, 0.4)
@@ -57,7 +57,9 @@ def training_scenario(seed):
         x += length + rng.uniform(0.45, 0.75)
     goal = Point2(x=round(x + 0.2, 3), y=0.0)
     terrain = Terrain(length=x + 2.0, features=features)
-    planner = dc.replace(base.planner, terrain_correction=False)
+    # The planner of the walks that the committed correction was learned from: yaw rates,
+    # without the backward speeds and the step-up margin that scenarios/paper.yaml added later.
+    planner = PlannerConfig(yaw_rates_radps=[-0.1, 0.1], terrain_correction=False)
     return dc.replace(base, goal=goal, terrain=terrain, planner=planner,
                       time_limit=3.0 * goal.x + 4.0)
 
@@ -208,7 +210,8 @@ def main(argv=None):
 CLOSED_LOOP_SCENARIOS = ("scenario_1", "scenario_2", "scenario_3")
 CLOSED_LOOP_ATTEMPTS = 9
 CLOSED_LOOP_SETTINGS = [
-    ("quadstep's settings (scenarios/paper.yaml), no correction", "{yaw_rates_radps: [-0.1, 0.1]}"),
+    ("yaw rates +-0.1 rad/s (quadstep's settings before the backward speeds and the step-up "
+     "margin), no correction", "{yaw_rates_radps: [-0.1, 0.1]}"),
     ("the same with the terrain correction",
      "{yaw_rates_radps: [-0.1, 0.1], terrain_correction: true}"),
 ]
