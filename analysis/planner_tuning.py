@@ -1,6 +1,7 @@
 """How the planner's settings decide closed-loop success.
 
     .venv/bin/python analysis/planner_tuning.py
+    .venv/bin/python analysis/planner_tuning.py --reuse   # only the rows not in the last file
 
 For each setting, runs `quadstep evaluate` on scenario_1..3 at horizon 5 with 9 attempts
 (seed k > 0 perturbs the start by up to 3 cm and 0.03 rad), on the ground-truth and on the
@@ -32,11 +33,20 @@ SETTINGS = [
     ("yaw rates, clearance 0.05 m, backward speeds -0.2 and -0.1 m/s near rest",
      QUADSTEP + "}"),
     ("quadstep's (scenarios/paper.yaml): yaw rates, clearance 0.05 m, backward speeds near "
-     "rest, step-up margin 0.05 m where both swing feet step up",
-     QUADSTEP + ", step_up_margin_m: 0.05}"),
-    ("quadstep's, step-up margin 0.03 m", QUADSTEP + ", step_up_margin_m: 0.03}"),
-    ("quadstep's, step-up margin 0.07 m", QUADSTEP + ", step_up_margin_m: 0.07}"),
-    ("quadstep's, step-up margin 0.05 m for every foot that steps up",
+     "rest, step-up margin 0.05 m where both swing feet step up, speed changes of at most "
+     "0.7 m/s where a swing foot changes level",
+     QUADSTEP + ", step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.7}"),
+    ("quadstep's, speed changes of at most 0.6 m/s where a swing foot changes level",
+     QUADSTEP + ", step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.6}"),
+    ("quadstep's, speed changes of at most 0.8 m/s where a swing foot changes level",
+     QUADSTEP + ", step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.8}"),
+    ("quadstep's without the speed-change limit: step-up margin 0.05 m where both swing feet "
+     "step up", QUADSTEP + ", step_up_margin_m: 0.05}"),
+    ("quadstep's without the step-up margin: speed-change limit 0.7 m/s only",
+     QUADSTEP + ", level_change_max_speed_change_mps: 0.7}"),
+    ("the same at 0.03 m", QUADSTEP + ", step_up_margin_m: 0.03}"),
+    ("the same at 0.07 m", QUADSTEP + ", step_up_margin_m: 0.07}"),
+    ("the same at 0.05 m for every foot that steps up",
      QUADSTEP + ", step_up_margin_m: 0.05, step_up_margin_feet: any}"),
     ("yaw rates, clearance 0.07 m", "{yaw_rates_radps: [-0.1, 0.1], min_foot_clearance_m: 0.07}"),
     ("yaw rates without the heading term and the steer cost",
@@ -57,7 +67,28 @@ def scenario_file_with(planner_yaml, folder):
     return path
 
 
-def main():
+def _existing_rows(path):
+    """{planner block: its row} of an earlier planner_tuning.md."""
+    rows = {}
+    if os.path.exists(path):
+        with open(path) as f:
+            for line in f:
+                found = re.search(r"\(`planner: (\{.*?\})`\) \|", line)
+                if line.startswith("| ") and found:
+                    rows[found.group(1)] = line.rstrip("\n")
+    return rows
+
+
+def main(argv=None):
+    import argparse
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--reuse", action="store_true",
+                        help="keep the rows of the existing planner_tuning.md whose planner "
+                             "block is the same and run only the others (valid only if nothing "
+                             "those rows depend on changed since they were made)")
+    args = parser.parse_args(argv)
+    out_path = os.path.join(HERE, "results", "planner_tuning.md")
+    existing = _existing_rows(out_path) if args.reuse else {}
     quadstep = os.path.join(ROOT, ".venv", "bin", "quadstep")
     command = [quadstep] if os.path.exists(quadstep) else [sys.executable, "-m", "quadstep"]
     lines = ["# Planner settings against closed-loop success", "",
@@ -66,6 +97,11 @@ def main():
              "models/motion/surrogate; successes per scenario in brackets.", "",
              "| setting | truth map | camera map | failures |", "| --- | --- | --- | --- |"]
     for name, planner_yaml in SETTINGS:
+        if planner_yaml in existing:
+            row = existing[planner_yaml]
+            lines.append(f"| {name} (`planner: {planner_yaml}`) |" + row.split("`) |", 1)[1])
+            print(lines[-1], flush=True)
+            continue
         cells, failures = [], []
         for map_source in ("truth", "camera"):
             with tempfile.TemporaryDirectory() as folder:
@@ -88,9 +124,9 @@ def main():
         lines.append(f"| {name} (`planner: {planner_yaml}`) | {cells[0]} | {cells[1]} "
                      f"| {'; '.join(failures) or '-'} |")
         print(lines[-1], flush=True)
-    with open(os.path.join(HERE, "results", "planner_tuning.md"), "w") as f:
+    with open(out_path, "w") as f:
         f.write("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -578,6 +578,40 @@ def test_step_up_margin_both_checks_only_footsteps_whose_two_swing_feet_step_up(
         assert np.all(clearance_of(cm, plan.footholds_W) >= clearance)
 
 
+def level_changing_footsteps(plan, start, edge_x=0.70):
+    """Indices of the planned footsteps in which a swing foot crosses edge_x."""
+    feet = start.feet_W.copy()
+    steps = []
+    for k, (footholds, diagonal) in enumerate(zip(plan.footholds_W, plan.swing_diagonals)):
+        pair = list(DIAGONAL_FEET[diagonal])
+        if np.any((feet[pair, 0] < edge_x) != (footholds[:, 0] < edge_x)):
+            steps.append(k)
+        feet[pair] = footholds
+    return steps
+
+
+def test_level_changes_limit_the_speed_change():
+    models = linearize(linear_models())   # the CoM velocity after a step is its command
+    start = start_state(x=-0.1, speed=0.2)
+    limit = 0.3
+    config = Config(horizon=7, min_foot_clearance_m=0.025)
+    for height in (0.06, -0.06):          # a step up, and a step down
+        cm = step_up_costmap(height=height)
+        plans = {k: astar_plan(start, (1.6, 0.0), models, cm,
+                               dc.replace(config, level_change_max_speed_change_mps=k))
+                 for k in (math.inf, limit)}
+        changes = {}
+        for k, plan in plans.items():
+            speeds = np.concatenate([[0.2], plan.commands[:, 0]])
+            steps = level_changing_footsteps(plan, start)
+            assert steps
+            changes[k] = np.abs(speeds[1:] - speeds[:-1])[steps]
+            assert np.all(clearance_of(cm, plan.footholds_W) >= 0.025)
+        # Unlimited, the greedy search speeds up across the edge; limited, it may not.
+        assert changes[math.inf].max() > limit + 1e-9
+        assert changes[limit].max() <= limit + 1e-9
+
+
 def test_clearance_grows_with_the_speed_change():
     gap = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.95)))
     models = linearize(linear_models())   # the CoM velocity after a step is its command

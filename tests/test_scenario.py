@@ -1,5 +1,6 @@
 """Scenario loading: the packaged scenarios load, and bad input fails with a one-line error."""
 
+import math
 import os
 import subprocess
 import sys
@@ -96,6 +97,14 @@ def test_unknown_step_up_margin_feet_is_named():
         scenario = LoadScenarioFromString(f"ok:\n  planner: {{step_up_margin_feet: {feet}}}\n",
                                           "ok")
         assert scenario.planner.step_up_margin_feet == feet
+
+
+def test_negative_level_change_speed_limit_is_named():
+    message = _error_of("bad:\n  planner: {level_change_max_speed_change_mps: -0.7}\n")
+    assert "planner.level_change_max_speed_change_mps" in message and "-0.7" in message
+    scenario = LoadScenarioFromString(
+        "ok:\n  planner: {level_change_max_speed_change_mps: .inf}\n", "ok")
+    assert scenario.planner.level_change_max_speed_change_mps == math.inf
 
 
 def test_the_scenario_knows_every_model_variant():

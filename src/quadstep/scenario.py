@@ -342,6 +342,14 @@ class PlannerConfig:
     step_up_height_m: float = 0.03
     step_up_margin_m: float = 0.0
     step_up_margin_feet: str = "both"
+    # A footstep in which a swing foot changes level (by more than step_up_height_m, up or
+    # down) is a successor only if its forward command is within this of the CoM's forward
+    # speed (m/s; inf, the default: no limit). The models' foothold error grows with the
+    # speed change and at level changes, and the two together put feet on edges: commanding
+    # 1.0 m/s from 0.1 on scenario_2's step, the front feet stepping down off its far end
+    # landed 13-14 cm short, on the edge. scenarios/paper.yaml sets 0.7
+    # (analysis/results/planner_tuning.md).
+    level_change_max_speed_change_mps: float = math.inf
     # Cost weights: g adds step_cost per footstep plus foot_weight * sum over the swing feet
     # of max(0, d_max - d); h = goal_weight * |CoM - goal| (the original's 1 and 100).
     # The original's foot weight of 500 (which its final experiments switched off) makes a
@@ -539,6 +547,10 @@ def ValidateScenario(scenario: Scenario) -> typing.List[str]:
     if not (_finite(reverse_speed) and reverse_speed >= 0):
         problems.append(f"field 'planner.reverse_max_speed_mps' must be a non-negative number, "
                         f"got {reverse_speed}")
+    level_change_dv = scenario.planner.level_change_max_speed_change_mps
+    if not (isinstance(level_change_dv, (int, float)) and level_change_dv >= 0):
+        problems.append(f"field 'planner.level_change_max_speed_change_mps' must be a "
+                        f"non-negative number (or .inf), got {level_change_dv}")
     if scenario.planner.step_up_margin_feet not in STEP_UP_MARGIN_FEET:
         problems.append(f"field 'planner.step_up_margin_feet' must be one of "
                         f"{', '.join(STEP_UP_MARGIN_FEET)}, got "

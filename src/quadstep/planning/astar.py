@@ -18,7 +18,9 @@ Successors
     forward speed) and, optionally (all off by default), at most
     `max_foot_height_change_m` above or below where that foot was, and, for a foot that
     steps up by more than `step_up_height_m`, also usable `step_up_margin_m` behind it
-    (with `step_up_margin_feet` "both", only where both swing feet step up).
+    (with `step_up_margin_feet` "both", only where both swing feet step up); and, where a
+    swing foot changes level by more than `step_up_height_m`, only if the forward command is
+    within `level_change_max_speed_change_mps` of the CoM's forward speed.
     Nothing unsafe is ever returned: when the start has no safe successor the plan is
     empty, its `first_command` is zero and its status "no_safe_step". The CoM itself is not
     checked (as in the original implementation): only footholds touch the terrain.
@@ -645,7 +647,10 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
     if correct_terrain:
         terrain_maps = [terrain.side_maps(1.0), terrain.side_maps(-1.0)]   # per diagonal
         commands_vx_col = commands[:, :1]
-    track_heights = check_height or step_up_margin > 0.0 or correct_terrain
+    level_change_dv = float(config.level_change_max_speed_change_mps)
+    limit_level_changes = level_change_dv < math.inf
+    track_heights = (check_height or step_up_margin > 0.0 or correct_terrain
+                     or limit_level_changes)
     step_cost = float(config.step_cost)
     w_goal = float(config.goal_weight_per_m)
     w_foot = float(config.foot_weight_per_m)
@@ -830,6 +835,11 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
                 both &= ~up | (_usable_behind(table, costmap, raw, step_up_margin, c, s,
                                               border_unusable) >= clearance)
         ok = both[:, 0] & both[:, 1]
+        if limit_level_changes:
+            # Where a swing foot changes level, no big speed change: the models' foothold
+            # error grows with both, and together lands feet on the edges (PlannerConfig).
+            changes = (np.abs(height - (ha, hb)) > step_up_height).any(axis=1)
+            ok &= ~changes | (np.abs(commands_vx - v_com[0]) <= level_change_dv)
         if limit_from_rest and not any(v_ref):
             ok &= actions.from_rest
         if any_reverse and abs(v_com[0]) > reverse_speed:
