@@ -28,9 +28,13 @@ RESULTS = os.path.join(ROOT, "analysis", "results")
 FIRST_SEED = 500
 QUADSTEP = "{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2"
 SETTINGS = [
-    ("quadstep's without the step-up margin", QUADSTEP + "}"),
-    ("quadstep's (scenarios/paper.yaml): step-up margin 0.05 m where both swing feet step up",
+    ("yaw rates and backward speeds near rest, no step-up margin, no speed-change limit",
+     QUADSTEP + "}"),
+    ("step-up margin 0.05 m where both swing feet step up",
      QUADSTEP + ", step_up_margin_m: 0.05}"),
+    ("quadstep's (scenarios/paper.yaml): the same and speed changes of at most 0.7 m/s where a "
+     "swing foot changes level",
+     QUADSTEP + ", step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.7}"),
     ("step-up margin 0.05 m for every foot that steps up",
      QUADSTEP + ", step_up_margin_m: 0.05, step_up_margin_feet: any}"),
 ]
