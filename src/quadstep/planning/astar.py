@@ -824,11 +824,13 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
             both = (clear >= needed) & (np.abs(height - holds) <= limits)
         else:
             both = clear >= needed
+        if step_up_margin > 0.0 or limit_level_changes:
+            dh = height - (ha, hb)       # (M, 2) each swing foot's level change
         if step_up_margin > 0.0:
             # A foot that steps up must also be clear that far behind its foothold (along
             # the heading): stepping up, the robot lands short of the prediction. With
             # "both", only where the two swing feet step up together.
-            up = (height - (ha, hb)) > step_up_height
+            up = dh > step_up_height
             if step_up_both:
                 up &= up.all(axis=1, keepdims=True)
             if up.any():
@@ -838,7 +840,7 @@ def _astar_plan(start, goal_xy, models, costmap, config, goal_tolerance_m, d_max
         if limit_level_changes:
             # Where a swing foot changes level, no big speed change: the models' foothold
             # error grows with both, and together lands feet on the edges (PlannerConfig).
-            changes = (np.abs(height - (ha, hb)) > step_up_height).any(axis=1)
+            changes = (np.abs(dh) > step_up_height).any(axis=1)
             ok &= ~changes | (np.abs(commands_vx - v_com[0]) <= level_change_dv)
         if limit_from_rest and not any(v_ref):
             ok &= actions.from_rest
