@@ -111,9 +111,16 @@ def isotropic_extension(models):
 
 
 def time_problems(problems, models, config, repeats: int, actions=None) -> dict:
-    """Plans every problem `repeats` times; timing and outcome statistics."""
+    """Plans every problem once untimed, then `repeats` times timed; timing and outcome
+    statistics. Without the untimed pass a process's first plans run up to 1.5 times slower
+    (scenario_1's median at N = 3, timed first: 0.154-0.166 ms cold, 0.110 ms warm; 20 untimed
+    plans were not enough: 0.111-0.127 ms)."""
     from quadstep.planning.astar import astar_plan
 
+    for problem in problems:
+        astar_plan(problem.start, problem.goal_xy, models, problem.costmap, config,
+                   goal_tolerance_m=problem.goal_tolerance_m, d_max_m=problem.d_max_m,
+                   actions=actions)
     times_ms, cpu_ms, per_scenario, statuses, expansions, depths = [], [], {}, {}, [], []
     for problem in problems:
         for _ in range(repeats):
