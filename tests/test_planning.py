@@ -474,16 +474,19 @@ def step_up_costmap(edge_x=0.70, height=0.06):
     return cm
 
 
+def swing_moves(plan, start):
+    """(footstep, foot, lift-off xy, foothold xy) of every planned swing, in order."""
+    feet = start.feet_W.copy()
+    for k, (footholds, diagonal) in enumerate(zip(plan.footholds_W, plan.swing_diagonals)):
+        for foot, xy in zip(DIAGONAL_FEET[diagonal], footholds):
+            yield k, foot, feet[foot].copy(), xy
+            feet[foot] = xy
+
+
 def footholds_stepping_up(plan, start, edge_x=0.70):
     """x of each planned swing foothold that lands past edge_x from a lift-off before it."""
-    feet = start.feet_W.copy()
-    landed = []
-    for footholds, diagonal in zip(plan.footholds_W, plan.swing_diagonals):
-        for foot, xy in zip(DIAGONAL_FEET[diagonal], footholds):
-            if feet[foot, 0] < edge_x < xy[0]:
-                landed.append(xy[0])
-            feet[foot] = xy
-    return np.array(landed)
+    return np.array([xy[0] for _, _, before, xy in swing_moves(plan, start)
+                     if before[0] < edge_x < xy[0]])
 
 
 def test_step_up_margin_keeps_a_foot_that_steps_up_clear_of_the_edge_behind_it():
@@ -532,19 +535,13 @@ def staggered_step_costmap(edge_x=0.70, height=0.06):
 def pair_step_ups(plan, start, edge):
     """(footstep, foot, x) of every planned swing foothold that steps up, and the set of
     footsteps whose two swing feet both step up."""
-    feet = start.feet_W.copy()
-    ups, both = [], set()
-    for k, (footholds, diagonal) in enumerate(zip(plan.footholds_W, plan.swing_diagonals)):
-        crossed = []
-        for foot, xy in zip(DIAGONAL_FEET[diagonal], footholds):
-            e = float(edge(xy[0], xy[1]))
-            if feet[foot, 0] < e < xy[0]:
-                ups.append((k, foot, xy[0] - e))
-                crossed.append(foot)
-            feet[foot] = xy
-        if len(crossed) == 2:
-            both.add(k)
-    return ups, both
+    ups = []
+    for k, foot, before, xy in swing_moves(plan, start):
+        e = float(edge(xy[0], xy[1]))
+        if before[0] < e < xy[0]:
+            ups.append((k, foot, xy[0] - e))
+    steps = [k for k, _, _ in ups]
+    return ups, {k for k in steps if steps.count(k) == 2}
 
 
 def test_step_up_margin_both_checks_only_footsteps_whose_two_swing_feet_step_up():
@@ -580,14 +577,8 @@ def test_step_up_margin_both_checks_only_footsteps_whose_two_swing_feet_step_up(
 
 def level_changing_footsteps(plan, start, edge_x=0.70):
     """Indices of the planned footsteps in which a swing foot crosses edge_x."""
-    feet = start.feet_W.copy()
-    steps = []
-    for k, (footholds, diagonal) in enumerate(zip(plan.footholds_W, plan.swing_diagonals)):
-        pair = list(DIAGONAL_FEET[diagonal])
-        if np.any((feet[pair, 0] < edge_x) != (footholds[:, 0] < edge_x)):
-            steps.append(k)
-        feet[pair] = footholds
-    return steps
+    return sorted({k for k, _, before, xy in swing_moves(plan, start)
+                   if (before[0] < edge_x) != (xy[0] < edge_x)})
 
 
 def test_level_changes_limit_the_speed_change():
