@@ -23,6 +23,14 @@ ROOT = os.path.dirname(HERE)
 SCENARIOS = ("scenario_1", "scenario_2", "scenario_3")
 ATTEMPTS = 9
 QUADSTEP = "{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2"
+
+
+def paper_planner_block():
+    """scenarios/paper.yaml's planner block (its `&quadstep_planner` anchor), as written."""
+    with open(os.path.join(ROOT, "scenarios", "paper.yaml")) as f:
+        return re.search(r"(?m)^  planner: &quadstep_planner (\{.*\})$", f.read()).group(1)
+
+
 SETTINGS = [
     ("the paper's: forward speeds only, clearance 0.025 m",
      "{yaw_rates_radps: [], min_foot_clearance_m: 0.025}"),
@@ -34,8 +42,7 @@ SETTINGS = [
      QUADSTEP + "}"),
     ("quadstep's (scenarios/paper.yaml): yaw rates, clearance 0.05 m, backward speeds near "
      "rest, step-up margin 0.05 m where both swing feet step up, speed changes of at most "
-     "0.7 m/s where a swing foot changes level",
-     QUADSTEP + ", step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.7}"),
+     "0.7 m/s where a swing foot changes level", paper_planner_block()),
     ("quadstep's, speed changes of at most 0.6 m/s where a swing foot changes level",
      QUADSTEP + ", step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.6}"),
     ("quadstep's, speed changes of at most 0.8 m/s where a swing foot changes level",

@@ -26,15 +26,16 @@ ROOT = os.path.dirname(HERE)
 RESULTS = os.path.join(ROOT, "analysis", "results")
 # terrain_correction.py's walks use generator seeds 0-95; these start well past them.
 FIRST_SEED = 500
-QUADSTEP = "{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2"
+sys.path.insert(0, HERE)
+from planner_tuning import QUADSTEP, paper_planner_block  # noqa: E402
+from terrain_correction import training_scenario  # noqa: E402
 SETTINGS = [
     ("yaw rates and backward speeds near rest, no step-up margin, no speed-change limit",
      QUADSTEP + "}"),
     ("step-up margin 0.05 m where both swing feet step up",
      QUADSTEP + ", step_up_margin_m: 0.05}"),
     ("quadstep's (scenarios/paper.yaml): the same and speed changes of at most 0.7 m/s where a "
-     "swing foot changes level",
-     QUADSTEP + ", step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.7}"),
+     "swing foot changes level", paper_planner_block()),
     ("step-up margin 0.05 m for every foot that steps up",
      QUADSTEP + ", step_up_margin_m: 0.05, step_up_margin_feet: any}"),
 ]
@@ -53,8 +54,6 @@ def _feature_yaml(feature):
 
 def scenario_file(seeds, planner_yaml, folder):
     """A scenario file (contracts.md, section 1) with terrain `random_<seed>` per seed."""
-    sys.path.insert(0, HERE)
-    from terrain_correction import training_scenario
     lines = [f"# Random terrains (analysis/random_terrains.py), planner: {planner_yaml}", ""]
     for seed in seeds:
         s = training_scenario(seed)
