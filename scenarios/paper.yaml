@@ -7,7 +7,7 @@
 # -0.2 m/s, used only near rest (PlannerConfig.reverse_max_speed_mps), so that a robot that
 # stops just past the goal disc can walk back into it; and with a step-up margin of 0.05 m
 # where both swing feet step up (PlannerConfig.step_up_margin_m), since the pair then lands
-# about 5.5 cm short of the flat-ground models' prediction, onto the step's edge; and where a
+# 7-8 cm short of the flat-ground models' prediction, onto the step's edge; and where a
 # swing foot changes level, commands within 0.7 m/s of the CoM's forward speed
 # (PlannerConfig.level_change_max_speed_change_mps). Both were chosen on these scenarios
 # (analysis/results/planner_tuning.md); on random terrains of their kind they gain nothing

@@ -335,10 +335,11 @@ class PlannerConfig:
     # the heading (0: off): stepping up, the swing pair lands short of the flat-ground
     # models' prediction, onto the step's edge. step_up_margin_feet says which footsteps:
     # "both" (default), only those whose two swing feet both step up, where the trunk lifts
-    # onto the step and the pair lands 5.5 cm short on average (sd 1.2 cm; traced, 72 runs
-    # of scenario_2 and 3); "any", every foot that steps up (a foot that steps up alone
-    # lands about 4 cm short, but requiring the margin there too cost scenario_3's 0.4 m
-    # steps: analysis/results/planner_tuning.md).
+    # onto the step and the pair lands short (8.0 cm on average held out in
+    # analysis/results/terrain_correction.md, 7 cm on scenario_2's step: analysis/trace_run.py);
+    # "any", every foot that steps up (a foot that steps up alone lands short too, by 3 cm
+    # front and 14 cm rear in terrain_correction.md, but requiring the margin there cost
+    # scenario_3's 0.4 m steps: analysis/results/planner_tuning.md).
     step_up_height_m: float = 0.03
     step_up_margin_m: float = 0.0
     step_up_margin_feet: str = "both"
