@@ -1,7 +1,9 @@
 """The real Aliengo's velocity response to forward command steps: first-order lag, gain, acceleration limit.
 
 Usage (from the repository root):
-  python analysis/response_model.py [--surrogate-data data/surrogate] [--surrogate-models models/motion/surrogate]
+  python analysis/response_model.py --logs DIR [--surrogate-data data/surrogate] [--surrogate-models models/motion/surrogate]
+DIR holds the three raw log files of the real Aliengo (not shipped with quadstep: see
+data/README.md, "The real Aliengo's logs").
 writes analysis/results/response_model_real.md and .json and
 analysis/figures/response_model/real_step_response.png.
 
@@ -30,7 +32,6 @@ from quadstep.cli_common import write_json_atomic, write_text_atomic
 from quadstep.motion_models.importers.aliengo_footsteps import (DEFAULT_TURN_THRESHOLD_RAD, SESSION_GAP_S,
                                                                 _yaw_and_rotation, parse_line)
 
-LOGS = "/work/shared/data/aliengo-real"
 TRAIN = ["2023-02-05-transitions.csv", "2023-02-05-steady.csv"]
 TEST = ["2023-01-31-steady.csv"]
 OUT = "analysis/results/response_model_real"
@@ -186,6 +187,8 @@ def surrogate_comparison(surrogate_dir, surrogate_models, real_models, real_test
 def main(argv=None):
     import argparse
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--logs", required=True, metavar="DIR",
+                        help="folder with the raw logs " + ", ".join(TRAIN + TEST) + " (see data/README.md)")
     parser.add_argument("--surrogate-data", default="data/surrogate",
                         help="the surrogate's dataset (quadstep collect); skipped when missing")
     parser.add_argument("--surrogate-models", default="models/motion/surrogate")
@@ -193,7 +196,11 @@ def main(argv=None):
     parser.add_argument("--figure", default=FIGURE)
     args = parser.parse_args(argv)
     out_path, figure_path = args.out, args.figure
-    train, test = load_sessions([os.path.join(LOGS, f) for f in TRAIN]), load_sessions([os.path.join(LOGS, f) for f in TEST])
+    missing = [f for f in TRAIN + TEST if not os.path.isfile(os.path.join(args.logs, f))]
+    if missing:
+        parser.error(f"--logs {args.logs}: missing {', '.join(missing)} (see data/README.md)")
+    train = load_sessions([os.path.join(args.logs, f) for f in TRAIN])
+    test = load_sessions([os.path.join(args.logs, f) for f in TEST])
     discrete_train, discrete_test = fit_discrete(train), fit_discrete(test)
     taus = np.round(np.arange(0.05, 1.01, 0.025), 3)
     a_maxes = [0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0, 1e9]
@@ -296,7 +303,7 @@ def main(argv=None):
             "--data data/surrogate` and `quadstep score --models models/motion/surrogate --data data/aliengo_real/test`).")
     md = f"""# Response model of the real Aliengo (forward speed), for the controller surrogate
 
-Produced by `python analysis/response_model.py` (figure: `{figure_path}`, numbers: `{out_path}.json`).
+Produced by `python analysis/response_model.py --logs DIR` (DIR: the raw logs; figure: `{figure_path}`, numbers: `{out_path}.json`).
 Signal: the step-average forward speed (odometry displacement along the heading between two
 touchdowns, over the step time); turns on the spot are left out of the error, session breaks
 restart the simulation. Fitted on the 2023-02-05 files, checked on 2023-01-31.
