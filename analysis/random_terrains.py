@@ -53,7 +53,7 @@ def _feature_yaml(feature):
 
 
 def scenario_file(seeds, planner_yaml, folder):
-    """A scenario file (contracts.md, section 1) with terrain `random_<seed>` per seed."""
+    """A scenario file (docs/scenario-format.md) with terrain `random_<seed>` per seed."""
     lines = [f"# Random terrains (analysis/random_terrains.py), planner: {planner_yaml}", ""]
     for seed in seeds:
         s = training_scenario(seed)

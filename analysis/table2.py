@@ -34,7 +34,7 @@ RESULTS = os.path.join(HERE, "results")
 SCENARIOS = ["scenario_1", "scenario_2", "scenario_3"]
 HORIZONS = [3, 5, 7]
 
-# The paper's Table II (original-implementation.md): per scenario, horizons 3/5/7.
+# The paper's Table II (Taouil et al., IROS 2023): per scenario, horizons 3/5/7.
 PAPER = {
     "scenario_1": {"planning_ms": [0.239, 0.924, 1.75], "cost": [32.6, 23.96, 20.95]},
     "scenario_2": {"planning_ms": [0.475, 0.765, 0.975], "cost": [25.2, 20.5, 18.1]},

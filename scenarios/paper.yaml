@@ -1,6 +1,6 @@
 # The paper's terrains (Taouil et al., IROS 2023, Fig. 4), placed as issue 2 specifies.
 # x is a gap's or step's near edge along +x; all on a 1.2 m walkway whose floor top is z = 0.
-# Format: ../shared/contracts.md, section 1 (defaults live in src/quadstep/scenario.py).
+# Format: docs/scenario-format.md (defaults live in src/quadstep/scenario.py).
 # The planner: blocks go beyond the paper's action set (forward speeds 0.0-1.0 m/s) with yaw
 # rates of +-0.1 rad/s, so that a robot that starts a little off heading can still reach the
 # 5 cm goal disc (PlannerConfig's heading term), and with backward speeds of -0.1 and

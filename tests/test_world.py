@@ -67,7 +67,7 @@ def test_every_joint_has_the_documented_limits():
         assert joint.position_upper_limits()[0] == pytest.approx(aliengo.JOINT_UPPER_LIMITS[k])
         assert joint.velocity_upper_limits()[0] == pytest.approx(aliengo.JOINT_VELOCITY_LIMITS[k])
         assert actuator_of[name].effort_limit() == pytest.approx(aliengo.JOINT_EFFORT_LIMITS[k])
-    # The documented figures themselves (aliengo.md): abad, thigh (SDK range), calf.
+    # The documented figures themselves (models/aliengo/README.md): abad, thigh (SDK range), calf.
     np.testing.assert_allclose(aliengo.JOINT_LOWER_LIMITS[:3], [-1.2217, -0.524, -2.7751])
     np.testing.assert_allclose(aliengo.JOINT_UPPER_LIMITS[:3], [1.2217, 3.927, -0.6458])
     np.testing.assert_allclose(aliengo.JOINT_EFFORT_LIMITS[:3], [35.278, 35.278, 44.4])

@@ -37,7 +37,7 @@ PACKAGE_XML_PATH = resource_path("models", "aliengo", "package.xml")
 DIAGONALS = ((0, 3), (1, 2))
 DIAGONAL_OF_LEG = np.array([0, 1, 1, 0])
 
-# Geometry (aliengo.md "Geometry").
+# Geometry (models/aliengo/README.md, "Geometry").
 FRONT_HIND = np.array([1.0, 1.0, -1.0, -1.0])   # +1 front legs
 MIRROR = np.array([1.0, -1.0, 1.0, -1.0])       # +1 left legs
 HIP_OFFSETS_B = np.stack([0.2407 * FRONT_HIND, 0.051 * MIRROR, np.zeros(4)], axis=1)  # (4, 3)
@@ -47,7 +47,7 @@ CALF_LENGTH_M = 0.25
 FOOT_RADIUS_M = 0.0265
 TOTAL_MASS_KG = 23.24   # trunk 11.644 + 4 x (hip 1.993 + thigh 0.639 + calf 0.207 + foot 0.06)
 
-# Limits (aliengo.md "Joints"), per joint in JOINT_NAMES order.
+# Limits (models/aliengo/README.md, "Joints"), per joint in JOINT_NAMES order.
 _LOWER = np.array([-1.2217, -0.524, -2.7751])
 _UPPER = np.array([1.2217, 3.927, -0.6458])
 JOINT_LOWER_LIMITS = np.tile(_LOWER, 4)

@@ -1,4 +1,4 @@
-"""The `quadstep` command line (contract: ../shared/contracts.md, section 2).
+"""The `quadstep` command line (documented in docs/cli.md).
 
 Each command lives beside the code it drives, in a module that provides
 `add_arguments(parser)` and `run(args) -> int`. This file only dispatches, so

@@ -1,7 +1,7 @@
 """Typed scenario dataclasses and their loading: the only configuration of quadstep.
 
 A scenario file is a YAML mapping from scenario name to `Scenario`
-(contract: ../shared/contracts.md, section 1). It is loaded strictly with
+(format: docs/scenario-format.md). It is loaded strictly with
 pydrake's `yaml_load_typed`: an unknown or misspelled field is an error that
 names the file, the scenario and the field. All defaults live here, so
 `flat: {}` is a complete scenario.

@@ -5,7 +5,7 @@
 
 Default terrain: open ground (a flat floor with no edges). With --scenario-file or
 --scenario the terrain (and start) of that scenario is used instead. The JSON keys follow
-../shared/contracts.md; the mean and error are over the second half of the run, base frame.
+docs/cli.md; the mean and error are over the second half of the run, base frame.
 """
 
 import dataclasses as dc

@@ -1,4 +1,4 @@
-"""`quadstep simulate` and `quadstep evaluate` (contract: ../shared/contracts.md)."""
+"""`quadstep simulate` and `quadstep evaluate` (contract: docs/cli.md)."""
 
 import os
 

@@ -1,7 +1,7 @@
 """`quadstep collect`: the data-collection protocol on the controller surrogate.
 
 The protocol covers every behaviour that the planner will ask of the controller,
-as the paper's authors did on the real robot (original-implementation.md):
+as the paper's authors did on the real robot (their published implementation's protocol):
 
 - **steady**: each command held for a long run (steady trotting): every forward
   speed of the action set, lateral speeds and yaw rates alone and with forward speed;

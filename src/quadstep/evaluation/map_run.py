@@ -2,7 +2,7 @@
 
 The robot walks blind from the scenario's start at 0.3 m/s for 2 s, then stands for
 1 s, while the map (camera or ground truth) follows it; at the end the map is compared
-with the ground truth over the cells it observed (../shared/contracts.md, `map`).
+with the ground truth over the cells it observed (docs/cli.md, `map`).
 
 The walk uses the controller surrogate (quadstep.controller.robot.AddBlindRobot) when
 it is installed. Without it, `--motion kinematic` (the fallback of `--motion auto`)

@@ -9,7 +9,7 @@ from quadstep.errors import UsageError
 def add_arguments(parser):
     from quadstep.motion_models.importers import FORMATS, get_format
     parser.add_argument("--format", required=True, choices=sorted(FORMATS),
-                        help="the log format (aliengo-footsteps: ../shared/data/aliengo-real/README.md)")
+                        help="the log format (aliengo-footsteps: the real Aliengo's 48-column footstep logs, see data/README.md)")
     parser.add_argument("inputs", nargs="+", metavar="IN.csv", help="log files, imported in this order")
     parser.add_argument("--out", required=True, metavar="DATASET", help="dataset folder to write")
     parser.add_argument("--controller-id", default=None,

@@ -2,7 +2,7 @@
 
 Everything is measured over the cells that the map observed (its known cells that are
 not assumed, before the costmap fills sampling holes), as `quadstep map` reports it
-(../shared/contracts.md, `map --json`).
+(docs/cli.md, `map --json`).
 """
 
 import numpy as np

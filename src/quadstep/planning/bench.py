@@ -11,7 +11,7 @@ planned `--repeats` times; the figures are over all timed calls (wall clock arou
 `astar_plan`, costmap and models prepared as in PlannerSystem: the model set
 linearised once, the costmap read in place).
 
-Contract (../shared/contracts.md): `quadstep bench planner [--horizons 3 5 7] [--json OUT.json]`
+Contract (docs/cli.md): `quadstep bench planner [--horizons 3 5 7] [--json OUT.json]`
 writes {"problems": ..., "horizons": {"3": {"median_ms", "p99_ms", "max_ms"}, ...}}; we
 add per-scenario figures, statuses, expansions, the widened action set and the paper's
 figures.

@@ -1,4 +1,4 @@
-"""Importer of the real Aliengo footstep logs (48 columns, no header; ../shared/data/aliengo-real/README.md).
+"""Importer of the real Aliengo footstep logs (48 columns, no header; columns in data/README.md).
 
 One row per detected touchdown. Row i is the touchdown t of a sample whose labels come
 from row i+1 and whose history (t-1) comes from row i-1. The command logged at row i
