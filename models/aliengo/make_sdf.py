@@ -1,4 +1,4 @@
-"""Writes aliengo.sdf from the figures in ../shared/reference/aliengo.md (see README.md).
+"""Writes aliengo.sdf from the figures of Unitree's Aliengo description (README.md says where each comes from).
 
 Run from the repository root:  .venv/bin/python models/aliengo/make_sdf.py
 The SDFormat file is committed; this script is how it was written, so that every
@@ -9,7 +9,7 @@ import os
 
 import numpy as np
 
-# ---- figures (aliengo.md: "Geometry", "Inertia", "Joints") -------------------------------
+# ---- figures (README.md, "The figures and where they come from") ------------------------
 HIP_IN_TRUNK = (0.2407, 0.051, 0.0)
 THIGH_IN_HIP_Y = 0.0868
 THIGH_LENGTH = 0.25
@@ -175,8 +175,8 @@ def make_sdf() -> str:
     members = "".join(f"      <drake:member>{name}</drake:member>\n" for name in links)
     return (
         "<?xml version=\"1.0\"?>\n"
-        "<!-- Unitree Aliengo, written by quadstep from the figures in\n"
-        "     ../shared/reference/aliengo.md by models/aliengo/make_sdf.py (see README.md).\n"
+        "<!-- Unitree Aliengo, written by quadstep from the figures of Unitree's description\n"
+        "     by models/aliengo/make_sdf.py (models/aliengo/README.md says where each comes from).\n"
         "     Do not edit by hand: change make_sdf.py and run it again. -->\n"
         "<sdf version=\"1.9\" xmlns:drake=\"http://drake.mit.edu\">\n"
         "  <model name=\"aliengo\">\n"
