@@ -37,7 +37,7 @@ PACKAGE_XML_PATH = resource_path("models", "aliengo", "package.xml")
 DIAGONALS = ((0, 3), (1, 2))
 DIAGONAL_OF_LEG = np.array([0, 1, 1, 0])
 
-# Geometry (models/aliengo/README.md, "Geometry").
+# Geometry (aliengo.md "Geometry").
 FRONT_HIND = np.array([1.0, 1.0, -1.0, -1.0])   # +1 front legs
 MIRROR = np.array([1.0, -1.0, 1.0, -1.0])       # +1 left legs
 HIP_OFFSETS_B = np.stack([0.2407 * FRONT_HIND, 0.051 * MIRROR, np.zeros(4)], axis=1)  # (4, 3)
