@@ -117,13 +117,27 @@ def test_the_checks_catch_what_they_look_for(tmp_path):
 def test_scenario_format_documents_every_field():
     import dataclasses as dc
 
-    from quadstep import scenario as schema
+    import typing
+
+    from quadstep.scenario import Scenario
     text = open(os.path.join(ROOT, "docs", "scenario-format.md"), encoding="utf-8").read()
+    # Every dataclass reachable from Scenario: nested blocks, list items, union members.
+    classes, queue = [], [Scenario]
+    while queue:
+        cls = queue.pop(0)
+        if cls in classes:
+            continue
+        classes.append(cls)
+        for hint in typing.get_type_hints(cls).values():
+            stack = [hint]
+            while stack:
+                t = stack.pop()
+                if dc.is_dataclass(t):
+                    queue.append(t)
+                stack += list(typing.get_args(t))
+    assert {"Gap", "Step", "Box", "PlannerConfig"} <= {c.__name__ for c in classes}
     missing = []
-    for cls in (schema.Scenario, schema.Terrain, schema.Gap, schema.Step, schema.Box,
-                schema.PlantConfig, schema.ControllerConfig, schema.SensingConfig,
-                schema.CameraConfig, schema.ElevationMapConfig, schema.CostmapConfig,
-                schema.PlannerConfig):
+    for cls in classes:
         # A field appears in backquotes, alone or with its block: `x_min` or `terrain.x_min`.
         missing += [f"{cls.__name__}.{f.name}" for f in dc.fields(cls)
                     if not re.search(rf"`([a-z_]+\.)?{f.name}`", text)]
