@@ -20,7 +20,7 @@ import os
 import platform
 import sys
 
-from quadstep.cli_common import write_json_atomic, write_text_atomic
+from quadstep.files import write_json_atomic, write_text_atomic
 from quadstep.planning.bench import PAPER_MS, format_table, run_bench
 from quadstep.scenario import PlannerConfig
 

@@ -26,7 +26,7 @@ import sys
 
 import numpy as np
 
-from quadstep.cli_common import write_json_atomic, write_text_atomic
+from quadstep.files import write_json_atomic, write_text_atomic
 from quadstep.motion_models.importers.aliengo_footsteps import (DEFAULT_TURN_THRESHOLD_RAD, SESSION_GAP_S,
                                                                 _yaw_and_rotation, parse_line)
 

@@ -24,10 +24,10 @@ import sys
 
 import numpy as np
 
-from quadstep.cli_common import write_json_atomic, write_text_atomic
+from quadstep.files import write_json_atomic, write_text_atomic
 from quadstep.motion_models import MotionModelSet, read_dataset
-from quadstep.motion_models.features import VARIANTS
 from quadstep.motion_models.score import prediction_errors, score
+from quadstep.scenario import VARIANTS
 
 # The paper's Table I (real Aliengo; its models predicted x only).
 PAPER = {"cdm": {"full": 0.0110, "no_history": 0.0193, "no_feet": 0.0115, "poly2": 0.0116},

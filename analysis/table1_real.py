@@ -23,11 +23,11 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import table1  # noqa: E402
 
-from quadstep.cli_common import write_json_atomic, write_text_atomic  # noqa: E402
+from quadstep.files import write_json_atomic, write_text_atomic  # noqa: E402
 from quadstep.motion_models import MotionModelSet, read_dataset  # noqa: E402
-from quadstep.motion_models.features import VARIANTS  # noqa: E402
 from quadstep.motion_models.fitting import fit_model_set  # noqa: E402
 from quadstep.motion_models.score import prediction_errors, score  # noqa: E402
+from quadstep.scenario import VARIANTS  # noqa: E402
 
 MODELS = "models/motion/aliengo_real"
 TRAIN = "data/aliengo_real/train"

@@ -30,3 +30,88 @@ def test_planning_models_and_perception_never_import_the_controller():
                 if module.startswith("quadstep.controller") or module == "quadstep.controller":
                     offenders.append(f"{path.relative_to(PACKAGE)} imports {module}")
     assert offenders == []
+
+
+def _module_name(path):
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _quadstep_imports(path, modules):
+    """The quadstep modules that `path` imports anywhere in it (module level or inside a
+    function): `from a import b` names the module a.b when there is one, else a."""
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            targets = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                base = f"{anchor}.{base}" if base else anchor
+            targets = [f"{base}.{alias.name}" if f"{base}.{alias.name}" in modules else base
+                       for alias in node.names]
+        else:
+            continue
+        for target in targets:
+            while target and target not in modules:  # `import a.b.c` where c is a name
+                target = target.rpartition(".")[0]
+            if target and target != name:
+                yield target
+
+
+def _import_cycles(graph):
+    """One cycle (a list of modules, first == last) per strongly connected component."""
+    index, low, stack, on_stack, components = {}, {}, [], set(), []
+
+    def visit(node):
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        on_stack.add(node)
+        for succ in sorted(graph[node]):
+            if succ not in index:
+                visit(succ)
+                low[node] = min(low[node], low[succ])
+            elif succ in on_stack:
+                low[node] = min(low[node], index[succ])
+        if low[node] == index[node]:
+            component = set()
+            while True:
+                member = stack.pop()
+                on_stack.discard(member)
+                component.add(member)
+                if member == node:
+                    break
+            if len(component) > 1:
+                components.append(component)
+
+    for node in sorted(graph):
+        if node not in index:
+            visit(node)
+    cycles = []
+    for component in components:
+        start = min(component)
+        paths = {start: [start]}
+        frontier = [start]
+        while frontier:  # breadth first, inside the component, back to `start`
+            node = frontier.pop(0)
+            if start in graph[node]:
+                cycles.append(paths[node] + [start])
+                break
+            for succ in sorted(graph[node] & component):
+                if succ not in paths:
+                    paths[succ] = paths[node] + [succ]
+                    frontier.append(succ)
+    return cycles
+
+
+def test_no_import_cycle_among_quadstep_modules():
+    files = sorted(PACKAGE.rglob("*.py"))
+    modules = {_module_name(path) for path in files}
+    graph = {_module_name(path): set(_quadstep_imports(path, modules)) for path in files}
+    assert graph["quadstep.perception"] >= {"quadstep.perception.grid"}  # the walk sees imports
+    cycles = [" -> ".join(cycle) for cycle in _import_cycles(graph)]
+    assert cycles == [], "import cycles:\n" + "\n".join(cycles)

@@ -1,5 +1,6 @@
 """Scenario loading: the packaged scenarios load, and bad input fails with a one-line error."""
 
+import json
 import math
 import os
 import subprocess
@@ -8,7 +9,7 @@ import sys
 import pytest
 
 from quadstep.errors import UsageError
-from quadstep.scenario import (Gap, LoadScenario, LoadScenarioFromString, Scenario, Step,
+from quadstep.scenario import (VARIANTS, Gap, LoadScenario, LoadScenarioFromString, Scenario, Step,
                                default_scenario_file)
 
 PAPER_SCENARIOS = ["scenario_1", "scenario_2", "scenario_3", "stairs", "flat"]
@@ -107,11 +108,16 @@ def test_negative_level_change_speed_limit_is_named():
     assert scenario.planner.level_change_max_speed_change_mps == math.inf
 
 
-def test_the_scenario_knows_every_model_variant():
-    from quadstep.motion_models.features import VARIANTS
+@pytest.mark.parametrize("model_set", ["surrogate", "aliengo_real"])
+def test_a_scenario_names_exactly_the_variants_of_the_committed_model_sets(model_set):
+    from quadstep import resource_path
+    from quadstep.motion_models import MotionModelSet
+    for model in ("cdm", "fdm", "cvm"):
+        with open(resource_path("models", "motion", model_set, f"{model}.json")) as f:
+            assert list(json.load(f)["variants"]) == list(VARIANTS), model
     for variant in VARIANTS:
         scenario = LoadScenarioFromString(f"ok:\n  planner: {{model_variant: {variant}}}\n", "ok")
-        assert scenario.planner.model_variant == variant
+        MotionModelSet.load(resource_path("models", "motion", model_set), scenario.planner.model_variant)
 
 
 def test_an_unquoted_boolean_scenario_name_gets_a_hint(tmp_path):

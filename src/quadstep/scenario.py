@@ -15,6 +15,7 @@ import os
 import re
 import typing
 
+from quadstep import resource_path
 from quadstep.errors import UsageError
 
 
@@ -275,6 +276,10 @@ class CostmapConfig:
     fill_min_known_neighbours: int = 6
 
 
+# The motion-model variants of the paper's Table I that PlannerConfig.model_variant names
+# (motion_models/features.py builds each one's inputs; the fitter writes every one).
+VARIANTS = ("full", "no_history", "no_feet", "poly2", "bayes")
+
 # PlannerConfig.step_up_margin_feet's values.
 STEP_UP_MARGIN_FEET = ("both", "any")
 
@@ -410,7 +415,6 @@ class Scenario:
 
 def default_scenario_file() -> str:
     """The packaged scenarios/paper.yaml."""
-    from quadstep import resource_path
     return resource_path("scenarios", "paper.yaml")
 
 
@@ -543,7 +547,6 @@ def ValidateScenario(scenario: Scenario) -> typing.List[str]:
             if not (_finite(y_min) and _finite(y_max)) or y_min >= y_max:
                 problems.append(f"field '{prefix}.y_min/y_max' is an empty range: "
                                 f"[{y_min}, {y_max}]")
-    from quadstep.motion_models.features import VARIANTS as known_variants
     reverse_speed = scenario.planner.reverse_max_speed_mps
     if not (_finite(reverse_speed) and reverse_speed >= 0):
         problems.append(f"field 'planner.reverse_max_speed_mps' must be a non-negative number, "
@@ -556,9 +559,9 @@ def ValidateScenario(scenario: Scenario) -> typing.List[str]:
         problems.append(f"field 'planner.step_up_margin_feet' must be one of "
                         f"{', '.join(STEP_UP_MARGIN_FEET)}, got "
                         f"'{scenario.planner.step_up_margin_feet}'")
-    if scenario.planner.model_variant not in known_variants:
+    if scenario.planner.model_variant not in VARIANTS:
         problems.append(f"field 'planner.model_variant' is not a model variant: "
-                        f"'{scenario.planner.model_variant}' (known: {', '.join(known_variants)})")
+                        f"'{scenario.planner.model_variant}' (known: {', '.join(VARIANTS)})")
     if not terrain.open_ground and not problems:
         x_max = terrain.x_min + terrain.length
         for field, point in (("goal", scenario.goal), ("start", scenario.start)):

@@ -11,8 +11,8 @@ import time
 import numpy as np
 
 from quadstep import aliengo
-from quadstep.cli_common import (add_scenario_arguments, check_writable,
-                                 load_scenario_from_args, write_json_atomic, write_text_atomic)
+from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
+from quadstep.files import check_writable, write_json_atomic, write_text_atomic
 
 
 @dc.dataclass

@@ -182,8 +182,3 @@ class Terrain3D:
             unsafe |= ~np.isfinite(jump) | (jump >= UNSAFE_EDGE_JUMP_M)
         return unsafe
 
-    def on_walkway(self, x, y) -> np.ndarray:
-        """Whether (x, y) lies within the walkway's footprint (always True on open ground)."""
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
-        return (x >= self.x_min) & (x <= self.x_max) & (np.abs(y) <= self.half_width)

@@ -4,8 +4,9 @@ import os
 import shutil
 import subprocess
 
-from quadstep.cli_common import add_scenario_arguments, write_text_atomic
+from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
 from quadstep.errors import UsageError
+from quadstep.files import write_text_atomic
 
 
 def add_arguments(parser):
@@ -45,7 +46,6 @@ def _diagrams(scenario):
 
 
 def run(args):
-    from quadstep.cli_common import load_scenario_from_args
     scenario = load_scenario_from_args(args)
     for name, diagram in _diagrams(scenario):
         for path in ExportDiagram(diagram, args.out, name, args.max_depth):

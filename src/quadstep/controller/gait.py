@@ -34,10 +34,6 @@ class GaitTiming:
         """How long each foot stays down per cycle (the other swing and two full stances)."""
         return self.swing_duration_s + 2 * self.full_stance_duration_s
 
-    @property
-    def cycle_s(self) -> float:
-        return 2 * (self.swing_duration_s + self.full_stance_duration_s)
-
 
 @dc.dataclass
 class GaitState:

@@ -14,11 +14,6 @@ linear force at the expense of attitude makes the trunk rock in roll.
 import numpy as np
 
 
-def skew(r):
-    """(3, 3) cross-product matrix of r."""
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-
-
 def distribute_forces(r_feet_W, in_stance, wrench_W, rotational_weight, regularisation,
                       friction_coefficient, min_normal_force):
     """Foot forces (4, 3) in the world frame (zero for feet not in stance).

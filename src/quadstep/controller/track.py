@@ -15,7 +15,7 @@ import typing
 
 import numpy as np
 
-from quadstep.cli_common import check_writable, write_json_atomic
+from quadstep.files import check_writable, write_json_atomic
 from quadstep.errors import UsageError
 
 # The contract's fall: trunk lower than this above the terrain under it ...

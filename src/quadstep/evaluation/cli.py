@@ -2,7 +2,8 @@
 
 import os
 
-from quadstep.cli_common import add_scenario_arguments, check_writable, write_json_atomic
+from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
+from quadstep.files import check_writable, write_json_atomic
 from quadstep.errors import UsageError
 
 
@@ -66,7 +67,6 @@ def add_simulate_arguments(parser):
 
 
 def run_simulate(args):
-    from quadstep.cli_common import load_scenario_from_args
     scenario = load_scenario_from_args(args)
     _check_run_arguments(args)
     if args.seed < 0:

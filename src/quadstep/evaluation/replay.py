@@ -53,7 +53,7 @@ def _show_between(animation, path, t_on, t_off):
 
 def WriteReplay(meshcat, visualizer, outcome, html_path):
     """Adds the overlays to the recording, publishes it and writes the HTML file."""
-    from quadstep.cli_common import write_text_atomic
+    from quadstep.files import write_text_atomic
     from quadstep.evaluation.logging import touchdown_footholds_W
     animation = visualizer.get_mutable_recording()
     terrain = outcome.traversal.world.terrain

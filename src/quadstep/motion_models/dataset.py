@@ -34,8 +34,8 @@ import tempfile
 
 import numpy as np
 
-from quadstep.cli_common import replace_folder_atomically
 from quadstep.errors import UsageError
+from quadstep.files import replace_folder_atomically
 
 FORMAT = "quadstep-footsteps"
 FORMAT_VERSION = 1

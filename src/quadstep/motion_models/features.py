@@ -20,10 +20,10 @@ names them, and `MotionModelSet.untrained_inputs` lists them for the planner.
 import numpy as np
 
 from quadstep.motion_models.dataset import FEET_REL, INPUT_COLUMNS, V_COM_PREV, V_REF_PREV
+from quadstep.scenario import VARIANTS
 
 INPUT_NAMES = list(INPUT_COLUMNS)
 N_INPUTS = len(INPUT_NAMES)
-VARIANTS = ("full", "no_history", "no_feet", "poly2", "bayes")
 LINEAR_KINDS = ("linear", "bayes_linear")
 
 
@@ -35,7 +35,7 @@ def variant_inputs(variant):
         return [n for n in INPUT_NAMES if n not in V_COM_PREV + V_REF_PREV]
     if variant == "no_feet":
         return [n for n in INPUT_NAMES if n not in FEET_REL]
-    raise ValueError(f"unknown variant {variant!r}")
+    raise ValueError(f"unknown variant {variant!r}; known: {', '.join(VARIANTS)}")
 
 
 def stack_inputs(v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B):
@@ -47,12 +47,6 @@ def stack_inputs(v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B):
     parts = [p.reshape(1, -1) if p.ndim == 1 else p for p in parts]
     n = max(p.shape[0] for p in parts)
     return np.concatenate([np.broadcast_to(p, (n, p.shape[1])) for p in parts], axis=1)
-
-
-def poly2_terms(k):
-    """Index pairs (i, j), i <= j, of the products of k inputs."""
-    i, j = np.triu_indices(k)
-    return np.stack([i, j], axis=1)
 
 
 def poly2_expand(X, terms):

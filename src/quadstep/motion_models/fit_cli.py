@@ -6,7 +6,8 @@ import os
 import shutil
 import tempfile
 
-from quadstep.cli_common import replace_folder_atomically
+from quadstep.files import replace_folder_atomically
+from quadstep.scenario import VARIANTS
 
 DEFAULT_DATA = os.path.join("data", "surrogate")
 DEFAULT_OUT = os.path.join("models", "motion", "surrogate")
@@ -28,7 +29,6 @@ def add_arguments(parser):
 
 
 def format_report(report):
-    from quadstep.motion_models.features import VARIANTS
     lines = [f"train {report['n_train']} samples, test {report['n_test']} ({report['split']})",
              "RMSE      " + "".join(f"{v:>12}" for v in VARIANTS)]
     for name, unit in report["units"].items():
@@ -54,7 +54,7 @@ def write_model_set(out, documents):
 
 def run(args: argparse.Namespace) -> int:
     from quadstep import resource_path
-    from quadstep.cli_common import check_writable, write_json_atomic
+    from quadstep.files import check_writable, write_json_atomic
     from quadstep.errors import UsageError
     from quadstep.motion_models.dataset import read_dataset
     from quadstep.motion_models.fitting import fit_model_set

@@ -1,6 +1,6 @@
 """Fitting the CDM, FDM and CVM and their ablations (scikit-learn, fit time only).
 
-`fit_model_set(train, test)` fits every variant of `features.VARIANTS` for the three
+`fit_model_set(train, test)` fits every variant of `scenario.VARIANTS` for the three
 models on the training samples, evaluates each on the test samples with the numpy
 predictor (so the report is what the committed JSON predicts), and returns the JSON
 documents to write. The test samples are either a separate dataset (e.g. another day)
@@ -15,11 +15,11 @@ feet with one shared prediction); CVM the CoM velocity at the next touchdown.
 import numpy as np
 
 from quadstep.errors import UsageError
-from quadstep.motion_models.dataset import UNITS
-from quadstep.motion_models.features import (INPUT_NAMES, VARIANTS, constant_columns, poly2_expand,
-                                             variant_inputs)
+from quadstep.motion_models.dataset import FEET, UNITS, FootstepDataset
+from quadstep.motion_models.features import INPUT_NAMES, constant_columns, poly2_expand, variant_inputs
 from quadstep.motion_models.model_set import MODELS, MotionModelSet
 from quadstep.motion_models.score import score
+from quadstep.scenario import VARIANTS
 
 MIN_SAMPLES = 30
 
@@ -48,7 +48,6 @@ def mirrored(data):
     y, yaw and yaw rate change sign, left and right feet swap (FL <-> FR, RL <-> RR), and so do the
     diagonals (FL+RR <-> FR+RL). The run ids stay, so a mirrored sample is held out with its original.
     """
-    from quadstep.motion_models.dataset import FEET, FootstepDataset
     swap = {"FL": "FR", "FR": "FL", "RL": "RR", "RR": "RL"}
     columns = {}
     for name, values in data.columns.items():
@@ -68,7 +67,6 @@ def mirrored(data):
 
 
 def _concat(a, b):
-    from quadstep.motion_models.dataset import FootstepDataset
     return FootstepDataset({k: np.concatenate([a.columns[k], b.columns[k]]) for k in a.columns}, a.meta, a.path)
 
 

@@ -12,7 +12,7 @@ def add_arguments(parser):
 
 
 def run(args: argparse.Namespace) -> int:
-    from quadstep.cli_common import check_writable, write_json_atomic
+    from quadstep.files import check_writable, write_json_atomic
     from quadstep.motion_models.dataset import read_dataset
     from quadstep.motion_models.model_set import MotionModelSet
     from quadstep.motion_models.score import score

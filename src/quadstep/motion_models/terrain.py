@@ -34,6 +34,8 @@ import os
 import numpy as np
 
 from quadstep.errors import UsageError
+from quadstep.motion_models.dataset import DIAGONAL_FEET, FootstepDataset
+from quadstep.motion_models.touchdowns import samples_from_touchdowns
 
 TERRAIN_FILE = "terrain.json"
 HEIGHT_SCALE_M = 0.05
@@ -185,8 +187,6 @@ def terrain_samples(records, height_at, models, run_id="run"):
         (features (n, 20), residuals (n, 8) = measured - predicted, dh (n, 2): the swing
         pair's front and rear level changes at their predicted footholds).
     """
-    from quadstep.motion_models.dataset import DIAGONAL_FEET, FootstepDataset
-    from quadstep.motion_models.touchdowns import samples_from_touchdowns
     samples, _ = samples_from_touchdowns(records, run_id=run_id)
     data = FootstepDataset(samples, {})
     if len(data) == 0:

@@ -16,7 +16,7 @@ import typing
 
 import numpy as np
 
-from quadstep.motion_models.dataset import make_samples
+from quadstep.motion_models.dataset import DIAGONAL_FEET, FOOT_DISPLACEMENT, make_samples
 
 
 @dc.dataclass
@@ -52,7 +52,6 @@ def drop_mismatched_diagonals(samples):
     Returns:
         (samples, number dropped).
     """
-    from quadstep.motion_models.dataset import DIAGONAL_FEET, FOOT_DISPLACEMENT
     n = len(samples["time_s"])
     if n == 0:
         return samples, 0

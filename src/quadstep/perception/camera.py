@@ -9,10 +9,13 @@ Depth images hold the z coordinate of each pixel's point in C (m); inf (too far)
 0 (too near) carry no point. The numpy part of this module needs no simulator.
 """
 
+import ctypes
 import math
 import typing
 
 import numpy as np
+
+from quadstep.errors import UsageError
 
 # The renderer's name in the SceneGraph.
 RENDERER_NAME = "quadstep_vtk"
@@ -198,11 +201,6 @@ class DepthProjector:
         return np.where(visible, count, 0.0)
 
 
-def transform_points(X_AB: np.ndarray, p_B: np.ndarray) -> np.ndarray:
-    """p_A = X_AB p_B for (n, 3) points and a 4x4 X_AB."""
-    return p_B @ X_AB[:3, :3].T + X_AB[:3, 3]
-
-
 def depth_to_points_W(projector: DepthProjector, depth_m, X_WT: np.ndarray,
                       point_noise_floor_m: float = 0.0,
                       rng: typing.Optional[np.random.Generator] = None):
@@ -224,8 +222,6 @@ def depth_to_points_W(projector: DepthProjector, depth_m, X_WT: np.ndarray,
 
 def _check_egl():
     """Raises a UsageError naming the missing system libraries when EGL cannot load."""
-    import ctypes
-    from quadstep.errors import UsageError
     for library, package in (("libEGL.so.1", "libegl1"), ("libEGL_mesa.so.0", "libegl-mesa0")):
         try:
             ctypes.CDLL(library)

@@ -15,6 +15,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from quadstep.perception.camera import depth_to_points_W
 from quadstep.perception.grid import ElevationGrid, GridGeometry
 
 
@@ -223,8 +224,6 @@ def map_depth_frame(grid: ElevationGrid, projector, depth_m, X_WT: np.ndarray, c
         config: a quadstep.scenario.ElevationMapConfig.
         rng: draws the depth noise (None: none).
     """
-    from quadstep.perception.camera import depth_to_points_W
-
     X_WT = np.asarray(X_WT, dtype=float)
     if not np.all(np.isfinite(X_WT)):
         return grid

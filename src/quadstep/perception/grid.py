@@ -60,11 +60,6 @@ class GridGeometry:
         return tuple(index), tuple(offset)
 
     @property
-    def lattice_index(self) -> typing.Tuple[int, int]:
-        """The global lattice index (kx, ky) of cell (0, 0)."""
-        return self._lattice()[0]
-
-    @property
     def extent_xy(self) -> typing.Tuple[float, float, float, float]:
         """(x_min, x_max, y_min, y_max) of the window's outer cell boundaries (m)."""
         h = 0.5 * self.resolution
@@ -228,14 +223,3 @@ class FootCostmap:
             distance_m=np.where(inside, self.distance_m[ix, iy], 0.0),
             height_m=np.where(inside, self.height_m[ix, iy], np.nan))
 
-
-def build_costmap(grid: ElevationGrid, config) -> FootCostmap:
-    """The foot costmap of an elevation grid (see quadstep.perception.costmap)."""
-    from quadstep.perception.costmap import build_costmap as _build
-    return _build(grid, config)
-
-
-def truth_elevation_grid(height_fn, center_xy, config) -> ElevationGrid:
-    """The ground-truth grid around center_xy (see quadstep.perception.truth_map)."""
-    from quadstep.perception.truth_map import truth_elevation_grid as _truth
-    return _truth(height_fn, center_xy, config)

@@ -13,7 +13,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
-from quadstep.perception.camera import DepthProjector
+from quadstep.errors import UsageError
+from quadstep.perception.camera import AddDepthCamera, DepthProjector
 from quadstep.perception.costmap import build_costmap
 from quadstep.perception.elevation_map import map_depth_frame, window_geometry
 from quadstep.perception.grid import ElevationGrid
@@ -89,8 +90,6 @@ class ElevationMapper(LeafSystem):
         if not np.all(np.isfinite(X)):
             return EventStatus.DidNothing()
         grid = context.get_abstract_state(self._grid_index).get_value()
-        if not np.all(np.isfinite(X)):
-            return EventStatus.DidNothing()
         image = self.get_input_port(0).Eval(context)
         depth = np.asarray(image.data).reshape(image.height(), image.width())
         frame = int(round(context.get_time() / self._period_s))
@@ -238,9 +237,6 @@ def AddPerception(builder, world, scenario, source: str = "camera", seed: int = 
         dict with "mapper", "costmap", "pose" and (camera) "camera" systems; the map is
         on mapper's "elevation_map" port, the costmap on costmap's "foot_costmap" port.
     """
-    from quadstep.errors import UsageError
-    from quadstep.perception.camera import AddDepthCamera
-
     plant = world.plant
     trunk = plant.GetBodyByName("trunk", world.robot)
     pose = builder.AddSystem(BodyPoseSelector(plant, trunk))

@@ -28,7 +28,6 @@ class ActionSet:
     def __post_init__(self):
         # Python copies for the search's inner loop.
         object.__setattr__(self, "commands_list", np.asarray(self.commands).tolist())
-        object.__setattr__(self, "ids", np.arange(len(self.commands)))
         object.__setattr__(self, "forward_only", bool(np.all(self.commands[:, 1:] == 0.0)))
 
     def __len__(self) -> int:

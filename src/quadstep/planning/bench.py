@@ -276,7 +276,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from quadstep.cli_common import check_writable, write_json_atomic
+    from quadstep.files import check_writable, write_json_atomic
 
     if args.bench_target != "planner":
         raise UsageError(f"unknown bench target '{args.bench_target}'")
