@@ -33,11 +33,11 @@ SETTINGS = [
     ("yaw rates and backward speeds near rest, no step-up margin, no speed-change limit",
      QUADSTEP + "}"),
     ("step-up margin 0.05 m where both swing feet step up",
-     QUADSTEP + ", step_up_margin_m: 0.05}"),
+     QUADSTEP + ", foothold_rules: {step_up_margin_m: 0.05}}"),
     ("quadstep's (scenarios/paper.yaml): the same and speed changes of at most 0.7 m/s where a "
      "swing foot changes level", paper_planner_block()),
     ("step-up margin 0.05 m for every foot that steps up",
-     QUADSTEP + ", step_up_margin_m: 0.05, step_up_margin_feet: any}"),
+     QUADSTEP + ", foothold_rules: {step_up_margin_m: 0.05, step_up_margin_feet: any}}"),
 ]
 
 

@@ -24,18 +24,24 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--horizon", type=int, default=5)
     parser.add_argument("--planner-set", default=None, metavar="YAML",
-                        help="PlannerConfig fields to override, e.g. \"{horizon: 7}\"")
+                        help="PlannerConfig fields to override, as in a scenario's planner: "
+                             "block, e.g. \"{horizon: 7, foothold_rules: {step_up_margin_m: 0}}\"")
     args = parser.parse_args(argv)
 
-    import yaml
+    from pydrake.common.yaml import yaml_load_typed
 
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.motion_models.dataset import DIAGONAL_FEET
-    from quadstep.scenario import LoadScenario
+    from quadstep.scenario import LoadScenario, PlannerConfig, ValidateScenario
     scenario = LoadScenario(args.scenario_file, args.scenario)
     if args.planner_set:
-        scenario = dc.replace(scenario, planner=dc.replace(
-            scenario.planner, **yaml.safe_load(args.planner_set)))
+        # Typed and merged field by field, as a scenario file's planner: block is.
+        scenario = dc.replace(scenario, planner=yaml_load_typed(
+            schema=PlannerConfig, data=args.planner_set, defaults=scenario.planner,
+            allow_yaml_with_no_schema=False))
+        problems = ValidateScenario(scenario)
+        if problems:
+            parser.error(problems[0])
     outcome = RunTraversal(scenario, args.scenario, horizon=args.horizon, map_source=args.map,
                            seed=args.seed, keep_plans=True)
     result = outcome.result

@@ -6,16 +6,16 @@
 # 5 cm goal disc (PlannerConfig's heading term), and with backward speeds of -0.1 and
 # -0.2 m/s, used only near rest (PlannerConfig.reverse_max_speed_mps), so that a robot that
 # stops just past the goal disc can walk back into it; and with a step-up margin of 0.05 m
-# where both swing feet step up (PlannerConfig.step_up_margin_m), since the pair then lands
-# 7-8 cm short of the flat-ground models' prediction, onto the step's edge; and where a
-# swing foot changes level, commands within 0.7 m/s of the CoM's forward speed
-# (PlannerConfig.level_change_max_speed_change_mps). Both were chosen on these scenarios
-# (analysis/results/planner_tuning.md); on random terrains of their kind they gain nothing
-# (analysis/results/random_terrains.md). analysis/table2.py also runs these scenarios
-# without any of them.
+# where both swing feet step up (planner.foothold_rules.step_up_margin_m), since the pair
+# then lands 7-8 cm short of the flat-ground models' prediction, onto the step's edge; and
+# where a swing foot changes level, commands within 0.7 m/s of the CoM's forward speed
+# (planner.foothold_rules.level_change_max_speed_change_mps). Both were chosen on these
+# scenarios (analysis/results/planner_tuning.md); on random terrains of their kind they
+# gain nothing (analysis/results/random_terrains.md). analysis/table2.py also runs these
+# scenarios without any of them.
 
 scenario_1:
-  planner: &quadstep_planner {yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2, step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.7}
+  planner: &quadstep_planner {yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2, foothold_rules: {step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.7}}
   description: Two symmetric gaps across the walkway, 10 cm at x = 1.00 and 15 cm at x = 2.00.
   start: {x: 0.0, y: 0.0, yaw: 0.0}
   goal: {x: 3.0, y: 0.0}

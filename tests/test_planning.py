@@ -14,7 +14,7 @@ from quadstep.perception.grid import FootCostmap, GridGeometry
 from quadstep.planning import (DIAGONAL_FEET, AffineMotionModels, PlannerState, astar_plan,
                                linearize, make_action_set)
 from quadstep.planning.synthetic import GridFootCostmap, SyntheticMotionModels
-from quadstep.scenario import PlannerConfig
+from quadstep.scenario import FootholdRulesConfig, PlannerConfig
 
 STEP_S = 0.3
 # Feet relative to the CoM (FL, FR, RL, RR), about Aliengo's.
@@ -47,6 +47,11 @@ def costmap(unsafe_fn, x_range=(-1.0, 4.0), y_range=(-0.6, 0.6), resolution=0.01
 def Config(**fields) -> PlannerConfig:
     """A PlannerConfig without a time budget (results must not depend on the machine)."""
     return PlannerConfig(**{"time_budget_s": 10.0, **fields})
+
+
+def with_rules(config, **rules) -> PlannerConfig:
+    """`config` with some of its foothold rules replaced."""
+    return dc.replace(config, foothold_rules=dc.replace(config.foothold_rules, **rules))
 
 
 def corridor(x, y):
@@ -254,7 +259,8 @@ def test_height_change_limit_keeps_feet_off_a_tall_block():
     cm.height_m[cm.geometry.cell_centers()[..., 0] > 0.72] = 0.2
     models = linearize(linear_models())
     limited = astar_plan(start_state(speed=0.5), (3.0, 0.0), models, cm,
-                         Config(horizon=5, max_foot_height_change_m=0.15))
+                         Config(horizon=5, foothold_rules=FootholdRulesConfig(
+                             max_foot_height_change_m=0.15)))
     assert np.all(limited.footholds_W[..., 0] < 0.68)
     free = astar_plan(start_state(speed=0.5), (3.0, 0.0), models, cm, Config(horizon=5))
     assert np.any(free.footholds_W[..., 0] > 0.72)
@@ -493,11 +499,12 @@ def test_step_up_margin_keeps_a_foot_that_steps_up_clear_of_the_edge_behind_it()
     models = linearize(linear_models())
     start = start_state(x=-0.1, speed=0.5)   # unchecked, two feet land at 0.75
     margin, clearance = 0.07, 0.025
-    config = Config(horizon=7, min_foot_clearance_m=clearance, step_up_margin_feet="any")
+    config = Config(horizon=7, min_foot_clearance_m=clearance,
+                    foothold_rules=FootholdRulesConfig(step_up_margin_feet="any"))
     for edge_height, checked_expected in ((0.06, True), (-0.06, False)):
         cm = step_up_costmap(height=edge_height)
         checked = astar_plan(start, (1.6, 0.0), models, cm,
-                             dc.replace(config, step_up_margin_m=margin))
+                             with_rules(config, step_up_margin_m=margin))
         unchecked = astar_plan(start, (1.6, 0.0), models, cm, config)
         up_checked = footholds_stepping_up(checked, start)
         up_unchecked = footholds_stepping_up(unchecked, start)
@@ -554,9 +561,9 @@ def test_step_up_margin_both_checks_only_footsteps_whose_two_swing_feet_step_up(
     cm = step_up_costmap()
     unchecked = astar_plan(start, (1.6, 0.0), models, cm, config)
     both = astar_plan(start, (1.6, 0.0), models, cm,
-                      dc.replace(config, step_up_margin_m=margin, step_up_margin_feet="both"))
+                      with_rules(config, step_up_margin_m=margin, step_up_margin_feet="both"))
     any_ = astar_plan(start, (1.6, 0.0), models, cm,
-                      dc.replace(config, step_up_margin_m=margin, step_up_margin_feet="any"))
+                      with_rules(config, step_up_margin_m=margin, step_up_margin_feet="any"))
     assert_allclose(both.footholds_W, unchecked.footholds_W)
     assert any_.footholds_W.shape != unchecked.footholds_W.shape or not np.allclose(
         any_.footholds_W, unchecked.footholds_W)
@@ -565,7 +572,7 @@ def test_step_up_margin_both_checks_only_footsteps_whose_two_swing_feet_step_up(
     cm, edge = staggered_step_costmap()
     unchecked = astar_plan(start, (1.6, 0.0), models, cm, config)
     both = astar_plan(start, (1.6, 0.0), models, cm,
-                      dc.replace(config, step_up_margin_m=margin, step_up_margin_feet="both"))
+                      with_rules(config, step_up_margin_m=margin, step_up_margin_feet="both"))
     needed = 0.02 + margin + clearance - 0.01
     ups, pairs = pair_step_ups(unchecked, start, edge)
     assert pairs and min(d for k, _, d in ups if k in pairs) < needed
@@ -589,7 +596,7 @@ def test_level_changes_limit_the_speed_change():
     for height in (0.06, -0.06):          # a step up, and a step down
         cm = step_up_costmap(height=height)
         plans = {k: astar_plan(start, (1.6, 0.0), models, cm,
-                               dc.replace(config, level_change_max_speed_change_mps=k))
+                               with_rules(config, level_change_max_speed_change_mps=k))
                  for k in (math.inf, limit)}
         changes = {}
         for k, plan in plans.items():
@@ -608,8 +615,9 @@ def test_clearance_grows_with_the_speed_change():
     models = linearize(linear_models())   # the CoM velocity after a step is its command
     per_mps = 0.1
     plans = {k: astar_plan(start_state(speed=1.0), (3.0, 0.0), models, gap,
-                           Config(horizon=5, min_foot_clearance_m=0.025,
-                                  clearance_per_speed_change_s=k)) for k in (0.0, per_mps)}
+                           Config(horizon=5, min_foot_clearance_m=0.025, foothold_rules=(
+                               FootholdRulesConfig(clearance_per_speed_change_s=k))))
+             for k in (0.0, per_mps)}
 
     def deficits(plan):
         """Per step: clearance minus what the speed-dependent rule asks (< 0: too close)."""

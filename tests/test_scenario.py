@@ -1,5 +1,6 @@
 """Scenario loading: the packaged scenarios load, and bad input fails with a one-line error."""
 
+import dataclasses as dc
 import json
 import math
 import os
@@ -9,8 +10,8 @@ import sys
 import pytest
 
 from quadstep.errors import UsageError
-from quadstep.scenario import (VARIANTS, Gap, LoadScenario, LoadScenarioFromString, Scenario, Step,
-                               default_scenario_file)
+from quadstep.scenario import (VARIANTS, FootholdRulesConfig, Gap, LoadScenario, LoadScenarioFromString,
+                               Scenario, Step, default_scenario_file)
 
 PAPER_SCENARIOS = ["scenario_1", "scenario_2", "scenario_3", "stairs", "flat"]
 
@@ -92,20 +93,44 @@ def test_negative_reverse_speed_limit_is_named():
 
 
 def test_unknown_step_up_margin_feet_is_named():
-    message = _error_of("bad:\n  planner: {step_up_margin_feet: rear}\n")
-    assert "planner.step_up_margin_feet" in message and "'rear'" in message
+    message = _error_of("bad:\n  planner: {foothold_rules: {step_up_margin_feet: rear}}\n")
+    assert "planner.foothold_rules.step_up_margin_feet" in message and "'rear'" in message
     for feet in ("both", "any"):
-        scenario = LoadScenarioFromString(f"ok:\n  planner: {{step_up_margin_feet: {feet}}}\n",
-                                          "ok")
-        assert scenario.planner.step_up_margin_feet == feet
+        scenario = LoadScenarioFromString(
+            f"ok:\n  planner: {{foothold_rules: {{step_up_margin_feet: {feet}}}}}\n", "ok")
+        assert scenario.planner.foothold_rules.step_up_margin_feet == feet
 
 
 def test_negative_level_change_speed_limit_is_named():
-    message = _error_of("bad:\n  planner: {level_change_max_speed_change_mps: -0.7}\n")
-    assert "planner.level_change_max_speed_change_mps" in message and "-0.7" in message
+    message = _error_of(
+        "bad:\n  planner: {foothold_rules: {level_change_max_speed_change_mps: -0.7}}\n")
+    assert "planner.foothold_rules.level_change_max_speed_change_mps" in message
+    assert "-0.7" in message
     scenario = LoadScenarioFromString(
-        "ok:\n  planner: {level_change_max_speed_change_mps: .inf}\n", "ok")
-    assert scenario.planner.level_change_max_speed_change_mps == math.inf
+        "ok:\n  planner: {foothold_rules: {level_change_max_speed_change_mps: .inf}}\n", "ok")
+    assert scenario.planner.foothold_rules.level_change_max_speed_change_mps == math.inf
+
+
+def test_a_foothold_rule_set_in_yaml_leaves_the_other_rules_at_their_defaults():
+    scenario = LoadScenario(None, "scenario_2")   # paper.yaml sets two of the six rules
+    assert scenario.planner.foothold_rules == dc.replace(
+        FootholdRulesConfig(), step_up_margin_m=0.05, level_change_max_speed_change_mps=0.7)
+    assert scenario.planner.yaw_rates_radps == [-0.1, 0.1]
+
+
+def test_a_foothold_rule_outside_its_group_is_an_unknown_field():
+    message = _error_of("bad:\n  planner: {step_up_margin_m: 0.05}\n")
+    assert "'step_up_margin_m'" in message and "unknown" in message
+
+
+def test_goal_lateral_tolerance_is_automatic_unless_set():
+    assert LoadScenario(None, "flat").planner.goal_lateral_tolerance_m is None
+    for text, value in (("0.3", 0.3), ("0", 0.0), (".inf", math.inf), ("null", None)):
+        scenario = LoadScenarioFromString(
+            f"ok:\n  planner: {{goal_lateral_tolerance_m: {text}}}\n", "ok")
+        assert scenario.planner.goal_lateral_tolerance_m == value
+    message = _error_of("bad:\n  planner: {goal_lateral_tolerance_m: -1}\n")
+    assert "planner.goal_lateral_tolerance_m" in message and "-1" in message
 
 
 @pytest.mark.parametrize("model_set", ["surrogate", "aliengo_real"])

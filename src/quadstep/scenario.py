@@ -22,24 +22,31 @@ from quadstep.errors import UsageError
 @dc.dataclass
 class Pose2:
     """A planar pose in the world frame."""
+    # Position along world x (m).
     x: float = 0.0
+    # Position along world y (m).
     y: float = 0.0
+    # Heading about world z, counter-clockwise from +x (rad).
     yaw: float = 0.0
 
 
 @dc.dataclass
 class Point2:
     """A planar point in the world frame."""
+    # Position along world x (m).
     x: float = 3.0
+    # Position along world y (m).
     y: float = 0.0
 
 
 @dc.dataclass
 class Gap:
     """The walkway floor removed for x in [x, x + width] (and y in [y_min, y_max])."""
+    # The gap's near edge along world x (m).
     x: float = 1.0
+    # The gap's extent along world x (m).
     width: float = 0.1
-    # Lateral extent; None means the walkway's edge. Only one set: an asymmetric gap.
+    # The gap's lateral extent in world y (m); None: the walkway's edge (one set: asymmetric).
     y_min: typing.Optional[float] = None
     y_max: typing.Optional[float] = None
 
@@ -47,9 +54,13 @@ class Gap:
 @dc.dataclass
 class Step:
     """A solid block standing on the floor, its top at the absolute height `height`."""
+    # The block's near edge along world x (m).
     x: float = 1.0
+    # The block's extent along world x (m).
     length: float = 0.3
+    # Height of the block's top above the floor, z = 0 (m).
     height: float = 0.05
+    # The block's lateral extent in world y (m); None: the walkway's edge.
     y_min: typing.Optional[float] = None
     y_max: typing.Optional[float] = None
 
@@ -57,7 +68,9 @@ class Step:
 @dc.dataclass
 class Box:
     """Any solid axis-aligned box, given by its centre and full size (x, y, z)."""
+    # Centre of the box in the world frame (m).
     center: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Full size of the box along world x, y and z (m).
     size: typing.List[float] = dc.field(default_factory=lambda: [0.1, 0.1, 0.1])
 
 
@@ -67,87 +80,90 @@ Feature = typing.Union[Gap, Step, Box]
 @dc.dataclass
 class Terrain:
     """A walkway along +x with its floor's top at z = 0 and a pit floor at z = -0.30."""
-    # The walkway starts here along +x.
+    # Where the walkway starts along world x (m).
     x_min: float = -1.0
-    # Walkway length along +x.
+    # Walkway length along +x (m).
     length: float = 5.5
-    # The walkway spans y in [-width/2, +width/2].
+    # Walkway width: it spans y in [-width/2, +width/2] (m).
     width: float = 1.2
     # Gaps, steps and boxes, in any order.
     features: typing.List[Feature] = dc.field(default_factory=list)
-    # Open ground instead of a walkway: a flat floor with no edges (features still apply).
+    # A flat floor with no edges instead of the walkway (features still apply).
     open_ground: bool = False
 
 
 @dc.dataclass
 class PlantConfig:
     """The MultibodyPlant: discrete, point contact, SAP."""
-    # Discrete time step of the plant. 2 ms tracks as well as 1 ms (analysis/results/
-    # tracking_dt2ms.md against tracking.md) at about 1.4 times the speed.
+    # Discrete time step of the plant (s).
     time_step: float = 0.002
-    # "point" or "hydroelastic_with_fallback".
+    # Contact model: "point" or "hydroelastic_with_fallback".
     contact_model: str = "point"
-    # "sap", "lagged", "similar" or "tamsi" (deprecated).
+    # Discrete contact solver: "sap", "lagged", "similar" or "tamsi" (deprecated).
     discrete_contact_approximation: str = "sap"
-    # Coulomb friction of the terrain and the feet (Gazebo uses 0.6 for Aliengo's feet).
+    # Coulomb friction coefficient of the terrain and the feet (-).
     friction: float = 0.8
-    # Joint PD gains of the plant's actuators (stand and swing tracking).
+    # Proportional gain of the joint actuators' PD (N m/rad).
     joint_kp: float = 180.0
+    # Derivative gain of the joint actuators' PD (N m s/rad).
     joint_kd: float = 4.0
 
 
 @dc.dataclass
 class ControllerConfig:
     """The black-box trot controller surrogate (see controller/)."""
-    # Trunk height above the ground while trotting.
+    # Trunk height above the ground while trotting (m).
     stand_height: float = 0.38
     # Period of the controller's update (s); the plant's PD actuators run every plant step.
     control_period_s: float = 0.005
-    # Gait: duration of one diagonal's swing (s).
+    # Duration of one diagonal's swing (s).
     swing_duration_s: float = 0.28
-    # Gait: the full-stance phase between two diagonal swings (s), all four feet down.
+    # Duration of the full-stance phase between two diagonal swings, all four feet down (s).
     full_stance_duration_s: float = 0.04
-    # A swing that has not touched down by its end keeps descending for at most this long (s).
+    # Longest that a swing not yet touched down keeps descending past its end (s).
     max_swing_extension_s: float = 0.10
-    # Swing apex above the higher of lift-off and expected ground (m): the paper's Aliengo
-    # collected its data with a 10 cm step height (0.08 until the models of 2026-12-12).
+    # Swing apex above the higher of lift-off and expected ground (m).
     swing_clearance_m: float = 0.10
-    # The swing aims this far below the expected ground, so early or late touchdowns hold (m).
+    # Depth below the expected ground that a swing aims at, for late touchdowns (m).
     swing_target_below_ground_m: float = 0.03
     # Raibert foothold feedback gain on the velocity error (s).
     raibert_gain_s: float = 0.10
-    # A swing foot counts as down at or above this normal force (N) (after half its swing).
+    # Normal force at or above which a swing foot counts as down after half its swing (N).
     touchdown_force_n: float = 10.0
-    # Response model (like Aliengo's sport mode): first-order lag plus acceleration limit.
+    # Whether the command passes the response model (lag and acceleration limit, as sport mode).
     response_model: bool = True
-    # Time constant of the first-order lag on the command (s). 0.1 s and 3 m/s^2 are the fit to
-    # the real Aliengo's forward steps (analysis/results/response_model_real.md).
+    # Time constant of the response model's first-order lag on the command (s).
     response_time_constant_s: float = 0.1
-    # Acceleration limit of the reference (vx m/s^2, vy m/s^2, yaw rad/s^2); vy and yaw: ours.
+    # Acceleration limit of the reference (vx m/s^2, vy m/s^2, yaw rad/s^2).
     response_acceleration_limit: typing.List[float] = dc.field(
         default_factory=lambda: [3.0, 1.5, 3.0])
-    # Steady-state gain on the command (vx, vy, yaw_rate), applied after clamping: 1 tracks the
-    # command; about 0.95 on vx reproduces the real robot's steady-state under-tracking.
+    # Steady-state gain on the clamped command (vx, vy, yaw_rate) (-); 1 tracks the command.
     command_gain: typing.List[float] = dc.field(default_factory=lambda: [1.0, 1.0, 1.0])
-    # Command range (vx, vy, yaw_rate); commands outside are clamped (and flagged).
+    # Lower end of the command range (vx m/s, vy m/s, yaw_rate rad/s); beyond it: clamped.
     command_lower: typing.List[float] = dc.field(default_factory=lambda: [-0.5, -0.3, -0.6])
+    # Upper end of the command range (vx m/s, vy m/s, yaw_rate rad/s); beyond it: clamped.
     command_upper: typing.List[float] = dc.field(default_factory=lambda: [1.0, 0.3, 0.6])
-    # Trunk PD (accelerations per unit error): horizontal position (integral on velocity).
+    # Trunk horizontal position gain, on the integrated velocity reference (1/s^2).
     position_kp: float = 40.0
-    # Fraction of the reference's acceleration fed forward to the trunk (0: feedback only).
+    # Fraction of the reference's acceleration fed forward to the trunk (-); 0: feedback only.
     acceleration_feedforward: float = 1.0
+    # Trunk horizontal velocity gain (1/s).
     velocity_kd: float = 10.0
-    # Anti-windup: the integrated position reference stays within this of the trunk (m).
+    # Anti-windup: how far the integrated position reference may lead the trunk (m).
     position_error_limit_m: float = 0.10
+    # Trunk height gain (1/s^2).
     height_kp: float = 300.0
+    # Trunk vertical velocity gain (1/s).
     height_kd: float = 30.0
+    # Trunk orientation gain (1/s^2).
     orientation_kp: float = 300.0
+    # Trunk angular velocity gain (1/s).
     orientation_kd: float = 30.0
-    # Force distribution: weight of the rotational rows relative to the linear ones.
+    # Force distribution: weight of the moment rows against the force rows' 1 (-).
     rotational_weight: float = 20.0
-    # Force distribution: Tikhonov regularisation of the foot forces.
+    # Force distribution: Tikhonov regularisation of the foot forces (-).
     force_regularisation: float = 1e-4
-    # Friction coefficient that the controller assumes (the force cone it clips to).
+    # Friction coefficient that the controller assumes: the force cone it clips to (-).
     friction_coefficient: float = 0.6
     # Smallest normal force that a stance foot is asked for (N).
     min_normal_force_n: float = 25.0
@@ -156,123 +172,104 @@ class ControllerConfig:
 @dc.dataclass
 class SensingConfig:
     """The robot's high-level state as its API reports it (see sensing/)."""
-    # Standard deviation of additive noise on the CoM velocity (m/s); 0 switches it off.
+    # Standard deviation of additive noise on the CoM velocity (m/s); 0: off.
     velocity_noise_std: float = 0.0
-    # Standard deviation of additive noise on the CoM position (m); 0 switches it off.
+    # Standard deviation of additive noise on the CoM position (m); 0: off.
     position_noise_std: float = 0.0
-    # Stance detector: a foot lifts off at or below this normal force (N) ...
+    # Stance detector: a foot lifts off at or below this normal force (N).
     liftoff_force_n: float = 5.0
-    # ... and touches down at or above this one (N) (the paper authors' thresholds).
+    # Stance detector: a foot touches down at or above this normal force (N).
     touchdown_force_n: float = 10.0
     # Stance detector: the full-stance flag changes only after this long unchanged (s).
     stance_hold_s: float = 0.010
     # Period of the stance detector's and the high-level state's update (s).
     sensing_period_s: float = 0.005
-    # Seed of the measurement noise (the run's seed is added to it).
+    # Seed of the measurement noise; the run's seed is added to it.
     noise_seed: int = 0
 
 
 @dc.dataclass
 class CameraConfig:
     """The top-mounted depth camera, like a RealSense D435's depth stream (see perception/)."""
-    # Image size: the D435's 424 x 240 depth mode (87 x 58 degree field of view).
+    # Image width (pixels).
     width: int = 424
+    # Image height (pixels).
     height: int = 240
-    # Vertical field of view (D435 depth: about 58 degrees).
+    # Vertical field of view (rad).
     fov_y: float = 1.01
-    # Frame rate of the depth stream.
+    # Frame rate of the depth stream (Hz).
     rate_hz: float = 30.0
-    # Downward pitch of the optical axis below the horizontal: sees the floor about
-    # 0.3 m to 2.5 m ahead of the trunk from the stand height.
+    # Downward pitch of the optical axis below the horizontal (rad).
     pitch: float = 0.70
-    # Mount position in the trunk frame.
+    # Mount position in the trunk frame (m).
     mount_xyz: typing.List[float] = dc.field(default_factory=lambda: [0.30, 0.0, 0.10])
-    # Depths outside [near, far] (m) are not reported.
+    # [near, far]: depths outside it are not reported (m).
     depth_range: typing.List[float] = dc.field(default_factory=lambda: [0.1, 4.0])
-    # Depth noise standard deviation = depth_noise_coefficient * depth^2 (m); 0: off.
-    # (A D435 at 2 m is about 0.002 * 2^2 = 8 mm.)
+    # Depth noise standard deviation per squared depth (1/m: std = coefficient * depth^2); 0: off.
     depth_noise_coefficient: float = 0.0
 
 
 @dc.dataclass
 class ElevationMapConfig:
     """The 2.5D elevation grid that moves with the robot (see perception/)."""
+    # Cell size (m).
     resolution: float = 0.02
-    # Window size along world x and y, centred forward_offset ahead of the robot.
+    # Window size along world x (m).
     length_x: float = 3.0
+    # Window size along world y (m).
     length_y: float = 2.0
-    # How far ahead of the trunk (along its heading) the window's centre lies (m).
+    # How far ahead of the trunk, along its heading, the window's centre lies (m).
     forward_offset: float = 1.0
-    # Cell centres lie at (k + lattice_offset) * resolution. A quarter cell keeps edges
-    # given in whole centimetres off the cell borders, where an edge would belong to
-    # either cell depending on rounding.
+    # Cell centres lie at (k + lattice_offset) * resolution (cells).
     lattice_offset: float = 0.25
     # Height standard deviation of one depth point when the camera noise is off (m).
     point_noise_floor: float = 0.004
-    # A cell's estimate and a new observation further apart than this many standard
-    # deviations are not fused: a higher one replaces it, a lower one is ignored.
+    # Standard deviations beyond which an observation is not fused: higher replaces, lower is ignored.
     mahalanobis_threshold: float = 3.0
-    # ... but differences smaller than this (m) are always fused: depth noise, not a
-    # change of the terrain.
+    # Height differences below this are always fused: noise, not a change of the terrain (m).
     fuse_within: float = 0.02
-    # Variance added to a cell each time a lower observation is ignored (m^2), so that
-    # stale or spurious heights eventually give way (Fankhauser's multi-height noise).
+    # Variance added to a cell each time a lower observation is ignored (m^2).
     multi_height_noise: float = 4.0e-4
-    # Within one frame, points this far below the cell's highest point are dropped (m):
-    # walls and what is seen past an edge are not the cell's top surface.
+    # Within one frame, points this far below the cell's highest point are dropped (m).
     top_surface_band: float = 0.03
     # Lower bound of a cell's variance (m^2).
     min_variance: float = 1.0e-6
-    # Near the robot a cell catches dozens of pixels: use only every s-th pixel there so
-    # that about this many points fall in a level floor's cell (0: every pixel).
+    # Pixels kept per level-floor cell near the robot, by striding the image (-); 0: every pixel.
     points_per_cell: float = 3.0
-    # Depth points inside this box in the trunk frame are the robot itself and dropped:
-    # [x_min, x_max, y_min, y_max, z_min, z_max] (m).
-    # It reaches 0.60 m fore and aft: a swing foot reaches 0.50 m ahead of the trunk at
-    # 1 m/s, and a foot that the map took for terrain is a 5 cm bump that makes the cells
-    # around it unsafe, so that the planner cannot step near its own feet (in closed loop
-    # with 0.40 the robot stopped before scenario_3's first gap, and fell on scenario_2).
+    # The robot itself, dropped: trunk-frame box [x_min, x_max, y_min, y_max, z_min, z_max] (m).
     self_filter_box: typing.List[float] = dc.field(
         default_factory=lambda: [-0.60, 0.60, -0.30, 0.30, -0.60, 0.25])
-    # An unknown cell on which at least this many pixels would land were it level floor
-    # counts as looked at: no ground there (a hole, or hidden behind an edge), so its
-    # neighbours are at an edge. Unknown cells never looked at are merely unexplored.
+    # Pixels that would land on an unknown cell, were it level floor, to count it looked at (-).
     view_min_points: float = 0.5
-    # ... judged at the height of the highest known cell within this radius (m).
+    # Radius of the known cells whose highest sets that level-floor test's height (m).
     view_reference_radius: float = 0.06
-    # ... and only for cells with a known cell within that radius (else the map's median).
+    # Whether that test needs a known cell within that radius (else it uses the map's median).
     view_needs_known_neighbour: bool = True
-    # Floor height below the trunk assumed for that test before any cell is known, and
-    # for the footprint below (m).
+    # Floor height below the trunk assumed before any cell is known, and for the footprint (m).
     floor_below_trunk: float = 0.38
-    # The robot stands on ground the camera cannot see: unknown cells inside this box
-    # (trunk frame, [x_min, x_max, y_min, y_max], m) that were never in view are assumed
-    # level at floor_below_trunk under the trunk, with this variance (m^2); the first
-    # observation replaces them. None switches this off.
+    # Never-seen cells in this trunk-frame [x_min, x_max, y_min, y_max] (m) are level floor; None: off.
     footprint_box: typing.Optional[typing.List[float]] = dc.field(
         default_factory=lambda: [-0.50, 0.55, -0.35, 0.35])
+    # Variance of those assumed footprint cells, until observed (m^2).
     footprint_variance: float = 1.0e-3
-    # Ground-truth map: the height of a cell is the highest of n x n samples over it.
+    # Ground-truth map: a cell's height is the highest of n x n samples over it (samples per side).
     truth_subsamples: int = 4
 
 
 @dc.dataclass
 class CostmapConfig:
     """The foot costmap (see perception/); starting values from the original implementation."""
-    # Height variation (max - min) within a cell's neighbourhood above which the cell is
-    # unsafe (m). The original used 0.05 on a Prewitt gradient; 0.025 stays below the
-    # contract's ground-truth edge jump of 0.03 m.
+    # Height variation (max - min) in a cell's neighbourhood above which the cell is unsafe (m).
     gradient_threshold: float = 0.025
-    # Distance beyond which a foothold costs nothing (m).
+    # Distance to the nearest unsafe cell beyond which a foothold costs nothing (m).
     d_max: float = 0.12
-    # The neighbourhood is a square of (2 r + 1)^2 cells; 1: 3 x 3 as in the original.
+    # Radius r of the (2 r + 1)^2 neighbourhood of the gradient test (cells).
     neighbourhood_radius_cells: int = 1
-    # A cell this much lower than the highest cell within hole_radius is in a hole (a
-    # gap's pit floor) and unsafe (m).
+    # A cell this much lower than the highest cell within hole_radius is in a hole: unsafe (m).
     hole_depth: float = 0.15
+    # Radius of the hole test (m).
     hole_radius: float = 0.20
-    # An unknown cell with at least this many known cells among its 8 neighbours is
-    # filled with their mean (a sampling hole, not an occlusion); 9 switches filling off.
+    # Known cells among its 8 neighbours that fill an unknown cell with their mean (-); 9: off.
     fill_min_known_neighbours: int = 6
 
 
@@ -280,136 +277,120 @@ class CostmapConfig:
 # (motion_models/features.py builds each one's inputs; the fitter writes every one).
 VARIANTS = ("full", "no_history", "no_feet", "poly2", "bayes")
 
-# PlannerConfig.step_up_margin_feet's values.
+# FootholdRulesConfig.step_up_margin_feet's values.
 STEP_UP_MARGIN_FEET = ("both", "any")
+
+
+@dc.dataclass
+class FootholdRulesConfig:
+    """The planner's optional foothold rules, beyond "known, safe and min_foot_clearance_m
+    clear" (see planning/astar.py); every default switches its rule off."""
+    # Largest level change of a swing foot from where it was (m); inf: no check.
+    max_foot_height_change_m: float = math.inf
+    # Extra clearance per m/s between a step's forward command and the CoM's forward speed (s).
+    clearance_per_speed_change_s: float = 0.0
+    # Level change of a swing foot above which it steps up (rising) or changes level (either way) (m).
+    step_up_height_m: float = 0.03
+    # Distance behind a stepping-up foothold, along the heading, that must be usable too (m); 0: off.
+    step_up_margin_m: float = 0.0
+    # Which footsteps the step-up margin applies to: "both" swing feet step up, or "any" does.
+    step_up_margin_feet: str = "both"
+    # Largest |forward command - CoM forward speed| where a swing foot changes level (m/s); inf: none.
+    level_change_max_speed_change_mps: float = math.inf
 
 
 @dc.dataclass
 class PlannerConfig:
     """The A* planner over velocity commands (see planning/)."""
-    # Planning horizon in footsteps.
+    # Planning horizon (footsteps).
     horizon: int = 5
-    # The motion-model variant the planner predicts with (motion_models.features.VARIANTS):
-    # "full" is the paper's linear regression; "poly2" adds second-order terms.
+    # The motion-model variant the planner predicts with (one of VARIANTS).
     model_variant: str = "full"
-    # Forward speeds of the action set: min..max in steps of step (the paper: 0.0..1.0 by 0.1).
+    # Smallest forward speed of the action set (m/s); below 0: backward commands near rest.
     forward_speed_min_mps: float = 0.0
+    # Largest forward speed of the action set (m/s).
     forward_speed_max_mps: float = 1.0
+    # Step between the action set's forward speeds (m/s).
     forward_speed_step_mps: float = 0.1
-    # Extra lateral speeds (m/s) and yaw rates (rad/s); the action set is
-    # forward x ({0} + lateral) x ({0} + yaw). Both empty: the paper's forward-only set.
+    # Lateral speeds added to the action set as forward x ({0} + lateral) x ({0} + yaw) (m/s).
     lateral_speeds_mps: typing.List[float] = dc.field(default_factory=list)
+    # Yaw rates added to the action set, as for the lateral speeds (rad/s).
     yaw_rates_radps: typing.List[float] = dc.field(default_factory=list)
-    # Apply the model set's learned terrain correction (motion_models/terrain.py:
-    # terrain.json beside cdm/fdm/cvm.json) to every predicted footstep, from the level
-    # changes that the elevation map shows under the predicted footholds (no effect when the
-    # model set has none). Off by default: it halves the held-out foothold error of feet that
-    # step up, but closed loop on scenario_1..3 (9 seeds, N = 5) it gave 15 + 22 of 27
-    # successes (truth + camera) against 26 + 22 without (analysis/results/terrain_correction.md).
+    # Whether predicted footsteps get the model set's learned terrain correction, if it has one.
     terrain_correction: bool = False
-    # The original implementation's rule: from a zero command the next one is at most one
-    # action step in each component (0.1 m/s forward).
+    # Whether the command after a zero one is at most one action step in each component.
     limit_start_from_rest: bool = False
-    # A backward command (forward_speed_min_mps < 0) is a successor only while the CoM's
-    # forward speed is at most this (m/s): the models learned no backward walking, and their
-    # extrapolation from speed is far off.
+    # Largest CoM forward speed at which a backward command is a successor (m/s).
     reverse_max_speed_mps: float = 0.3
-    # Duplicate detection: CoM cell size, and yaw cell size (0: yaw not in the key, the paper).
+    # Duplicate detection: size of the CoM cells (m).
     com_resolution_m: float = 0.01
+    # Duplicate detection: size of the yaw cells (rad); 0: yaw is not in the key.
     yaw_resolution_rad: float = 0.0
-    # A swing foothold must be known, safe, at least this far from an unsafe cell ...
-    # 0.05 m, not the paper's 0.025: on the 0.02 m grid distances come in steps of a cell,
-    # so 0.025 admits a foot 0.04 m from an unsafe cell, about 0.05 m from the true edge,
-    # and the models' foothold error at speed changes and steps is often more than the
-    # 0.03 m left before the contract's 0.02 m band. Closed loop, 9 seeds x scenario_1..3
-    # at N = 5: 22 + 20 of 27 successes (truth + camera map) at 0.025, 26 + 22 at 0.05,
-    # 22 + 19 at 0.07 (analysis/results/planner_tuning.md).
+    # Least distance from a swing foothold (known and safe) to the nearest unsafe cell (m).
     min_foot_clearance_m: float = 0.05
-    # ... and at most this much higher or lower than where that foot was. Default inf: no
-    # check (the paper has none: the costmap's edges bound height changes; the original
-    # implementation checked 0.05 m).
-    max_foot_height_change_m: float = math.inf
-    # The clearance grows by this much (m per m/s, i.e. s) of difference between a step's
-    # forward command and the CoM's forward velocity: the models' foothold error grows with
-    # the speed change (FDM x RMSE 0.006 m below 0.1 m/s of change, 0.02 m at 0.3-0.5 m/s,
-    # 0.03 m above 0.7; analysis/results/table1.md's figure). 0 (default): a fixed
-    # clearance; 0.05 s traded scenario_3's steps for scenario_2's in our closed-loop tests.
-    clearance_per_speed_change_s: float = 0.0
-    # Where a swing foot steps up by more than step_up_height_m, it must also be usable
-    # (known, safe, min_foot_clearance_m clear) step_up_margin_m behind its foothold along
-    # the heading (0: off): stepping up, the swing pair lands short of the flat-ground
-    # models' prediction, onto the step's edge. step_up_margin_feet says which footsteps:
-    # "both" (default), only those whose two swing feet both step up, where the trunk lifts
-    # onto the step and the pair lands short (8.0 cm on average held out in
-    # analysis/results/terrain_correction.md, 7 cm on scenario_2's step: analysis/trace_run.py);
-    # "any", every foot that steps up (a foot that steps up alone lands short too, by 3 cm
-    # front and 14 cm rear in terrain_correction.md, but requiring the margin there cost
-    # scenario_3's 0.4 m steps: analysis/results/planner_tuning.md).
-    step_up_height_m: float = 0.03
-    step_up_margin_m: float = 0.0
-    step_up_margin_feet: str = "both"
-    # A footstep in which a swing foot changes level (by more than step_up_height_m, up or
-    # down) is a successor only if its forward command is within this of the CoM's forward
-    # speed (m/s; inf, the default: no limit). The models' foothold error grows with the
-    # speed change and at level changes, and the two together put feet on edges: commanding
-    # 1.0 m/s from 0.1 on scenario_2's step, the front feet stepping down off its far end
-    # landed 13-14 cm short, on the edge. scenarios/paper.yaml sets 0.7
-    # (analysis/results/planner_tuning.md).
-    level_change_max_speed_change_mps: float = math.inf
-    # Cost weights: g adds step_cost per footstep plus foot_weight * sum over the swing feet
-    # of max(0, d_max - d); h = goal_weight * |CoM - goal| (the original's 1 and 100).
-    # The original's foot weight of 500 (which its final experiments switched off) makes a
-    # foothold near an edge cost as much as 0.47 m of progress: the planner then creeps up
-    # to a gap and stops where no step can cross it (2 of 9 successes at N = 5). A weight of
-    # 5 keeps the margin as a tie-breaker (30 raised no success rate with the clearance of
-    # 0.05: analysis/results/planner_tuning.md).
+    # The optional foothold rules.
+    foothold_rules: FootholdRulesConfig = dc.field(default_factory=FootholdRulesConfig)
+    # Cost g per footstep (-).
     step_cost: float = 1.0
+    # Weight of the heuristic h = goal_weight_per_m * |CoM - goal| (1/m).
     goal_weight_per_m: float = 100.0
+    # Cost g per swing foot of max(0, d_max - d), d its distance to an unsafe cell (1/m).
     foot_weight_per_m: float = 5.0
-    # With yaw-rate actions, h also adds heading_weight_per_rad * |bearing to the goal -
-    # heading|, faded in over the last heading_ramp_m before the goal, so that the robot
-    # keeps facing the goal instead of drifting sideways from a small heading error: the
-    # Euclidean h alone barely sees a sideways offset far from the goal (0: off). No effect
-    # on a forward-only action set (the paper's).
+    # With yaw-rate actions, h adds this times |bearing to the goal - heading| (1/rad); 0: off.
     heading_weight_per_rad: float = 20.0
+    # Distance before the goal over which that heading term fades in (m).
     heading_ramp_m: float = 0.5
-    # g adds this per footstep whose command has a lateral or yaw-rate component, so that
-    # the greedy search steers only where that pays: without it, model noise of a few mm
-    # decides between turning and not (0: off; no effect on a forward-only action set).
+    # Cost g per footstep whose command has a lateral or yaw-rate component (-); 0: off.
     steer_cost: float = 0.3
-    # The search returns the best plan found so far after this wall-clock time.
+    # Wall-clock time after which the search returns the best plan found so far (s).
     time_budget_s: float = 0.008
-    # > 0: the goal also counts as reached within the goal tolerance along the heading and
-    # this far across it. 0: the goal tolerance's disc only. < 0 (default): automatic,
-    # infinite for a forward-only action set (which cannot undo a sideways offset; the
-    # original implementation tested x only) and 0 otherwise.
-    goal_lateral_tolerance_m: float = -1.0
-    # How often the planner system checks its full-stance input for a rising edge: the
-    # stance detector's period (SensingConfig.sensing_period_s), since its count changes
-    # no more often. Each check is an unrestricted update, which copies the plan held in
-    # the Context: at 1 ms those copies took a fifth of a traversal's time.
+    # Goal reach across the heading, goal_tolerance along it (m); None: inf if forward-only, else 0.
+    goal_lateral_tolerance_m: typing.Optional[float] = None
+    # Period at which the planner system checks the touchdown count for a new touchdown (s).
     poll_period_s: float = 0.005
+
+
+def _foothold_rule(name):
+    return property(lambda self: getattr(self.foothold_rules, name),
+                    doc=f"foothold_rules.{name}, read-only (transitional).")
+
+
+# Transitional, until planning/astar.py reads `config.foothold_rules.<rule>`: the rules' old
+# PlannerConfig spellings, read-only. They are not fields, so YAML, PlannerConfig(...) and
+# dataclasses.replace reject them. Delete with astar.py's last `config.step_up_margin_m`.
+for _name in (field.name for field in dc.fields(FootholdRulesConfig)):
+    setattr(PlannerConfig, _name, _foothold_rule(_name))
+del _name
 
 
 @dc.dataclass
 class Scenario:
     """One closed-loop task: terrain, start, goal and every subsystem's configuration."""
+    # One line for people: what the scenario is.
     description: str = ""
     # Initial CoM position and heading in the world frame.
     start: Pose2 = dc.field(default_factory=Pose2)
     # CoM goal in the world frame.
     goal: Point2 = dc.field(default_factory=Point2)
-    # Success radius around the goal.
+    # Success radius around the goal (m).
     goal_tolerance: float = 0.05
-    # Simulated seconds before the run fails.
+    # Simulated time before the run fails (s).
     time_limit: float = 40.0
+    # The walkway and its features.
     terrain: Terrain = dc.field(default_factory=Terrain)
+    # The MultibodyPlant.
     plant: PlantConfig = dc.field(default_factory=PlantConfig)
+    # The controller surrogate.
     controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
+    # The stance detector and the high-level state.
     sensing: SensingConfig = dc.field(default_factory=SensingConfig)
+    # The depth camera.
     camera: CameraConfig = dc.field(default_factory=CameraConfig)
+    # The elevation map.
     elevation_map: ElevationMapConfig = dc.field(default_factory=ElevationMapConfig)
+    # The foot costmap.
     costmap: CostmapConfig = dc.field(default_factory=CostmapConfig)
+    # The A* planner.
     planner: PlannerConfig = dc.field(default_factory=PlannerConfig)
 
 
@@ -494,6 +475,11 @@ def _finite(value) -> bool:
     return isinstance(value, (int, float)) and math.isfinite(value)
 
 
+def _non_negative(value) -> bool:
+    """A number >= 0, inf included (NaN is not)."""
+    return isinstance(value, (int, float)) and value >= 0
+
+
 def ValidateScenario(scenario: Scenario) -> typing.List[str]:
     """Every problem with a scenario's values, each naming its field; empty when valid."""
     problems = []
@@ -551,14 +537,18 @@ def ValidateScenario(scenario: Scenario) -> typing.List[str]:
     if not (_finite(reverse_speed) and reverse_speed >= 0):
         problems.append(f"field 'planner.reverse_max_speed_mps' must be a non-negative number, "
                         f"got {reverse_speed}")
-    level_change_dv = scenario.planner.level_change_max_speed_change_mps
-    if not (isinstance(level_change_dv, (int, float)) and level_change_dv >= 0):
-        problems.append(f"field 'planner.level_change_max_speed_change_mps' must be a "
-                        f"non-negative number (or .inf), got {level_change_dv}")
-    if scenario.planner.step_up_margin_feet not in STEP_UP_MARGIN_FEET:
-        problems.append(f"field 'planner.step_up_margin_feet' must be one of "
-                        f"{', '.join(STEP_UP_MARGIN_FEET)}, got "
-                        f"'{scenario.planner.step_up_margin_feet}'")
+    rules = scenario.planner.foothold_rules
+    if not _non_negative(rules.level_change_max_speed_change_mps):
+        problems.append(f"field 'planner.foothold_rules.level_change_max_speed_change_mps' must "
+                        f"be a non-negative number (or .inf), got "
+                        f"{rules.level_change_max_speed_change_mps}")
+    if rules.step_up_margin_feet not in STEP_UP_MARGIN_FEET:
+        problems.append(f"field 'planner.foothold_rules.step_up_margin_feet' must be one of "
+                        f"{', '.join(STEP_UP_MARGIN_FEET)}, got '{rules.step_up_margin_feet}'")
+    lateral_tolerance = scenario.planner.goal_lateral_tolerance_m
+    if lateral_tolerance is not None and not _non_negative(lateral_tolerance):
+        problems.append(f"field 'planner.goal_lateral_tolerance_m' must be a non-negative "
+                        f"number (or .inf), or null for automatic, got {lateral_tolerance}")
     if scenario.planner.model_variant not in VARIANTS:
         problems.append(f"field 'planner.model_variant' is not a model variant: "
                         f"'{scenario.planner.model_variant}' (known: {', '.join(VARIANTS)})")
