@@ -203,5 +203,14 @@ def test_mirror_augmentation(tmp_path):
     pair = np.array(DIAGONAL_FEET)[m.swing_diagonal]
     assert_allclose(m.swing_foot_displacement_B,
                     m.feet_displacement_B[np.arange(n)[:, None], pair].mean(axis=1))
-    _, report = fit_model_set(data, mirror=True, variants=("full",))
-    assert report["mirror_augmentation"] and np.isfinite(report["rmse"]["cdm"]["full"])
+    # Trained on every sample and its mirror image, the models are left-right symmetric: the
+    # prediction for a mirrored input is the mirrored prediction. The generating models are
+    # not, so without the augmentation the fit is not either.
+    signs = np.array([1, -1, -1, 1, -1, 1, -1, -1])   # cdm dx dy dyaw, fdm dx dy, cvm vx vy yaw
+    for mirror in (True, False):
+        documents, report = fit_model_set(data, mirror=mirror, variants=("full",))
+        assert report["mirror_augmentation"] == mirror
+        fitted = MotionModelSet({n: documents[n]["variants"]["full"] for n in ("cdm", "fdm", "cvm")})
+        symmetric = np.allclose(fitted.predict_inputs(m.inputs),
+                                signs * fitted.predict_inputs(data.inputs), atol=1e-9)
+        assert symmetric == mirror

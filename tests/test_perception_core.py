@@ -279,14 +279,20 @@ def test_self_filter_drops_points_on_the_robot():
 
 
 def test_depth_noise_grows_with_range_and_is_seeded():
-    camera = CameraConfig(width=8, height=6, depth_noise_coefficient=0.002)
+    # The left half of the image sees a wall at 1 m, the right half one at 2 m: the noise's
+    # standard deviation is 0.002 * depth^2, 2 mm and 8 mm.
+    camera = CameraConfig(width=80, height=60, depth_noise_coefficient=0.002)
     projector = DepthProjector(camera)
-    depth = np.full((6, 8), 2.0)
-    a, var = projector.points_C(depth, np.random.default_rng(1))
+    depth = np.full((60, 80), 1.0)
+    depth[:, 40:] = 2.0
+    a, std = projector.points_C(depth, np.random.default_rng(1))
     b, _ = projector.points_C(depth, np.random.default_rng(1))
     assert_allclose(a, b)
-    assert_allclose(var, 0.002 * 4)
-    assert not np.allclose(a[:, 2], 2.0)
+    near = depth.reshape(-1) == 1.0
+    assert_allclose(std[near], 0.002)
+    assert_allclose(std[~near], 0.008)
+    assert_allclose(np.std(a[near, 2] - 1.0), 0.002, rtol=0.05)
+    assert_allclose(np.std(a[~near, 2] - 2.0), 0.008, rtol=0.05)
 
 
 # ---------------------------------------------------------------- ground truth

@@ -9,7 +9,6 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.sensors import ImageDepth32F
 
 from quadstep.perception.camera import DepthProjector, X_TC
-from quadstep.perception.costmap import build_costmap
 from quadstep.perception.grid import ElevationGrid, GridGeometry
 from quadstep.perception.systems import (CostmapBuilder, ElevationMapper, TruthMapper)
 from quadstep.scenario import CameraConfig, CostmapConfig, ElevationMapConfig
@@ -45,20 +44,32 @@ def initialized(dut, fix):
     return simulator
 
 
-def test_costmap_builder_matches_build_costmap():
+def test_costmap_builder_marks_a_gap_its_edges_and_the_distances_to_them():
+    # Floor at 0 on 0.02 m cells, a gap across the window at x cells 15-19 (0.30-0.40 m)
+    # whose floor is 0.30 m down, and a 0.02 m rise from cell 30 on (below the 0.025 m
+    # threshold: no edge).
     dut = CostmapBuilder(CostmapConfig())
     context = dut.CreateDefaultContext()
-    geometry = GridGeometry((0.01, 0.01), 0.02, (40, 30))
+    resolution = 0.02
+    geometry = GridGeometry((0.01, 0.01), resolution, (40, 30))
     height = np.zeros((40, 30))
-    height[10:15] = -0.3
-    height[:, 25:] = np.nan
+    height[15:20] = -0.30
+    height[30:] = 0.02
     grid = ElevationGrid(geometry, height, np.full((40, 30), 1e-4))
     dut.GetInputPort("elevation_map").FixValue(context, grid)
     costmap = dut.GetOutputPort("foot_costmap").Eval(context)
-    expected = build_costmap(grid, CostmapConfig())
-    assert_array_equal(costmap.unsafe, expected.unsafe)
-    assert_allclose(costmap.distance_m, expected.distance_m)
-    assert costmap.unsafe[9:16].all() and costmap.unsafe[:, 24:].all()
+    # Unsafe: the gap's edge cells (15, 19) and the floor cells beside them (14, 20) by the
+    # height variation in their 3 x 3 neighbourhood, the gap's inner cells (16-18), whose
+    # neighbourhood is level, by the hole test (0.30 m below the floor within 0.20 m).
+    assert_array_equal(np.flatnonzero(costmap.unsafe.any(axis=1)), np.arange(14, 21))
+    assert costmap.unsafe[14:21].all()
+    assert_array_equal(costmap.known, True)
+    # Distances along the middle column (y cell 15, 0.30 m from the window's sides): a cell
+    # from each unsafe band, up to the window's border (outside it counts as unsafe).
+    assert_allclose(costmap.distance_m[8:14, 15], [0.12, 0.10, 0.08, 0.06, 0.04, 0.02])
+    assert_allclose(costmap.distance_m[14:21, 15], 0.0)
+    assert_allclose(costmap.distance_m[21:26, 15], [0.02, 0.04, 0.06, 0.08, 0.10])
+    assert_allclose(costmap.distance_m[0, 15], resolution)
 
 
 def test_truth_mapper_follows_the_pose():
