@@ -46,8 +46,9 @@ class Gap:
     x: float = 1.0
     # The gap's extent along world x (m).
     width: float = 0.1
-    # The gap's lateral extent in world y (m); None: the walkway's edge (one set: asymmetric).
+    # Lower bound of the gap in world y (m); None: the walkway's right edge.
     y_min: typing.Optional[float] = None
+    # Upper bound of the gap in world y (m); None: the walkway's left edge.
     y_max: typing.Optional[float] = None
 
 
@@ -60,8 +61,9 @@ class Step:
     length: float = 0.3
     # Height of the block's top above the floor, z = 0 (m).
     height: float = 0.05
-    # The block's lateral extent in world y (m); None: the walkway's edge.
+    # Lower bound of the block in world y (m); None: the walkway's right edge.
     y_min: typing.Optional[float] = None
+    # Upper bound of the block in world y (m); None: the walkway's left edge.
     y_max: typing.Optional[float] = None
 
 
@@ -124,7 +126,7 @@ class ControllerConfig:
     max_swing_extension_s: float = 0.10
     # Swing apex above the higher of lift-off and expected ground (m).
     swing_clearance_m: float = 0.10
-    # Depth below the expected ground that a swing aims at, for late touchdowns (m).
+    # The swing aims this far below the expected ground, so early or late touchdowns hold (m).
     swing_target_below_ground_m: float = 0.03
     # Raibert foothold feedback gain on the velocity error (s).
     raibert_gain_s: float = 0.10
