@@ -12,6 +12,7 @@ import numpy as np
 
 from quadstep import aliengo
 from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
+from quadstep.errors import UsageError
 from quadstep.files import check_writable, write_json_atomic, write_text_atomic
 
 
@@ -80,7 +81,6 @@ def add_arguments(parser):
 
 
 def run(args):
-    from quadstep.errors import UsageError
     if not args.duration > 0:
         raise UsageError(f"--duration must be positive, got {args.duration}")
     scenario = load_scenario_from_args(args)

@@ -10,6 +10,7 @@
 
 import numpy as np
 
+from quadstep.motion_models import dataset as ds
 from quadstep.terrain import PIT_TOP_Z, Terrain3D
 
 FALL_TRUNK_CLEARANCE_M = 0.15
@@ -67,7 +68,6 @@ def model_mae(models, samples) -> dict:
     FDM over the swinging feet's displacement (x, y), CVM over the planar velocity (vx, vy);
     NaN when there are no samples.
     """
-    from quadstep.motion_models import dataset as ds
     n = len(samples["time_s"])
     if models is None or n == 0:
         return {"cdm_m": float("nan"), "fdm_m": float("nan"), "cvm_mps": float("nan")}
