@@ -12,8 +12,9 @@ import re
 import shutil
 import subprocess
 
-from quadstep.cli_common import add_scenario_arguments, write_text_atomic
+from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
 from quadstep.errors import UsageError
+from quadstep.files import write_text_atomic
 
 # Drake's generic port names (a PassThrough's `u`/`y`, a source's `y0`) say nothing
 # about the signal, so an overview edge takes the other end's name instead.
@@ -116,7 +117,6 @@ def _diagrams(scenario):
 
 
 def run(args):
-    from quadstep.cli_common import load_scenario_from_args
     scenario = load_scenario_from_args(args)
     for name, diagram in _diagrams(scenario):
         paths = ExportDiagram(diagram, args.out, name, args.max_depth)
