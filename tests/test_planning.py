@@ -11,9 +11,7 @@ from numpy.testing import assert_allclose
 from quadstep.motion_models import MotionModelSet
 from quadstep.perception.costmap import distance_to_unsafe_m
 from quadstep.perception.grid import FootCostmap, GridGeometry
-from quadstep.planning import (DIAGONAL_FEET, AffineMotionModels, PlannerState, astar_plan,
-                               linearize, make_action_set)
-from quadstep.planning.synthetic import GridFootCostmap, SyntheticMotionModels
+from quadstep.planning import DIAGONAL_FEET, PlannerState, astar_plan, make_action_set
 from quadstep.scenario import FootholdRulesConfig, PlannerConfig
 
 STEP_S = 0.3
@@ -70,8 +68,7 @@ def clearance_of(costmap_, footholds):
 
 
 def test_straight_corridor_goes_straight_at_top_speed():
-    models = linearize(linear_models())
-    assert isinstance(models, AffineMotionModels)
+    models = linear_models()
     plan = astar_plan(start_state(), (3.0, 0.0), models, costmap(corridor), Config(horizon=5))
     assert plan.status == "horizon"
     assert_allclose(plan.commands, [[1.0, 0.0, 0.0]] * 5)
@@ -88,7 +85,7 @@ def test_straight_corridor_goes_straight_at_top_speed():
 
 
 def test_heading_rotates_base_frame_displacements_into_the_world():
-    models = linearize(linear_models())
+    models = linear_models()
     along_y = costmap(lambda x, y: np.abs(x) > 0.5, x_range=(-0.6, 0.6), y_range=(-1.0, 4.0))
     plan = astar_plan(start_state(yaw=math.pi / 2), (0.0, 3.0), models, along_y,
                       Config(horizon=3))
@@ -101,7 +98,7 @@ def test_heading_rotates_base_frame_displacements_into_the_world():
 def test_gap_forces_a_speed_change_and_the_footholds_avoid_it():
     gap = lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90))  # noqa: E731
     cm = costmap(gap)
-    models = linearize(linear_models())
+    models = linear_models()
     config = Config(horizon=5)
     # At constant 1 m/s the first swing puts FL at x = 0.85: in the gap.
     assert clearance_of(cm, [[0.85, 0.13]])[0] < 0
@@ -117,7 +114,7 @@ def test_wall_within_reach_of_every_command_returns_a_stop():
     # With momentum the swing feet move 0.3 m even when 0 is commanded at 1 m/s:
     # FL lands in [0.55, 0.85] whatever the command, all inside the wall.
     wall = lambda x, y: corridor(x, y) | ((x >= 0.30) & (x <= 1.20))  # noqa: E731
-    plan = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models(momentum=0.5)),
+    plan = astar_plan(start_state(), (3.0, 0.0), linear_models(momentum=0.5),
                       costmap(wall), Config(horizon=5))
     assert plan.status == "no_safe_step"
     assert plan.depth == 0
@@ -139,7 +136,7 @@ def test_receding_horizon_stops_before_a_wall_without_an_unsafe_step():
     # first command, the robot brakes in time and then steps in place.
     wall = lambda x, y: corridor(x, y) | (x >= 1.20)  # noqa: E731
     cm = costmap(wall)
-    models = linearize(linear_models(momentum=0.5))
+    models = linear_models(momentum=0.5)
     config = Config(horizon=5)
     state = start_state()
     for _ in range(15):
@@ -157,7 +154,7 @@ def test_unreachable_goal_returns_the_best_partial_plan_at_the_horizon():
     band = lambda x, y: corridor(x, y) | (x >= 2.0)  # noqa: E731
     cm = costmap(band)
     config = Config(horizon=3)
-    plan = astar_plan(start_state(speed=0.5), (3.0, 0.0), linearize(linear_models()), cm, config)
+    plan = astar_plan(start_state(speed=0.5), (3.0, 0.0), linear_models(), cm, config)
     assert plan.status == "horizon"
     assert plan.depth == 3
     assert np.all(clearance_of(cm, plan.footholds_W) >= config.min_foot_clearance_m)
@@ -169,7 +166,7 @@ def test_exhausted_search_returns_the_deepest_safe_sequence():
     band = lambda x, y: corridor(x, y) | (x >= 1.0)  # noqa: E731
     cm = costmap(band)
     config = Config(horizon=12)
-    plan = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models(momentum=0.5)), cm, config)
+    plan = astar_plan(start_state(), (3.0, 0.0), linear_models(momentum=0.5), cm, config)
     assert plan.status in ("exhausted", "horizon")
     assert plan.depth >= 2
     assert np.all(clearance_of(cm, plan.footholds_W) >= config.min_foot_clearance_m)
@@ -182,9 +179,8 @@ def test_duplicates_are_expanded_once():
     # Speeds 0.1..1.0 (the original implementation's set): no stepping in place.
     config = Config(horizon=4, goal_weight_per_m=0.0, forward_speed_min_mps=0.1)
     x0 = 0.005   # CoM positions at the centre of 1 cm cells: no rounding at cell borders
-    plan = astar_plan(start_state(x=x0, speed=0.1), (30.0, 0.0), linearize(linear_models()),
-                      GridFootCostmap.from_function(lambda x, y: np.zeros_like(x, bool),
-                                                    (-1, 4), (-1, 1), 0.01),
+    plan = astar_plan(start_state(x=x0, speed=0.1), (30.0, 0.0), linear_models(),
+                      costmap(lambda x, y: np.zeros_like(x, bool), (-1.005, 4.005), (-1, 1)),
                       config)
     speeds = np.round(0.1 + np.arange(10) * 0.1, 9)
     keys = {(0, 0)}   # the start: (cell, index of its command 0.1)
@@ -200,14 +196,14 @@ def test_duplicates_are_expanded_once():
 def test_stepping_in_place_counts_as_reaching_the_horizon():
     # Nothing ahead is safe, but standing (0 at rest: nothing moves) is: a stop.
     wall = lambda x, y: corridor(x, y) | (x >= 0.30)  # noqa: E731
-    plan = astar_plan(start_state(speed=0.0), (3.0, 0.0), linearize(linear_models()),
+    plan = astar_plan(start_state(speed=0.0), (3.0, 0.0), linear_models(),
                       costmap(wall), Config(horizon=5))
     assert plan.status == "horizon"
     assert_allclose(plan.commands, [[0.0, 0.0, 0.0]])
 
 
 def test_at_the_goal_the_plan_is_a_stop():
-    plan = astar_plan(start_state(x=2.98), (3.0, 0.0), linearize(linear_models()),
+    plan = astar_plan(start_state(x=2.98), (3.0, 0.0), linear_models(),
                       costmap(corridor), Config())
     assert plan.status == "goal"
     assert_allclose(plan.first_command, np.zeros(3))
@@ -216,7 +212,7 @@ def test_at_the_goal_the_plan_is_a_stop():
 def test_goal_lateral_tolerance_accepts_a_drifted_arrival():
     # 0.1 m to the side of the goal, on its line across: outside the 0.05 m disc.
     state = start_state(x=2.99, y=0.1)
-    models = linearize(linear_models())
+    models = linear_models()
     wide = costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2))
 
     def at_goal_now(**fields):   # the start counts as at the goal: empty plan, a stop
@@ -236,7 +232,7 @@ def test_goal_lateral_tolerance_accepts_a_drifted_arrival():
 
 
 def test_reaching_the_goal_ends_the_search():
-    plan = astar_plan(start_state(x=2.0), (3.0, 0.0), linearize(linear_models()),
+    plan = astar_plan(start_state(x=2.0), (3.0, 0.0), linear_models(),
                       costmap(corridor), Config(horizon=7))
     assert plan.status == "goal"
     assert np.hypot(*(plan.com_poses_W[-1, :2] - [3.0, 0.0])) <= 0.05
@@ -245,10 +241,10 @@ def test_reaching_the_goal_ends_the_search():
 
 def test_from_rest_rule_of_the_original_implementation():
     config = Config(horizon=3, limit_start_from_rest=True)
-    plan = astar_plan(start_state(speed=0.0), (3.0, 0.0), linearize(linear_models()),
+    plan = astar_plan(start_state(speed=0.0), (3.0, 0.0), linear_models(),
                       costmap(corridor), config)
     assert_allclose(plan.commands[:, 0], [0.1, 1.0, 1.0])
-    free = astar_plan(start_state(speed=0.0), (3.0, 0.0), linearize(linear_models()),
+    free = astar_plan(start_state(speed=0.0), (3.0, 0.0), linear_models(),
                       costmap(corridor), dc.replace(config, limit_start_from_rest=False))
     assert_allclose(free.commands[:, 0], [1.0, 1.0, 1.0])
 
@@ -257,7 +253,7 @@ def test_height_change_limit_keeps_feet_off_a_tall_block():
     # A 0.2 m block from x = 0.7 on, its edge unsafe: its top is safe but too high a step.
     cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.68) & (x <= 0.72)))
     cm.height_m[cm.geometry.cell_centers()[..., 0] > 0.72] = 0.2
-    models = linearize(linear_models())
+    models = linear_models()
     limited = astar_plan(start_state(speed=0.5), (3.0, 0.0), models, cm,
                          Config(horizon=5, foothold_rules=FootholdRulesConfig(
                              max_foot_height_change_m=0.15)))
@@ -267,54 +263,50 @@ def test_height_change_limit_keeps_feet_off_a_tall_block():
 
 
 def test_time_budget_returns_the_deepest_node_after_one_expansion():
-    plan = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models()), costmap(corridor),
+    plan = astar_plan(start_state(), (3.0, 0.0), linear_models(), costmap(corridor),
                       PlannerConfig(horizon=5, time_budget_s=0.0))
     assert plan.status == "time_budget"
     assert plan.expansions == 1 and plan.depth == 1
     assert_allclose(plan.first_command, [1.0, 0.0, 0.0])
 
 
-def test_generic_predict_and_query_paths_give_the_same_plan():
-    gap = lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90))  # noqa: E731
-    cm = costmap(gap)
-
-    class QueryOnly:   # only FootCostmap's .query: the generic path
-        def query(self, xy):
-            return cm.query(xy)
-
-    models = linear_models(momentum=0.3)
-    config = Config(horizon=5)
-    fast = astar_plan(start_state(), (3.0, 0.0), linearize(models), cm, config)
-    for m, c in ((models, cm), (linearize(models), QueryOnly()), (SyntheticMotionModels(), cm)):
-        slow = astar_plan(start_state(), (3.0, 0.0), m, c, config)
-        if isinstance(m, SyntheticMotionModels):   # the same model as momentum 0
-            reference = astar_plan(start_state(), (3.0, 0.0), linearize(linear_models()), cm,
-                                   config)
-            assert_allclose(slow.commands, reference.commands)
-            continue
-        assert_allclose(slow.commands, fast.commands)
-        assert_allclose(slow.footholds_W, fast.footholds_W, atol=1e-12)
-        assert slow.expansions == fast.expansions
-
-
-def test_linearize_keeps_a_nonlinear_model_as_it_is():
-    class Quadratic(SyntheticMotionModels):
-        def predict(self, *args):
-            p = super().predict(*args)
-            p.com_displacement_B = p.com_displacement_B ** 2
-            return p
-    models = Quadratic()
-    assert linearize(models) is models
+@pytest.mark.parametrize("kind", ["linear", "quadratic"])
+def test_plan_follows_the_models_predictions(kind):
+    # Replays the plan footstep by footstep with MotionModelSet.predict_actions and
+    # equations (3)-(5): the search's CoM poses, footholds and velocities must be these.
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
+    models = linear_models(momentum=0.3) if kind == "linear" else quadratic_models()
+    plan = astar_plan(start_state(speed=0.6), (3.0, 0.0), models, cm,
+                      Config(horizon=5, yaw_rates_radps=[-0.2, 0.2]))
+    assert plan.depth == 5
+    state = start_state(speed=0.6)
+    for k in range(plan.depth):
+        z = np.concatenate([state.v_com_B, state.v_com_prev_B, np.zeros(3), state.v_ref,
+                            state.feet_rel_B])
+        y = models.predict_actions(z, plan.commands[k:k + 1])[0]
+        c, s_ = math.cos(state.yaw), math.sin(state.yaw)
+        rotate = lambda v: np.array([c * v[0] - s_ * v[1], s_ * v[0] + c * v[1]])  # noqa: E731
+        p_com = state.p_com_W + rotate(y[0:2])
+        feet = state.feet_W.copy()
+        feet[DIAGONAL_FEET[state.next_swing_diagonal]] += rotate(y[3:5])
+        assert_allclose(plan.com_poses_W[k], [*p_com, state.yaw + y[2]], atol=1e-12)
+        assert_allclose(plan.footholds_W[k], feet[DIAGONAL_FEET[state.next_swing_diagonal]],
+                        atol=1e-12)
+        assert_allclose(plan.com_velocities_B[k], y[5:8], atol=1e-12)
+        state = PlannerState(p_com_W=p_com, yaw=state.yaw + y[2], v_com_B=y[5:8],
+                             v_com_prev_B=state.v_com_B, v_ref=plan.commands[k],
+                             v_ref_prev=state.v_ref, feet_W=feet,
+                             next_swing_diagonal=1 - state.next_swing_diagonal)
 
 
 def test_widened_action_set_turns_and_steps_sideways_towards_an_offset_goal():
     config = Config(horizon=5, lateral_speeds_mps=[-0.2, 0.2], yaw_rates_radps=[-0.5, 0.5],
                            yaw_resolution_rad=0.02)
-    plan = astar_plan(start_state(speed=0.5), (1.0, 0.6), linearize(linear_models()),
+    plan = astar_plan(start_state(speed=0.5), (1.0, 0.6), linear_models(),
                       costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2)), config)
     assert plan.status in ("horizon", "goal")
     assert np.any(plan.commands[:, 1:] != 0.0)
-    forward = astar_plan(start_state(speed=0.5), (1.0, 0.6), linearize(linear_models()),
+    forward = astar_plan(start_state(speed=0.5), (1.0, 0.6), linear_models(),
                          costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2)),
                          Config(horizon=5))
     assert np.all(forward.commands[:, 1:] == 0.0)
@@ -348,17 +340,14 @@ def test_planner_state_from_high_level_state():
     assert_allclose(state.feet_rel_B, FEET.ravel(), atol=1e-12)
 
 
-@pytest.mark.parametrize("kind", ["FootCostmap", "GridFootCostmap"])
 @pytest.mark.parametrize("outside", [(-2.0, 0.0), (10.0, 0.0), (0.5, 5.0), (0.5, -5.0)])
-def test_footholds_outside_the_map_are_unsafe(outside, kind):
-    # A tiny map around the start only: every step that leaves it is rejected. Both kinds:
-    # FootCostmap's border is unusable (outside counts as unsafe), GridFootCostmap's is not.
+def test_footholds_outside_the_map_are_unsafe(outside):
+    # A tiny map around the start only, with nothing unsafe on it: every step that leaves it
+    # is rejected, though the border cells next to the outside are usable.
     free = lambda x, y: np.zeros_like(x, bool)  # noqa: E731
-    if kind == "FootCostmap":
-        tiny = costmap(free, x_range=(-0.5, 0.5), y_range=(-0.3, 0.3))
-    else:
-        tiny = GridFootCostmap.from_function(free, (-0.5, 0.5), (-0.3, 0.3), 0.01)
-    plan = astar_plan(start_state(speed=0.5), outside, linearize(linear_models()), tiny,
+    tiny = costmap(free, x_range=(-0.5, 0.5), y_range=(-0.3, 0.3))
+    tiny.distance_m[:] = np.inf
+    plan = astar_plan(start_state(speed=0.5), outside, linear_models(), tiny,
                       Config(horizon=3))
     assert plan.depth > 0
     assert np.all(clearance_of(tiny, plan.footholds_W) >= 0.025)
@@ -366,24 +355,11 @@ def test_footholds_outside_the_map_are_unsafe(outside, kind):
     assert np.all(np.abs(plan.footholds_W[..., 1]) <= 0.3)
 
 
-def test_garbage_collector_is_restored_after_a_search_even_on_an_error():
-    import gc
-    class Broken(SyntheticMotionModels):
-        def predict(self, *args):
-            raise RuntimeError("broken model")
-    assert gc.isenabled()
-    astar_plan(start_state(), (3.0, 0.0), linearize(linear_models()), costmap(corridor), Config())
-    assert gc.isenabled()
-    with pytest.raises(RuntimeError):
-        astar_plan(start_state(), (3.0, 0.0), Broken(), costmap(corridor), Config())
-    assert gc.isenabled()
-
-
 def test_heading_term_turns_a_misaligned_robot_towards_the_goal():
     # Heading 0.1 rad to the left of a goal 3 m straight ahead, yaw-rate actions available.
     start = start_state(yaw=0.1, speed=0.5)
     cm = costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2))
-    models = linearize(linear_models())
+    models = linear_models()
     config = Config(horizon=5, yaw_rates_radps=[-0.2, 0.2], yaw_resolution_rad=0.02,
                     steer_cost=0.5, heading_weight_per_rad=100.0)
     plan = astar_plan(start, (3.0, 0.0), models, cm, config)
@@ -403,74 +379,45 @@ def test_steer_cost_is_paid_per_steering_footstep():
     cm = costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2))
     config = Config(horizon=3, lateral_speeds_mps=[-0.1, 0.1], steer_cost=0.5)
     # An aligned robot on a straight corridor has nothing to gain by steering.
-    plan = astar_plan(start, (3.0, 0.0), linearize(linear_models()), cm, config)
+    plan = astar_plan(start, (3.0, 0.0), linear_models(), cm, config)
     assert np.all(plan.commands[:, 1:] == 0.0)
     assert_allclose(plan.step_costs, 1.0)
     # A goal to the side makes it steer, and each steering footstep costs 1 + 0.5.
-    side = astar_plan(start, (1.0, 0.5), linearize(linear_models()), cm, config)
+    side = astar_plan(start, (1.0, 0.5), linear_models(), cm, config)
     steering = np.any(side.commands[:, 1:] != 0.0, axis=1)
     assert steering.any()
     assert_allclose(side.step_costs[steering], 1.5)
 
 
-def quadratic_models():
-    """The linear test models plus known second-order terms (CoM dx gains 0.2 * vx * vy_com,
-    foot dy gains 0.1 * vx^2): quadratic in the inputs, not affine."""
-    base = linear_models(momentum=0.3)
+def quadratic_models() -> MotionModelSet:
+    """The linear test models (momentum 0.3) plus known second-order terms, as a "poly2"
+    model set: CoM dx gains 0.2 * v_ref_vx * v_com_vy, foot dy gains 0.1 * v_ref_vx^2."""
+    linear = linear_models(momentum=0.3)
+    specs = {}
+    for name, model in linear.models.items():
+        extra = np.zeros((model.coef.shape[0], 2))
+        if name == "cdm":
+            extra[0, 0] = 0.2
+        if name == "fdm":
+            extra[1, 1] = 0.1
+        specs[name] = {"kind": "poly2", "inputs": model.inputs, "terms": [[6, 1], [6, 6]],
+                       "coef": np.hstack([model.coef, extra]).tolist(),
+                       "intercept": model.intercept.tolist()}
+    return MotionModelSet(specs)
 
-    class Quadratic:
-        def predict(self, v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B):
-            from quadstep.motion_models.features import stack_inputs
-            z = stack_inputs(v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B)
-            p = base.predict(v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B)
-            p.com_displacement_B = p.com_displacement_B.copy()
-            p.com_displacement_B[:, 0] += 0.2 * z[:, 6] * z[:, 1]
-            p.foot_displacement_B = p.foot_displacement_B.copy()
-            p.foot_displacement_B[:, 1] += 0.1 * z[:, 6] ** 2
-            return p
-    return Quadratic()
 
-
-def test_quadratize_identifies_a_quadratic_model_exactly():
-    from quadstep.planning import QuadraticMotionModels, fast_models, quadratize
-    models = quadratic_models()
-    assert not isinstance(linearize(models), AffineMotionModels)
-    quadratic = quadratize(models)
-    assert isinstance(quadratic, QuadraticMotionModels)
-    assert fast_models(models) is not models
-    assert quadratic.quad[0, 6, 1] == pytest.approx(0.1)       # 0.2 split over (i, j), (j, i)
-    assert quadratic.quad[4, 6, 6] == pytest.approx(0.1)          # foot dy: output 4
+def test_polynomial_form_is_exact_for_linear_and_quadratic_models():
     rng = np.random.default_rng(3)
-    z = rng.uniform(-1, 1, 20)
-    actions = rng.uniform(-1, 1, (7, 3))
-    rows = np.tile(z, (7, 1))
-    rows[:, 6:9] = actions
-    from quadstep.planning.astar import _predict_stacked
-    assert_allclose(quadratic.predict_actions(z, actions), _predict_stacked(models, rows),
-                    atol=1e-12)
-    # An affine model is quadratic with Q = 0, but fast_models keeps it affine; a cubic
-    # one is neither.
-    assert np.all(quadratize(linear_models()).quad == 0.0)
-    assert isinstance(fast_models(linear_models()), AffineMotionModels)
-
-    class Cubic(SyntheticMotionModels):
-        def predict(self, *args):
-            p = super().predict(*args)
-            p.com_displacement_B = p.com_displacement_B ** 3
-            return p
-    assert quadratize(Cubic()) is None and fast_models(Cubic()).__class__ is Cubic
-
-
-def test_quadratic_fast_path_plans_as_the_generic_path():
-    from quadstep.planning import fast_models
-    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.95)))
-    models = quadratic_models()
-    for config in (Config(horizon=5), Config(horizon=4, yaw_rates_radps=[-0.2, 0.2])):
-        slow = astar_plan(start_state(speed=0.6), (3.0, 0.0), models, cm, config)
-        fast = astar_plan(start_state(speed=0.6), (3.0, 0.0), fast_models(models), cm, config)
-        assert_allclose(fast.commands, slow.commands)
-        assert_allclose(fast.footholds_W, slow.footholds_W, atol=1e-9)
-        assert fast.expansions == slow.expansions
+    X = rng.uniform(-1, 1, (50, 20))
+    for models in (linear_models(momentum=0.3), quadratic_models()):
+        form = models.polynomial
+        expected = form.bias + X @ form.weights + np.einsum("ni,oij,nj->no", X, form.quad, X)
+        assert_allclose(models.predict_inputs(X), expected, atol=1e-12)
+    quad = quadratic_models().polynomial.quad
+    assert quad[0, 6, 1] == pytest.approx(0.1) and quad[0, 1, 6] == pytest.approx(0.1)
+    assert quad[4, 6, 6] == pytest.approx(0.1)          # foot dy: output 4
+    assert np.count_nonzero(quad) == 3
+    assert not np.any(linear_models().polynomial.quad)
 
 
 def step_up_costmap(edge_x=0.70, height=0.06):
@@ -496,7 +443,7 @@ def footholds_stepping_up(plan, start, edge_x=0.70):
 
 
 def test_step_up_margin_keeps_a_foot_that_steps_up_clear_of_the_edge_behind_it():
-    models = linearize(linear_models())
+    models = linear_models()
     start = start_state(x=-0.1, speed=0.5)   # unchecked, two feet land at 0.75
     margin, clearance = 0.07, 0.025
     config = Config(horizon=7, min_foot_clearance_m=clearance,
@@ -552,7 +499,7 @@ def pair_step_ups(plan, start, edge):
 
 
 def test_step_up_margin_both_checks_only_footsteps_whose_two_swing_feet_step_up():
-    models = linearize(linear_models())
+    models = linear_models()
     start = start_state(x=-0.1, speed=0.5)
     margin, clearance = 0.07, 0.025
     config = Config(horizon=7, min_foot_clearance_m=clearance)
@@ -589,7 +536,7 @@ def level_changing_footsteps(plan, start, edge_x=0.70):
 
 
 def test_level_changes_limit_the_speed_change():
-    models = linearize(linear_models())   # the CoM velocity after a step is its command
+    models = linear_models()   # the CoM velocity after a step is its command
     start = start_state(x=-0.1, speed=0.2)
     limit = 0.3
     config = Config(horizon=7, min_foot_clearance_m=0.025)
@@ -612,7 +559,7 @@ def test_level_changes_limit_the_speed_change():
 
 def test_clearance_grows_with_the_speed_change():
     gap = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.95)))
-    models = linearize(linear_models())   # the CoM velocity after a step is its command
+    models = linear_models()   # the CoM velocity after a step is its command
     per_mps = 0.1
     plans = {k: astar_plan(start_state(speed=1.0), (3.0, 0.0), models, gap,
                            Config(horizon=5, min_foot_clearance_m=0.025, foothold_rules=(
@@ -630,7 +577,7 @@ def test_clearance_grows_with_the_speed_change():
 
 
 def test_backward_commands_return_to_an_overshot_goal_but_only_from_near_rest():
-    models = linearize(linear_models())
+    models = linear_models()
     cm = costmap(corridor)
     backward = Config(forward_speed_min_mps=-0.2, reverse_max_speed_mps=0.3)
     past_goal = dict(x=3.15)

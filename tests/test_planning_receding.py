@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from quadstep.perception import build_costmap, truth_elevation_grid
-from quadstep.planning import PlannerState, astar_plan, linearize
+from quadstep.planning import PlannerState, astar_plan
 from quadstep.planning.bench import MEAN_FEET_B
 from quadstep.scenario import LoadScenario
 from quadstep.terrain import Terrain3D
@@ -23,7 +23,7 @@ from test_planning import Config, advance, linear_models
 def test_crosses_the_paper_terrains_without_an_unsafe_footstep(name):
     scenario = LoadScenario(None, name)
     terrain = Terrain3D.from_scenario(scenario)
-    models = linearize(linear_models(momentum=0.5))
+    models = linear_models(momentum=0.5)
     config = Config(horizon=5)
     goal = (scenario.goal.x, scenario.goal.y)
     state = PlannerState.from_feet_rel_B([scenario.start.x, scenario.start.y],

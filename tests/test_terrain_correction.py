@@ -10,7 +10,7 @@ from quadstep.errors import UsageError
 from quadstep.motion_models.terrain import (FEATURE_NAMES, HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M,
                                             OUTPUTS, TerrainCorrection,
                                             fit_terrain_correction, terrain_features)
-from quadstep.planning import astar_plan, linearize
+from quadstep.planning import astar_plan
 
 from test_planning import Config, costmap, corridor, linear_models, start_state
 
@@ -80,7 +80,7 @@ def step_costmap(edge_x, height):
 
 
 def test_the_planner_moves_a_rear_foot_that_steps_up_by_the_correction_and_nothing_else():
-    models = linearize(linear_models())
+    models = linear_models()
     config = Config(horizon=1, forward_speed_min_mps=0.5, forward_speed_max_mps=0.5)
     # From x = 0.3 at 0.5 m/s the swing pair (FL + RR) moves 0.3 m: the rear foot from 0.05
     # to 0.35, over the edge at 0.2 and 0.06 m up; the front one from 0.55 to 0.85, on top.
@@ -126,7 +126,7 @@ def test_the_committed_surrogate_correction_loads_with_the_model_set():
 
 
 def test_the_planners_fast_correction_is_the_features_times_the_weights():
-    models = linearize(linear_models())
+    models = linear_models()
     config = Config(horizon=1, forward_speed_min_mps=0.5, forward_speed_max_mps=0.5)
     start = start_state(x=0.3, speed=0.5)       # as above: FL + RR swing, RR steps up
     W = np.random.default_rng(3).normal(0.0, 0.01, (len(FEATURE_NAMES), len(OUTPUTS)))

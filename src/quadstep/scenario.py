@@ -352,19 +352,6 @@ class PlannerConfig:
     poll_period_s: float = 0.005
 
 
-def _foothold_rule(name):
-    return property(lambda self: getattr(self.foothold_rules, name),
-                    doc=f"foothold_rules.{name}, read-only (transitional).")
-
-
-# Transitional, until planning/astar.py reads `config.foothold_rules.<rule>`: the rules' old
-# PlannerConfig spellings, read-only. They are not fields, so YAML, PlannerConfig(...) and
-# dataclasses.replace reject them. Delete with astar.py's last `config.step_up_margin_m`.
-for _name in (field.name for field in dc.fields(FootholdRulesConfig)):
-    setattr(PlannerConfig, _name, _foothold_rule(_name))
-del _name
-
-
 @dc.dataclass
 class Scenario:
     """One closed-loop task: terrain, start, goal and every subsystem's configuration."""

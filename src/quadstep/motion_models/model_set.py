@@ -12,12 +12,16 @@ for all three models.
     pred.foot_displacement_B  (n,2) dx, dy of each foot of the swinging diagonal
     pred.com_velocity_B       (n,3) CoM velocity at the next touchdown
 
-Linear variants are one (n,20) x (26,8) product for all three models at once.
+Linear variants are one (n,20) x (20,8) product for all three models at once. Every
+variant is a polynomial of degree at most two in the 20 inputs, and `polynomial` holds that
+form, y = bias + z @ weights + [z @ quad[o] @ z]_o, exactly (the planner evaluates it);
+`predict_actions` predicts one state's footstep under each of many commands.
 """
 
 import dataclasses as dc
 import json
 import os
+import typing
 
 import numpy as np
 
@@ -41,6 +45,14 @@ class MotionPrediction:
     com_displacement_std: np.ndarray = None
     foot_displacement_std: np.ndarray = None
     com_velocity_std: np.ndarray = None
+
+
+class PolynomialForm(typing.NamedTuple):
+    """A model set's prediction as a polynomial in z (20,), features.INPUT_NAMES order:
+    y = bias + z @ weights + [z @ quad[o] @ z for each output o] (8,: cdm 3, fdm 2, cvm 3)."""
+    bias: np.ndarray      # (8,)
+    weights: np.ndarray   # (20, 8)
+    quad: np.ndarray      # (8, 20, 20), symmetric in its last two axes; zero for linear kinds
 
 
 class _Model:
@@ -78,6 +90,20 @@ class _Model:
         W[self.index] = self.coef.T
         return W
 
+    def polynomial(self):
+        """(weights (20, n_out), quad (n_out, 20, 20)) of this model on the full input."""
+        weights = np.zeros((len(INPUT_NAMES), self.coef.shape[0]))
+        weights[self.index] = self.coef[:, :len(self.inputs)].T
+        quad = np.zeros((self.coef.shape[0], len(INPUT_NAMES), len(INPUT_NAMES)))
+        if self.terms is not None:
+            for k, (i, j) in enumerate(self.terms):
+                # A product term's coefficient, split symmetrically over (i, j) and (j, i).
+                a, b = self.index[i], self.index[j]
+                c = self.coef[:, len(self.inputs) + k]
+                quad[:, a, b] += c / 2.0
+                quad[:, b, a] += c / 2.0
+        return weights, quad
+
     def predict(self, X):
         Z = X[:, self.index]
         if self.terms is not None:
@@ -104,6 +130,13 @@ class MotionModelSet:
         if self._linear:
             self._W = np.concatenate([self.models[n].full_weights() for n in MODELS], axis=1)   # (20, 8)
             self._b = np.concatenate([self.models[n].intercept for n in MODELS])
+        parts = [self.models[n].polynomial() for n in MODELS]
+        self.polynomial = PolynomialForm(
+            bias=np.concatenate([self.models[n].intercept for n in MODELS]),
+            weights=np.ascontiguousarray(np.concatenate([w for w, _ in parts], axis=1)),
+            quad=np.ascontiguousarray(np.concatenate([q for _, q in parts], axis=0)))
+        for array in self.polynomial:
+            array.setflags(write=False)
         self.has_std = all(m.kind == "bayes_linear" for m in self.models.values())
         self.untrained_inputs = sorted(set().union(*[set(specs[n].get("constant_inputs", {})) for n in MODELS]))
         # The learned terrain correction (motion_models/terrain.py), when the folder has one.
@@ -168,6 +201,13 @@ class MotionModelSet:
         if not self.has_std:
             raise UsageError(f"variant {self.variant!r} has no predictive standard deviation (use 'bayes')")
         return Y, np.concatenate([self.models[n].predict_std(X) for n in MODELS], axis=1)
+
+    def predict_actions(self, z, commands):
+        """(M, 8) predictions (cdm 3, fdm 2, cvm 3) of one state's footstep under each of M
+        commands (M, 3): z (20,) are the inputs, whose v_ref entries the commands replace."""
+        X = np.repeat(np.asarray(z, float).reshape(1, 20), len(commands), axis=0)
+        X[:, 6:9] = commands
+        return self.predict_inputs(X)
 
     def predict(self, v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B, return_std=False):
         """Vectorised prediction; each argument is (n, k) or one row (k,) broadcast to n rows.

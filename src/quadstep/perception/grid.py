@@ -8,6 +8,7 @@ objects as AbstractValue.
 """
 
 import dataclasses as dc
+import functools
 import math
 import typing
 
@@ -204,12 +205,29 @@ class FootCostmap:
         unsafe: (nx, ny) bool; unknown cells are unsafe.
         distance_m: (nx, ny) metres from the cell's centre to the nearest unsafe cell's
             centre; 0 on unsafe cells.
+
+    A costmap is a value: its arrays are not changed after it is made (`usable_distance_m`
+    is derived from them once).
     """
     geometry: GridGeometry
     height_m: np.ndarray
     known: np.ndarray
     unsafe: np.ndarray
     distance_m: np.ndarray
+
+    @functools.cached_property
+    def usable_distance_m(self) -> np.ndarray:
+        """(nx, ny) what a foot may use: distance_m on known safe cells, 0 elsewhere."""
+        return np.ascontiguousarray(np.where(self.known & ~self.unsafe, self.distance_m, 0.0),
+                                    dtype=float)
+
+    def height_at(self, x: float, y: float) -> float:
+        """One point's height (NaN outside the window or on an unknown cell)."""
+        ix = math.floor((x - self.geometry.origin_xy[0]) / self.geometry.resolution + 0.5)
+        iy = math.floor((y - self.geometry.origin_xy[1]) / self.geometry.resolution + 0.5)
+        if 0 <= ix < self.geometry.shape[0] and 0 <= iy < self.geometry.shape[1]:
+            return float(self.height_m[ix, iy])
+        return math.nan
 
     def query(self, xy) -> CostmapQuery:
         """Vectorised look-up of (n, 2) world xy points (a single (2,) point also works).

@@ -1,7 +1,7 @@
-"""Footstep planning over velocity commands: the paper's A* (plain numpy) and its LeafSystem.
+"""Footstep planning over velocity commands: the paper's A* (compiled numpy) and its LeafSystem.
 
-    from quadstep.planning import PlannerState, astar_plan, linearize
-    models = linearize(MotionModelSet.load("models/motion/aliengo_real"))   # once
+    from quadstep.planning import PlannerState, astar_plan
+    models = MotionModelSet.load("models/motion/aliengo_real")   # once
     start = PlannerState.from_high_level_state(hls)     # equation (1) at a touchdown
     plan = astar_plan(start, goal_xy, models, foot_costmap, scenario.planner,
                       goal_tolerance_m=scenario.goal_tolerance, d_max_m=scenario.costmap.d_max)
@@ -20,13 +20,12 @@ time_s). It is imported lazily, so that the search itself never imports pydrake.
 """
 
 from quadstep.planning.actions import ActionSet, action_set_from_config, make_action_set
-from quadstep.planning.astar import (STATUSES, AffineMotionModels, Plan, QuadraticMotionModels,
-                                     astar_plan, fast_models, linearize, quadratize)
+from quadstep.planning.astar import STATUSES, FootholdRules, Plan, astar_plan
 from quadstep.planning.state import DIAGONAL_FEET, PlannerState
 
-__all__ = ["ActionSet", "AffineMotionModels", "DIAGONAL_FEET", "Plan", "PlannerState",
-           "PlannerSystem", "QuadraticMotionModels", "STATUSES", "action_set_from_config",
-           "astar_plan", "fast_models", "linearize", "make_action_set", "quadratize"]
+__all__ = ["ActionSet", "DIAGONAL_FEET", "FootholdRules", "Plan", "PlannerState",
+           "PlannerSystem", "STATUSES", "action_set_from_config", "astar_plan",
+           "make_action_set"]
 
 
 def __getattr__(name):

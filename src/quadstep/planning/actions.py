@@ -21,6 +21,8 @@ class ActionSet:
         from_rest: (M,) bool, True where |command| is at most one action step in every
             component (the original implementation's rule: from 0.0 the next is 0.1 m/s).
         forward_only (derived): no lateral or yaw-rate command.
+        turning (derived): (M,) bool, True where the command has a lateral or yaw-rate part.
+        yaw_rates (derived): some command has a yaw rate.
     """
     commands: np.ndarray
     from_rest: np.ndarray
@@ -29,6 +31,10 @@ class ActionSet:
         # Python copies for the search's inner loop.
         object.__setattr__(self, "commands_list", np.asarray(self.commands).tolist())
         object.__setattr__(self, "forward_only", bool(np.all(self.commands[:, 1:] == 0.0)))
+        turning = np.ascontiguousarray(np.any(self.commands[:, 1:] != 0.0, axis=1))
+        turning.setflags(write=False)
+        object.__setattr__(self, "turning", turning)
+        object.__setattr__(self, "yaw_rates", bool(np.any(self.commands[:, 2] != 0.0)))
 
     def __len__(self) -> int:
         return len(self.commands)

@@ -8,13 +8,12 @@ window that the robot would have there (quadstep.perception: truth_elevation_gri
 build_costmap, the scenario's map and costmap configs). States whose own feet stand on
 unsafe or unknown cells are left out (the robot never stands there). Each problem is
 planned `--repeats` times; the figures are over all timed calls (wall clock around
-`astar_plan`, costmap and models prepared as in PlannerSystem: the model set
-linearised once, the costmap read in place).
+`astar_plan`, with the model set and costmaps as PlannerSystem passes them).
 
-Contract (docs/cli.md): `quadstep bench planner [--horizons 3 5 7] [--json OUT.json]`
-writes {"problems": ..., "horizons": {"3": {"median_ms", "p99_ms", "max_ms"}, ...}}; we
-add per-scenario figures, statuses, expansions, the widened action set and the paper's
-figures.
+`quadstep bench planner [--horizons 3 5 7] [--json OUT.json]` writes {"problems": ...,
+"horizons": {"3": {"median_ms", "p99_ms", "max_ms", "us_per_expansion_median"}, ...}}
+(docs/cli.md), with per-scenario figures, statuses, expansions, the widened action set
+and the paper's figures.
 """
 
 import dataclasses as dc
@@ -93,21 +92,24 @@ def make_problems(scenario_file, names, speeds, step_m) -> typing.List[Problem]:
 
 
 def isotropic_extension(models):
-    """A forward-only affine model set given lateral and yaw-rate responses copied from its
+    """A forward-only linear model set given lateral and yaw-rate responses copied from its
     forward ones (v_ref_vy -> dy as v_ref_vx -> dx, yaw rate -> dyaw likewise, for the
     commands and the CoM velocities), the feet terms left as they are. Synthetic: only to
     time the widened action set, whose lateral and yaw commands a forward-only model
     predicts as 0 (then all 9 variants of a forward speed are twins and the search
     expands each of them)."""
-    from quadstep.planning.astar import AffineMotionModels
-    weights = models.weights.copy()
+    from quadstep.motion_models import MotionModelSet
+    weights = np.array(models.polynomial.weights)
     for group in (0, 3, 6, 9):          # v_com, v_com_prev, v_ref, v_ref_prev (vx, vy, yaw)
         x, y, w = group, group + 1, group + 2
         for out_x, out_y in ((0, 1), (3, 4), (5, 6)):     # CDM dx->dy, FDM, CVM vx->vy
             weights[y, out_y] = weights[x, out_x]
         weights[w, 2] = weights[x, 0]                     # CDM dyaw
         weights[w, 7] = weights[x, 5]                     # CVM yaw rate
-    return AffineMotionModels(source=models.source, weights=weights, bias=models.bias)
+    bias = models.polynomial.bias
+    return MotionModelSet.from_coefficients((weights[:, 0:3].T, bias[0:3]),
+                                            (weights[:, 3:5].T, bias[3:5]),
+                                            (weights[:, 5:8].T, bias[5:8]))
 
 
 def time_problems(problems, models, config, repeats: int, actions=None) -> dict:
@@ -122,6 +124,7 @@ def time_problems(problems, models, config, repeats: int, actions=None) -> dict:
                    goal_tolerance_m=problem.goal_tolerance_m, d_max_m=problem.d_max_m,
                    actions=actions)
     times_ms, cpu_ms, per_scenario, statuses, expansions, depths = [], [], {}, {}, [], []
+    per_expansion_us = []
     for problem in problems:
         for _ in range(repeats):
             c0 = time.thread_time()
@@ -132,11 +135,14 @@ def time_problems(problems, models, config, repeats: int, actions=None) -> dict:
             elapsed_ms = (time.perf_counter() - t0) * 1e3
             cpu_ms.append((time.thread_time() - c0) * 1e3)
             times_ms.append(elapsed_ms)
+            per_expansion_us.append(elapsed_ms * 1e3 / max(plan.expansions, 1))
             per_scenario.setdefault(problem.scenario, []).append(elapsed_ms)
         statuses[plan.status] = statuses.get(plan.status, 0) + 1
         expansions.append(plan.expansions)
         depths.append(plan.depth)
     return {**_stats(times_ms),
+            "us_per_expansion_median": float(np.median(per_expansion_us)),
+            "us_per_expansion_p99": float(np.percentile(per_expansion_us, 99)),
             "cpu_ms": {k.replace("_ms", ""): v for k, v in _stats(cpu_ms).items() if k != "calls"},
             "per_scenario": {name: _stats(t) for name, t in per_scenario.items()},
             "statuses": statuses,
@@ -165,19 +171,16 @@ def _stats(times_ms) -> dict:
 def run_bench(*, scenario_file=None, names=("scenario_1", "scenario_2", "scenario_3"),
               horizons=(3, 5, 7), models_dir=None, speeds=(0.0, 0.3, 0.6, 0.9), step_m=0.05,
               repeats=3, widened=True, lateral=DEFAULT_LATERAL, yaw_rates=DEFAULT_YAW_RATES,
-              generic=False, goal_lateral_tolerance_m=None, progress=None) -> dict:
+              goal_lateral_tolerance_m=None, progress=None) -> dict:
     """The whole benchmark as a JSON-ready dict (see the module docstring)."""
     from quadstep.motion_models import MotionModelSet, default_model_set_dir
     from quadstep.planning.actions import action_set_from_config
-    from quadstep.planning.astar import fast_models
     from quadstep.scenario import PlannerConfig
 
     models_dir = models_dir or default_model_set_dir()
-    raw_models = MotionModelSet.load(models_dir)
-    models = raw_models if generic else fast_models(raw_models)
+    models = MotionModelSet.load(models_dir)
     wide_models = models
-    if widened and not generic and set(raw_models.untrained_inputs) & {
-            "v_ref_vy_mps", "v_ref_yaw_rate_radps"}:
+    if widened and set(models.untrained_inputs) & {"v_ref_vy_mps", "v_ref_yaw_rate_radps"}:
         wide_models = isotropic_extension(models)
     problems = make_problems(scenario_file, names, speeds, step_m)
     if not problems:
@@ -185,7 +188,7 @@ def run_bench(*, scenario_file=None, names=("scenario_1", "scenario_2", "scenari
     # Warm-up (first-call costs: imports, memo tables), not timed.
     time_problems(problems[:5], models, PlannerConfig(horizon=3), 1)
     result = {"problems": len(problems), "horizons": {}, "widened": {},
-              "models": models_dir, "model_path": "generic predict" if generic else "affine",
+              "models": models_dir,
               "speeds_mps": list(speeds), "step_m": step_m, "repeats": repeats,
               "goal_lateral_tolerance_m": (PlannerConfig().goal_lateral_tolerance_m
                                            if goal_lateral_tolerance_m is None
@@ -269,10 +272,8 @@ def add_arguments(parser):
     p.add_argument("--yaw-rates", type=float, nargs="+", default=DEFAULT_YAW_RATES, metavar="W",
                    help="widened set's yaw rates (default: -0.2 0.2)")
     p.add_argument("--goal-lateral-tolerance", type=float, default=None, metavar="M",
-                   help="PlannerConfig.goal_lateral_tolerance_m (default: the config's, -1: "
+                   help="PlannerConfig.goal_lateral_tolerance_m (default: the config's, None: "
                    "automatic; 0: the goal disc only)")
-    p.add_argument("--generic", action="store_true",
-                   help="call MotionModelSet.predict per expansion (no affine fast path)")
 
 
 def run(args) -> int:
@@ -289,11 +290,11 @@ def run(args) -> int:
     result = run_bench(scenario_file=args.scenario_file, names=args.scenario,
                        horizons=args.horizons, models_dir=args.models, speeds=args.speeds,
                        step_m=args.step, repeats=args.repeats, widened=not args.no_widened,
-                       lateral=args.lateral, yaw_rates=args.yaw_rates, generic=args.generic,
+                       lateral=args.lateral, yaw_rates=args.yaw_rates,
                        goal_lateral_tolerance_m=args.goal_lateral_tolerance,
                        progress=lambda line: print(line, flush=True))
     print(f"{result['problems']} problems, {result['repeats']} calls each, "
-          f"models {result['models']} ({result['model_path']}), "
+          f"models {result['models']}, "
           f"load average {result['load_average']}")
     print(format_table(result))
     if args.json:

@@ -1,5 +1,6 @@
 """PlannerSystem: the A* footstep planner as a Drake LeafSystem, replanning at touchdowns."""
 
+import dataclasses
 import math
 import warnings
 
@@ -8,7 +9,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from quadstep.planning.actions import action_set_from_config
-from quadstep.planning.astar import Plan, astar_plan, fast_models
+from quadstep.planning.astar import Plan, astar_plan
 from quadstep.planning.state import PlannerState
 
 
@@ -71,7 +72,7 @@ class PlannerSystem(LeafSystem):
     def __init__(self, models, config, goal_tolerance_m: float = 0.05, d_max_m: float = 0.12,
                  state_type=None, costmap_type=None):
         super().__init__()
-        self._models = fast_models(models)
+        self._models = models
         self._config = config
         # The model set's terrain correction, unless the config turns it off.
         self._terrain = getattr(models, "terrain", None) if config.terrain_correction else None
@@ -116,9 +117,8 @@ class PlannerSystem(LeafSystem):
                 # No robot state yet (the sensing system's first sample is still to come):
                 # keep the stop and look again at the next update.
                 return EventStatus.DidNothing()
-            plan = self.plan(context)
-            plan.replan_index = int(memory[4]) + 1
-            plan.time_s = float(context.get_time())
+            plan = dataclasses.replace(self.plan(context), replan_index=int(memory[4]) + 1,
+                                       time_s=float(context.get_time()))
             new_memory[:3] = plan.first_command
             new_memory[4] = plan.replan_index
             state.get_mutable_abstract_state(int(self._plan_index)).set_value(plan)
