@@ -154,20 +154,26 @@ class FootholdRules(typing.NamedTuple):
 
 
 # ----------------------------------------------------------------------------------------
-# The compiled search. Its scalar settings travel in one float array, indexed by these:
+# The compiled search. Its records are float arrays with named columns:
+# the scalar settings (one array, from `_parameters`),
 (GOAL_X, GOAL_Y, HORIZON, GOAL_TOL, LATERAL_TOL, INV_COM, INV_YAW, ORIGIN_X, ORIGIN_Y,
  INV_GRID, STEP_COST, W_GOAL, W_FOOT, D_MAX, W_HEADING, HEADING_RAMP, CLEARANCE,
  CLEARANCE_PER_MPS, MAX_DH, STEP_UP_H, STEP_UP_MARGIN, STEP_UP_BOTH, LEVEL_DV, FROM_REST,
  REVERSE_SPEED, TERRAIN, STEER, DEADLINE, N_PARAMS) = range(29)
-# The start state's layout: CoM x, y, yaw; feet x, y (FL FR RL RR); v_com; v_com_prev;
-# v_ref; the diagonal that swings next.
-S_POSE, S_FEET, S_V, S_VREF, S_SWING = 0, 3, 11, 17, 20
-# The plan's rows: CoM pose; footholds A, B; CoM velocity; command; step cost; swing; f.
+# a node (expanded: its state, g, and where it came from; the start is node 0),
+(N_POSE, N_FEET, N_HEIGHTS, N_V, N_VPREV, N_VREF, N_SWING, N_DEPTH, N_G, N_BATCH, N_ROW,
+ N_NODE) = 0, 3, 11, 15, 18, 21, 24, 25, 26, 27, 28, 29
+# a successor (one row per action in its expansion's batch): CoM pose; the swing pair's
+# footholds A, B; CoM velocity; CoM minus goal (times the goal weight); the pair's usable
+# distances and heights; f,
+C_POSE, C_A, C_B, C_V, C_GOAL, C_USABLE, C_HEIGHT, C_F, N_COLUMNS = 0, 3, 5, 7, 10, 12, 14, 16, 17
+# a batch (one expansion): safe successors, parent node, depth, diagonal that swung, parent key,
+B_SAFE, B_PARENT, B_DEPTH, B_SWING, B_KEY, N_BATCH_INFO = range(6)
+# and a plan's footstep: CoM pose; footholds A, B; CoM velocity; command; step cost; swing; f.
 P_POSE, P_FEET, P_V, P_COMMAND, P_STEP, P_SWING, P_F, N_PLAN = 0, 3, 7, 10, 13, 14, 15, 16
-# A successor's row: CoM pose; the swing pair's footholds A, B; CoM velocity; CoM - goal.
-C_POSE, C_A, C_B, C_V, C_GOAL, N_COLUMNS = 0, 3, 5, 7, 10, 12
 # Duplicate keys: CoM x cell 20 bits, y cell 20 bits, yaw cell 14 bits, action 9 bits.
 XY_OFFSET, YAW_OFFSET = float(1 << 19), float(1 << 13)
+FEET_OF_DIAGONAL = ((0, 3), (1, 2))    # DIAGONAL_FEET as a constant of the compiled code
 
 
 @intrinsic
@@ -207,41 +213,66 @@ def _usable(x, y, p, usable):
 
 
 @_jit
-def _clear(d_a, d_b, dv, p):
+def _key(x, y, yaw, action, p):
+    return ((int(math.floor(x * p[INV_COM] + XY_OFFSET)) << 43)
+            + (int(math.floor(y * p[INV_COM] + XY_OFFSET)) << 23)
+            + (int(math.floor(yaw * p[INV_YAW] + YAW_OFFSET)) << 9) + action)
+
+
+# The foothold rules: each takes a successor and says whether it may be kept.
+
+@_jit
+def _clear(row, dv, p):
     """Both footholds at least the clearance (+ per speed change) from unsafe cells."""
     needed = p[CLEARANCE] + p[CLEARANCE_PER_MPS] * abs(dv)
-    return d_a >= needed and d_b >= needed
+    return row[C_USABLE] >= needed and row[C_USABLE + 1] >= needed
 
 
 @_jit
-def _height_change_ok(h_new, h_old, p):
+def _height_change_ok(row, h_a, h_b, p):
     """No foot lands more than max_foot_height_change_m above or below where it was (a foot
     whose old height is unknown may land anywhere known)."""
     if p[MAX_DH] == math.inf:
         return True
-    if h_old != h_old:
-        return abs(h_new) <= math.inf
-    return abs(h_new - h_old) <= p[MAX_DH]
+    for h_new, h_old in ((row[C_HEIGHT], h_a), (row[C_HEIGHT + 1], h_b)):
+        if not abs(h_new - (h_old if h_old == h_old else 0.0)) <= (p[MAX_DH] if h_old == h_old
+                                                                   else math.inf):
+            return False
+    return True
 
 
 @_jit
-def _step_up_ok(up_a, up_b, row, c, s, p, usable):
+def _step_up_ok(row, h_a, h_b, c, s, p, usable):
     """A foot that steps up is also usable step_up_margin_m behind its foothold, along the
     heading (stepping up, the robot lands short); with "both", only where both step up."""
+    if p[STEP_UP_MARGIN] <= 0.0:
+        return True
+    up_a, up_b = row[C_HEIGHT] - h_a > p[STEP_UP_H], row[C_HEIGHT + 1] - h_b > p[STEP_UP_H]
     if p[STEP_UP_BOTH] > 0.0 and not (up_a and up_b):
         return True
+    back = p[STEP_UP_MARGIN]
     for up, x, y in ((up_a, row[C_A], row[C_A + 1]), (up_b, row[C_B], row[C_B + 1])):
-        back = p[STEP_UP_MARGIN]
         if up and _usable(x - back * c, y - back * s, p, usable) < p[CLEARANCE]:
             return False
     return True
 
 
 @_jit
-def _level_change_ok(dh_a, dh_b, dv, p):
+def _level_change_ok(row, h_a, h_b, dv, p):
     """Where a swing foot changes level, the command is close to the CoM's speed."""
-    changes = abs(dh_a) > p[STEP_UP_H] or abs(dh_b) > p[STEP_UP_H]
+    changes = (abs(row[C_HEIGHT] - h_a) > p[STEP_UP_H]
+               or abs(row[C_HEIGHT + 1] - h_b) > p[STEP_UP_H])
     return not changes or abs(dv) <= p[LEVEL_DV]
+
+
+@_jit
+def _command_ok(r, v_ref, v_com_x, command_x, from_rest, p):
+    """From rest only the small commands (limit_start_from_rest); backward commands (the
+    models never saw any) only near rest."""
+    if p[FROM_REST] > 0.0 and v_ref[0] == 0.0 and v_ref[1] == 0.0 and v_ref[2] == 0.0:
+        if not from_rest[r]:
+            return False
+    return not (command_x < 0.0 and abs(v_com_x) > p[REVERSE_SPEED])
 
 
 @_jit
@@ -256,14 +287,21 @@ def _terrain_features(dh_a, dh_b, tilt, out):
 
 
 @_jit
-def _heading_h(gx, gy, yaw, p):
-    """h's heading term from the scaled CoM-minus-goal offset (gx, gy)."""
+def _heading_h(row, p):
+    """h's heading term."""
     if p[W_HEADING] <= 0.0:
         return 0.0
-    error = math.atan2(-gy, -gx) - yaw
+    gx, gy = row[C_GOAL], row[C_GOAL + 1]
+    error = math.atan2(-gy, -gx) - row[C_POSE + 2]
     error = math.atan2(math.sin(error), math.cos(error))
     distance = math.hypot(gx, gy) / (p[W_GOAL] if p[W_GOAL] > 0 else 1.0)
     return p[W_HEADING] * abs(error) * min(1.0, distance / p[HEADING_RAMP])
+
+
+@_jit
+def _goal_h(row, p):
+    """h's goal term: the norm of the goal columns, which carry the weight."""
+    return math.hypot(row[C_GOAL], row[C_GOAL + 1]) if p[W_GOAL] > 0 else 0.0
 
 
 @_jit
@@ -288,154 +326,158 @@ def _grow(a, n):
 
 
 @_jit
-def _search(state, p, bias, weights, quad, commands, from_rest, turning, usable, height, terrain):
-    """The search of the module docstring. Returns (status index, expansions, the chain's
-    batches, rows and the tables to read them from)."""
-    m, horizon = commands.shape[0], int(p[HORIZON])
-    quadratic = np.any(quad != 0.0)
-    diagonals = np.array([[0, 3], [1, 2]])
-    # Per node: its batch and row, g, feet (8), foot heights (4), v_com, v_com_prev, v_ref
-    # (3 each), swing diagonal next, depth, CoM pose.
-    node_link = np.zeros((64, 2), np.int64)
-    node_real = np.zeros((64, 25))
-    node_real[0, 1:9] = state[S_FEET:S_FEET + 8]
+def _predict(node, bias, weights, quad, action_terms, commands, y):
+    """Fills y (M, 8) with the models' prediction for each action from `node`'s state: the
+    inputs are v_com, v_com_prev, the action, v_ref, and the feet relative to the CoM in
+    the base frame (eq. (5))."""
+    c, s = math.cos(node[N_POSE + 2]), math.sin(node[N_POSE + 2])
+    z = np.zeros(20)
+    z[0:6] = node[N_V:N_V + 6]
+    z[9:12] = node[N_VREF:N_VREF + 3]
     for i in range(4):
-        ix, iy, inside = _cell(state[S_FEET + 2 * i], state[S_FEET + 2 * i + 1], p, height)
-        node_real[0, 9 + i] = height[ix, iy] if inside else math.nan
-    node_real[0, 13:22] = state[S_V:S_VREF + 3]
-    node_real[0, 22:25] = state[S_POSE:S_POSE + 3]
-    node_int = np.zeros((64, 2), np.int64)          # swing next, depth
-    node_int[0, 0] = int(state[S_SWING])
-    start_action = 0      # the start's command, if it is an action (else any: see the key)
+        dx, dy = node[N_FEET + 2 * i] - node[N_POSE], node[N_FEET + 2 * i + 1] - node[N_POSE + 1]
+        z[12 + 2 * i], z[13 + 2 * i] = c * dx + s * dy, c * dy - s * dx
+    # y = y(z with the action 0) + action @ gradient + the action's own quadratic terms.
+    common = bias.copy()
+    for i in range(20):
+        for o in range(8):
+            common[o] += z[i] * weights[i, o]
+    gradient = weights[6:9].copy()
+    if action_terms.shape[0]:
+        for o in range(8):
+            common[o] += z @ (quad[o] @ z)
+            gradient[:, o] += 2.0 * (quad[o, 6:9] @ z)
+    for r in range(commands.shape[0]):
+        for o in range(8):
+            y[r, o] = common[o] + (commands[r, 0] * gradient[0, o] + commands[r, 1]
+                                   * gradient[1, o] + commands[r, 2] * gradient[2, o])
+            if action_terms.shape[0]:
+                y[r, o] += action_terms[r, o]
+
+
+@_jit
+def _place(node, y_r, swing, p, usable, height, row):
+    """Writes the successor's row from its prediction y_r (8,): eqs. (3), (4), the
+    predicted displacements rotated into the world, and the footholds' cells."""
+    px, py, yaw = node[N_POSE], node[N_POSE + 1], node[N_POSE + 2]
+    c, s = math.cos(yaw), math.sin(yaw)
+    a, b = FEET_OF_DIAGONAL[swing]
+    dxw, dyw = c * y_r[0] - s * y_r[1], s * y_r[0] + c * y_r[1]
+    fxw, fyw = c * y_r[3] - s * y_r[4], s * y_r[3] + c * y_r[4]
+    row[C_POSE], row[C_POSE + 1], row[C_POSE + 2] = px + dxw, py + dyw, yaw + y_r[2]
+    row[C_A], row[C_A + 1] = node[N_FEET + 2 * a] + fxw, node[N_FEET + 2 * a + 1] + fyw
+    row[C_B], row[C_B + 1] = node[N_FEET + 2 * b] + fxw, node[N_FEET + 2 * b + 1] + fyw
+    row[C_V:C_V + 3] = y_r[5:8]
+    w = p[W_GOAL] if p[W_GOAL] > 0 else 1.0
+    row[C_GOAL], row[C_GOAL + 1] = w * (px - p[GOAL_X] + dxw), w * (py - p[GOAL_Y] + dyw)
+    for k, col in ((0, C_A), (1, C_B)):
+        ix, iy, inside = _cell(row[col], row[col + 1], p, usable)
+        row[C_USABLE + k] = usable[ix, iy] if inside else -1.0
+        row[C_HEIGHT + k] = height[ix, iy]
+
+
+@_jit
+def _expand(node, p, y, commands, from_rest, turning, usable, height, terrain, table, keys,
+            safe):
+    """One expansion: every successor's row, key and f, and whether it is safe."""
+    swing = int(node[N_SWING])
+    a, b = FEET_OF_DIAGONAL[swing]
+    c_, d_ = FEET_OF_DIAGONAL[1 - swing]
+    h_a, h_b = node[N_HEIGHTS + a], node[N_HEIGHTS + b]
+    c, s = math.cos(node[N_POSE + 2]), math.sin(node[N_POSE + 2])
+    v_com_x, v_ref = node[N_V], node[N_VREF:N_VREF + 3]
+    foot_cost_zero = p[STEP_COST] + 2.0 * p[W_FOOT] * p[D_MAX]
+    base = np.zeros(5)
+    for r in range(commands.shape[0]):
+        row = table[r]
+        _place(node, y[r], swing, p, usable, height, row)
+        if p[TERRAIN] > 0.0:
+            # The terrain correction: the prediction bent by the level changes under the
+            # predicted footholds, then the footholds placed again.
+            _terrain_features(row[C_HEIGHT] - h_a, row[C_HEIGHT + 1] - h_b,
+                              node[N_HEIGHTS + c_] - node[N_HEIGHTS + d_], base)
+            if np.any(base != 0.0):
+                y[r] += base @ terrain[swing, 0] + (base * commands[r, 0]) @ terrain[swing, 1]
+                _place(node, y[r], swing, p, usable, height, row)
+        dv = commands[r, 0] - v_com_x
+        safe[r] = (_clear(row, dv, p) and _height_change_ok(row, h_a, h_b, p)
+                   and _level_change_ok(row, h_a, h_b, dv, p)
+                   and _step_up_ok(row, h_a, h_b, c, s, p, usable)
+                   and _command_ok(r, v_ref, v_com_x, commands[r, 0], from_rest, p))
+        # f = g + step cost + h (module docstring).
+        f = ((-p[W_FOOT] * min(row[C_USABLE], p[D_MAX]) - p[W_FOOT] * min(row[C_USABLE + 1], p[D_MAX]))
+             + (_goal_h(row, p) + (node[N_G] + foot_cost_zero)))
+        if turning[r]:
+            f += p[STEER]
+        row[C_F] = f + _heading_h(row, p)
+        keys[r] = _key(row[C_POSE], row[C_POSE + 1], row[C_POSE + 2], r, p)
+
+
+@_jit
+def _child(parent, batch, r, row, command, p):
+    """The node record of a popped successor."""
+    node = parent.copy()
+    a, b = FEET_OF_DIAGONAL[int(parent[N_SWING])]
+    node[N_POSE:N_POSE + 3] = row[C_POSE:C_POSE + 3]
+    node[N_FEET + 2 * a:N_FEET + 2 * a + 2] = row[C_A:C_A + 2]
+    node[N_FEET + 2 * b:N_FEET + 2 * b + 2] = row[C_B:C_B + 2]
+    node[N_HEIGHTS + a], node[N_HEIGHTS + b] = row[C_HEIGHT], row[C_HEIGHT + 1]
+    node[N_V:N_V + 3], node[N_VPREV:N_VPREV + 3] = row[C_V:C_V + 3], parent[N_V:N_V + 3]
+    node[N_VREF:N_VREF + 3] = command
+    node[N_SWING], node[N_DEPTH] = 1 - parent[N_SWING], parent[N_DEPTH] + 1
+    node[N_G] = row[C_F] - _goal_h(row, p) - _heading_h(row, p)   # g = f - h
+    node[N_BATCH], node[N_ROW] = batch, r
+    return node
+
+
+@_jit
+def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable, height, terrain):
+    """The search of the module docstring from the start node. Returns (status index,
+    expansions, the plan's footsteps (k, N_PLAN))."""
+    m, horizon = commands.shape[0], int(p[HORIZON])
+    if _at_goal(p[GOAL_X] - start[N_POSE], p[GOAL_Y] - start[N_POSE + 1], start[N_POSE + 2], p):
+        return 0, 0, np.zeros((0, N_PLAN))
+    # The action-only quadratic terms (none for a linear model).
+    action_terms = np.zeros((m if np.any(quad != 0.0) else 0, 8))
+    for r in range(action_terms.shape[0]):
+        for o in range(8):
+            for i in range(3):
+                for j in range(3):
+                    action_terms[r, o] += commands[r, i] * quad[o, 6 + i, 6 + j] * commands[r, j]
+    nodes = np.zeros((64, N_NODE))
+    nodes[0] = start
+    tables = np.zeros((16, m, N_COLUMNS))
+    keys = np.zeros((16, m), np.int64)
+    orders = np.zeros((16, m), np.int64)             # each batch's safe rows in f order
+    batch_info = np.zeros((16, N_BATCH_INFO), np.int64)
+    y = np.zeros((m, 8))
+    safe = np.zeros(m, np.bool_)
+    # The start's key, with its command's index if it is an action (else any: the key only
+    # has to differ in position or yaw).
+    start_action = 0
     for r in range(m):
-        if (commands[r, 0] == state[S_VREF] and commands[r, 1] == state[S_VREF + 1]
-                and commands[r, 2] == state[S_VREF + 2]):
+        if np.all(commands[r] == start[N_VREF:N_VREF + 3]):
             start_action = r
             break
-    # Per batch (the M successors of one expansion): rows, usable distances and heights of
-    # the pair, f, keys, the safe rows in f order; parent node, depth, swing, parent's key.
-    tables = np.zeros((16, m, N_COLUMNS))
-    clears = np.zeros((16, m, 2))
-    heights = np.zeros((16, m, 2))
-    fs = np.zeros((16, m))
-    keys = np.zeros((16, m), np.int64)
-    orders = np.zeros((16, m), np.int64)
-    batch_info = np.zeros((16, 5), np.int64)        # n safe, parent, depth, swing, parent key
-    x0, y0, yaw0 = state[S_POSE], state[S_POSE + 1], state[S_POSE + 2]
-    if _at_goal(p[GOAL_X] - x0, p[GOAL_Y] - y0, yaw0, p):
-        return 0, 0, np.zeros((0, N_PLAN))
-    start_key = ((int(math.floor(x0 * p[INV_COM] + XY_OFFSET)) << 43)
-                 + (int(math.floor(y0 * p[INV_COM] + XY_OFFSET)) << 23)
-                 + (int(math.floor(yaw0 * p[INV_YAW] + YAW_OFFSET)) << 9) + start_action)
-    closed = {start_key}
-    heap = [(0.0, 0, 0)]
+    node_key = _key(start[N_POSE], start[N_POSE + 1], start[N_POSE + 2], start_action, p)
+    closed = {node_key}
+    heap = [(0.0, 0, 0)]            # (f, batch, rank): a batch through its cheapest unpopped row
     heap.pop()
-    n_nodes, n_batches, node, node_key, expansions = 1, 0, 0, start_key, 0
+    n_nodes, n_batches, node, expansions = 1, 0, 0, 0
     status, result_batch, result_rank = 3, -1, -1           # "exhausted"
-    best_depth, best_f, best_batch = 0, math.inf, -1
+    best_depth, best_f, best_batch = 0, math.inf, -1        # the deepest node generated
     w_goal = p[W_GOAL] if p[W_GOAL] > 0 else 1.0
-    z = np.zeros(20)
-    y = np.zeros((m, 8))
-    base = np.zeros(5)
-    f_new = np.zeros(m)
-    safe = np.zeros(m, np.bool_)
-    foot_cost_zero = p[STEP_COST] + 2.0 * p[W_FOOT] * p[D_MAX]
-    action_terms = np.zeros((m, 8))       # the action-only quadratic terms
-    if quadratic:
-        for r in range(m):
-            for o in range(8):
-                for i in range(3):
-                    for j in range(3):
-                        action_terms[r, o] += commands[r, i] * quad[o, 6 + i, 6 + j] * commands[r, j]
     while True:
         expansions += 1
-        g = node_real[node, 0]
-        feet, feet_h = node_real[node, 1:9], node_real[node, 9:13]
-        v_com, v_ref = node_real[node, 13:16], node_real[node, 19:22]
-        px, py, yaw = node_real[node, 22], node_real[node, 23], node_real[node, 24]
-        swing, depth = node_int[node, 0], node_int[node, 1]
-        c, s = math.cos(yaw), math.sin(yaw)
-        a, b = diagonals[swing, 0], diagonals[swing, 1]
-        # The models' inputs (v_com, v_com_prev, v_ref = the action, v_ref_prev, feet
-        # relative to the CoM, base frame: eq. (5)); the prediction for every action.
-        z[0:6] = node_real[node, 13:19]
-        z[6:9] = 0.0
-        z[9:12] = v_ref
-        for i in range(4):
-            dx, dy = feet[2 * i] - px, feet[2 * i + 1] - py
-            z[12 + 2 * i], z[13 + 2 * i] = c * dx + s * dy, c * dy - s * dx
-        common = bias.copy()
-        for i in range(20):
-            for o in range(8):
-                common[o] += z[i] * weights[i, o]
-        gradient = weights[6:9].copy()
-        if quadratic:
-            for o in range(8):
-                common[o] += z @ (quad[o] @ z)
-                gradient[:, o] += 2.0 * (quad[o, 6:9] @ z)
-        for r in range(m):
-            for o in range(8):
-                y[r, o] = common[o] + (commands[r, 0] * gradient[0, o] + commands[r, 1]
-                                       * gradient[1, o] + commands[r, 2] * gradient[2, o]
-                                       + action_terms[r, o])
+        depth = int(nodes[node, N_DEPTH])
         n_batches += 1
-        if n_batches > tables.shape[0]:
-            tables, clears, heights = (_grow(tables, n_batches), _grow(clears, n_batches),
-                                       _grow(heights, n_batches))
-            fs, keys, orders = _grow(fs, n_batches), _grow(keys, n_batches), _grow(orders, n_batches)
-            batch_info = _grow(batch_info, n_batches)
+        tables, keys, orders = _grow(tables, n_batches), _grow(keys, n_batches), _grow(orders, n_batches)
+        batch_info = _grow(batch_info, n_batches)
         batch = n_batches - 1
-        table, clear, hts = tables[batch], clears[batch], heights[batch]
-        for r in range(m):
-            row = table[r]
-            for attempt in range(2):
-                # Eqs. (3), (4): the predicted displacements rotated into the world.
-                dxw, dyw = c * y[r, 0] - s * y[r, 1], s * y[r, 0] + c * y[r, 1]
-                fxw, fyw = c * y[r, 3] - s * y[r, 4], s * y[r, 3] + c * y[r, 4]
-                row[C_POSE], row[C_POSE + 1], row[C_POSE + 2] = px + dxw, py + dyw, yaw + y[r, 2]
-                row[C_A], row[C_A + 1] = feet[2 * a] + fxw, feet[2 * a + 1] + fyw
-                row[C_B], row[C_B + 1] = feet[2 * b] + fxw, feet[2 * b + 1] + fyw
-                row[C_V:C_V + 3] = y[r, 5:8]
-                row[C_GOAL] = p[W_GOAL] * (px - p[GOAL_X] + dxw) if p[W_GOAL] > 0 else px - p[GOAL_X] + dxw
-                row[C_GOAL + 1] = (p[W_GOAL] * (py - p[GOAL_Y] + dyw) if p[W_GOAL] > 0
-                                   else py - p[GOAL_Y] + dyw)
-                for k, col in ((0, C_A), (1, C_B)):
-                    ix, iy, inside = _cell(row[col], row[col + 1], p, usable)
-                    clear[r, k] = usable[ix, iy] if inside else -1.0
-                    hts[r, k] = height[ix, iy]
-                if attempt == 1 or p[TERRAIN] <= 0.0:
-                    break
-                # The terrain correction: the prediction bent by the level changes under
-                # the predicted footholds, then the footholds looked up again.
-                stance = diagonals[1 - swing]
-                _terrain_features(hts[r, 0] - feet_h[a], hts[r, 1] - feet_h[b],
-                                  feet_h[stance[0]] - feet_h[stance[1]], base)
-                if not np.any(base != 0.0):
-                    break
-                y[r] += base @ terrain[swing, 0] + (base * commands[r, 0]) @ terrain[swing, 1]
-            dv = commands[r, 0] - v_com[0]
-            dh_a, dh_b = hts[r, 0] - feet_h[a], hts[r, 1] - feet_h[b]
-            ok = (_clear(clear[r, 0], clear[r, 1], dv, p)
-                  and _height_change_ok(hts[r, 0], feet_h[a], p)
-                  and _height_change_ok(hts[r, 1], feet_h[b], p)
-                  and _level_change_ok(dh_a, dh_b, dv, p))
-            if ok and p[STEP_UP_MARGIN] > 0.0:
-                ok = _step_up_ok(dh_a > p[STEP_UP_H], dh_b > p[STEP_UP_H], row, c, s, p, usable)
-            if p[FROM_REST] > 0.0 and v_ref[0] == 0.0 and v_ref[1] == 0.0 and v_ref[2] == 0.0:
-                ok = ok and from_rest[r]
-            if commands[r, 0] < 0.0 and abs(v_com[0]) > p[REVERSE_SPEED]:
-                ok = False     # backward commands (the models never saw them) only near rest
-            safe[r] = ok
-            h_goal = math.hypot(row[C_GOAL], row[C_GOAL + 1]) if p[W_GOAL] > 0 else 0.0
-            f_new[r] = ((-p[W_FOOT] * min(clear[r, 0], p[D_MAX]) - p[W_FOOT] * min(clear[r, 1], p[D_MAX]))
-                        + (h_goal + (g + foot_cost_zero)))
-            if turning[r]:
-                f_new[r] += p[STEER]
-            f_new[r] += _heading_h(row[C_GOAL], row[C_GOAL + 1], row[C_POSE + 2], p)
-            keys[batch, r] = ((int(math.floor(row[C_POSE] * p[INV_COM] + XY_OFFSET)) << 43)
-                              + (int(math.floor(row[C_POSE + 1] * p[INV_COM] + XY_OFFSET)) << 23)
-                              + (int(math.floor(row[C_POSE + 2] * p[INV_YAW] + YAW_OFFSET)) << 9) + r)
-        fs[batch] = f_new
+        _predict(nodes[node], bias, weights, quad, action_terms, commands, y)
+        _expand(nodes[node], p, y, commands, from_rest, turning, usable, height, terrain,
+                tables[batch], keys[batch], safe)
+        f_new = tables[batch, :, C_F]
         rows = np.nonzero(safe)[0]
         if depth + 1 >= horizon and len(rows):
             # The last level: popping any depth-N node ends the search, so only the
@@ -443,58 +485,39 @@ def _search(state, p, bias, weights, quad, commands, from_rest, turning, usable,
             rows = rows[np.argmin(f_new[rows]):][:1]
             keys[batch, rows[0]] = -1
         rows = rows[np.argsort(f_new[rows], kind="mergesort")]
-        n_safe = len(rows)
-        orders[batch, :n_safe] = rows
-        batch_info[batch, 0], batch_info[batch, 1], batch_info[batch, 2] = n_safe, node, depth + 1
-        batch_info[batch, 3], batch_info[batch, 4] = swing, node_key
-        if n_safe:
-            f_best = f_new[rows[0]]
-            heapq.heappush(heap, (f_best, batch, 0))
-            if depth + 1 > best_depth or (depth + 1 == best_depth and f_best < best_f):
-                best_depth, best_f, best_batch = depth + 1, f_best, batch
+        orders[batch, :len(rows)] = rows
+        batch_info[batch, B_SAFE], batch_info[batch, B_PARENT] = len(rows), node
+        batch_info[batch, B_DEPTH], batch_info[batch, B_SWING] = depth + 1, nodes[node, N_SWING]
+        batch_info[batch, B_KEY] = node_key
+        if len(rows):
+            heapq.heappush(heap, (f_new[rows[0]], batch, 0))
+            if depth + 1 > best_depth or (depth + 1 == best_depth and f_new[rows[0]] < best_f):
+                best_depth, best_f, best_batch = depth + 1, f_new[rows[0]], batch
         # Pop the next node.
         node = -1
         while heap:
             _, batch, rank = heapq.heappop(heap)
-            n_safe, parent, depth = batch_info[batch, 0], batch_info[batch, 1], batch_info[batch, 2]
-            swing, parent_key = batch_info[batch, 3], batch_info[batch, 4]
-            if rank + 1 < n_safe:
-                heapq.heappush(heap, (fs[batch, orders[batch, rank + 1]], batch, rank + 1))
+            info = batch_info[batch]
+            if rank + 1 < info[B_SAFE]:
+                heapq.heappush(heap, (tables[batch, orders[batch, rank + 1], C_F], batch, rank + 1))
             r = orders[batch, rank]
-            key = keys[batch, r]
+            key, row = keys[batch, r], tables[batch, r]
             if key in closed:
-                if key == parent_key:          # stepping in place: a terminal, like depth N
+                if key == info[B_KEY]:        # stepping in place: a terminal, like depth N
                     status, result_batch, result_rank = 1, batch, rank
                     break
                 continue
-            row = tables[batch, r]
             if _at_goal(-row[C_GOAL] / w_goal, -row[C_GOAL + 1] / w_goal, row[C_POSE + 2], p):
                 status, result_batch, result_rank = 0, batch, rank
                 break
-            if depth >= horizon:
+            if info[B_DEPTH] >= horizon:
                 status, result_batch, result_rank = 1, batch, rank
                 break
             closed.add(key)
             n_nodes += 1
-            if n_nodes > node_real.shape[0]:
-                node_real, node_int = _grow(node_real, n_nodes), _grow(node_int, n_nodes)
-                node_link = _grow(node_link, n_nodes)
-            node = n_nodes - 1
-            a, b = diagonals[swing, 0], diagonals[swing, 1]
-            node_link[node, 0], node_link[node, 1] = batch, r
-            f = fs[batch, r]
-            node_real[node, 0] = (f - (math.hypot(row[C_GOAL], row[C_GOAL + 1]) if p[W_GOAL] > 0 else 0.0)
-                                  - _heading_h(row[C_GOAL], row[C_GOAL + 1], row[C_POSE + 2], p))
-            node_real[node, 1:13] = node_real[parent, 1:13]
-            node_real[node, 1 + 2 * a:3 + 2 * a] = row[C_A:C_A + 2]
-            node_real[node, 1 + 2 * b:3 + 2 * b] = row[C_B:C_B + 2]
-            node_real[node, 9 + a], node_real[node, 9 + b] = heights[batch, r, 0], heights[batch, r, 1]
-            node_real[node, 13:16] = row[C_V:C_V + 3]
-            node_real[node, 16:19] = node_real[parent, 13:16]
-            node_real[node, 19:22] = commands[r]
-            node_real[node, 22:25] = row[C_POSE:C_POSE + 3]
-            node_int[node, 0], node_int[node, 1] = 1 - swing, depth
-            node_key = key
+            nodes = _grow(nodes, n_nodes)
+            node, node_key = n_nodes - 1, key
+            nodes[node] = _child(nodes[info[B_PARENT]], batch, r, row, commands[r], p)
             break
         if result_batch >= 0 or node < 0:
             break
@@ -505,22 +528,28 @@ def _search(state, p, bias, weights, quad, commands, from_rest, turning, usable,
         if best_batch < 0:
             return 4, expansions, np.zeros((0, N_PLAN))
         result_batch, result_rank = best_batch, 0
-    # Walk back from the result through the expanded parents.
-    plan = np.zeros((batch_info[result_batch, 2], N_PLAN))
-    batch, r = result_batch, orders[result_batch, result_rank]
-    plan[-1, P_F] = fs[batch, r]
+    return status, expansions, _walk_back(result_batch, orders[result_batch, result_rank],
+                                          tables, batch_info, nodes, commands, turning, p)
+
+
+@_jit
+def _walk_back(batch, r, tables, batch_info, nodes, commands, turning, p):
+    """The plan's footsteps, from the start to the successor (batch, r)."""
+    plan = np.zeros((batch_info[batch, B_DEPTH], N_PLAN))
+    plan[-1, P_F] = tables[batch, r, C_F]
     for k in range(plan.shape[0] - 1, -1, -1):
-        row, pair = tables[batch, r], clears[batch, r]
+        row = tables[batch, r]
         plan[k, P_POSE:P_POSE + 3] = row[C_POSE:C_POSE + 3]
         plan[k, P_FEET:P_FEET + 4] = row[C_A:C_A + 4]
         plan[k, P_V:P_V + 3] = row[C_V:C_V + 3]
-        plan[k, P_STEP] = ((p[STEP_COST] + (p[STEER] if turning[r] else 0.0)) + p[W_FOOT]
-                           * (max(0.0, p[D_MAX] - pair[0]) + max(0.0, p[D_MAX] - pair[1])))
         plan[k, P_COMMAND:P_COMMAND + 3] = commands[r]
-        plan[k, P_SWING] = batch_info[batch, 3]
-        parent = batch_info[batch, 1]
-        batch, r = node_link[parent, 0], node_link[parent, 1]
-    return status, expansions, plan
+        plan[k, P_STEP] = ((p[STEP_COST] + (p[STEER] if turning[r] else 0.0)) + p[W_FOOT]
+                           * (max(0.0, p[D_MAX] - row[C_USABLE])
+                              + max(0.0, p[D_MAX] - row[C_USABLE + 1])))
+        plan[k, P_SWING] = batch_info[batch, B_SWING]
+        parent = nodes[batch_info[batch, B_PARENT]]
+        batch, r = int(parent[N_BATCH]), int(parent[N_ROW])
+    return plan
 
 
 def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
@@ -553,7 +582,7 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     form = models.polynomial
     form = models.polynomial
     status, expansions, rows = _search(
-        _start_state(start), p, form.bias, form.weights, form.quad, actions.commands,
+        _start_node(start, costmap), p, form.bias, form.weights, form.quad, actions.commands,
         actions.from_rest, actions.turning, costmap.usable_distance_m,
         np.ascontiguousarray(costmap.height_m, float), _terrain_maps(terrain))
     elapsed_ms = (time.perf_counter() - t0) * 1e3
@@ -588,10 +617,15 @@ def _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, te
         config.steer_cost, math.inf), float)
 
 
-def _start_state(start: PlannerState) -> np.ndarray:
-    """The start in the search's layout (S_* above)."""
-    return np.concatenate((start.p_com_W, (start.yaw,), start.feet_W.ravel(), start.v_com_B,
-                           start.v_com_prev_B, start.v_ref, (start.next_swing_diagonal,)))
+def _start_node(start: PlannerState, costmap) -> np.ndarray:
+    """The start as the search's node 0 (N_* above)."""
+    node = np.zeros(N_NODE)
+    node[N_POSE:N_POSE + 2], node[N_POSE + 2] = start.p_com_W, start.yaw
+    node[N_FEET:N_FEET + 8] = start.feet_W.ravel()
+    node[N_HEIGHTS:N_HEIGHTS + 4] = [costmap.height_at(x, y) for x, y in start.feet_W.tolist()]
+    node[N_V:N_V + 3], node[N_VPREV:N_VPREV + 3] = start.v_com_B, start.v_com_prev_B
+    node[N_VREF:N_VREF + 3], node[N_SWING] = start.v_ref, start.next_swing_diagonal
+    return node
 
 
 _NO_TERRAIN = np.zeros((2, 2, 5, 8))
@@ -624,7 +658,7 @@ def _compiled() -> bool:
                          feet_W=np.full((4, 2), 0.3))
     p = np.zeros(N_PARAMS)
     p[HORIZON], p[INV_GRID], p[INV_COM], p[DEADLINE] = 2, 10.0, 100.0, math.inf
-    _search(_start_state(start), p, form.bias, form.weights, form.quad,
+    _search(_start_node(start, costmap), p, form.bias, form.weights, form.quad,
             actions.commands, actions.from_rest, actions.turning, costmap.usable_distance_m,
             np.ascontiguousarray(costmap.height_m, float), _NO_TERRAIN)
     return True
