@@ -217,14 +217,14 @@ def test_controller_surrogate_swings_the_first_diagonal_with_clearance():
 
 
 def test_command_gain_scales_the_reference():
-    from quadstep.controller.trot import LAYOUT, TrotController, default_memory
+    from quadstep.controller.trot import TrotController, TrotMemory, default_memory
     controller = TrotController(ControllerConfig(command_gain=[0.95, 1.0, 1.0]))
     memory = default_memory()
     state = _standing_state()
     for k in range(400):
         memory = controller.tick(memory, k * 0.005, state, np.full(4, 57.0), [1.0, 0.2, 0.0])
-    np.testing.assert_allclose(memory[LAYOUT.reference], [0.95, 0.2, 0.0], atol=1e-5)
-    np.testing.assert_allclose(memory[LAYOUT.command], [1.0, 0.2, 0.0])
+    np.testing.assert_allclose(TrotMemory(memory).reference, [0.95, 0.2, 0.0], atol=1e-5)
+    np.testing.assert_allclose(TrotMemory(memory).command, [1.0, 0.2, 0.0])
 
 
 def test_bad_controller_configuration_is_a_usage_error_naming_the_field():

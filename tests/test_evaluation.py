@@ -8,11 +8,11 @@ from pydrake.systems.analysis import Simulator
 
 from quadstep.evaluation import metrics
 from quadstep.evaluation.collect import FORWARD_SPEEDS, MakeProtocol, ScheduleCommander
-from quadstep.evaluation.logging import LAYOUT, RunLog, touchdown_records
+from quadstep.evaluation.logging import RunLog, RunLogVector, touchdown_records
 from quadstep.motion_models.touchdowns import TouchdownRecord, samples_from_touchdowns
 from quadstep.planning.blind import BlindPlannerSystem, blind_command
 from quadstep.scenario import LoadScenario
-from quadstep.sensing.high_level_state import HighLevelState
+from quadstep.interfaces import HighLevelState
 from quadstep.terrain import Terrain3D
 
 
@@ -57,8 +57,8 @@ def test_command_changed_mid_swing_is_dropped():
 
 def _log_with(counts, full_stance, commands):
     k = len(counts)
-    data = np.zeros((k, LAYOUT.size))
-    f = LAYOUT.fields
+    data = np.zeros((k, RunLogVector.size))
+    f = RunLogVector.slices
     data[:, f["touchdown_count"]] = np.asarray(counts)[:, None]
     data[:, f["full_stance"]] = np.asarray(full_stance)[:, None]
     data[:, f["command"]] = commands
@@ -131,13 +131,14 @@ def test_blind_planner_decides_only_at_touchdowns():
     context = simulator.get_mutable_context()
     near = HighLevelState(p_com_W=np.array([2.97, 0.0, 0.38]))
     far = HighLevelState(p_com_W=np.array([0.0, 0.0, 0.38]))
-    _advance(dut, context, simulator, 0.01, high_level_state=far, goal=[3.0, 0.0], full_stance=0)
+    _advance(dut, context, simulator, 0.01, high_level_state=far, goal=[3.0, 0.0],
+             touchdown_count=0)
     command = dut.GetOutputPort("velocity_command")
     assert_allclose(command.Eval(context), [0.5, 0, 0])
     # Near the goal, but no new touchdown: the command is held.
     _advance(dut, context, simulator, 0.02, high_level_state=near)
     assert_allclose(command.Eval(context), [0.5, 0, 0])
-    _advance(dut, context, simulator, 0.03, full_stance=1)
+    _advance(dut, context, simulator, 0.03, touchdown_count=1)
     assert_allclose(command.Eval(context), [0, 0, 0])
 
 

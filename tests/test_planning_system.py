@@ -1,4 +1,4 @@
-"""PlannerSystem: replans only on rising edges of full stance, holds the first command."""
+"""PlannerSystem: replans only when the touchdown count rises, holds the first command."""
 
 import numpy as np
 from numpy.testing import assert_allclose
@@ -6,7 +6,7 @@ from pydrake.systems.analysis import Simulator
 
 from quadstep.planning import Plan, PlannerSystem
 from quadstep.scenario import PlannerConfig
-from quadstep.sensing.high_level_state import HighLevelState
+from quadstep.interfaces import HighLevelState
 
 from test_planning import FEET, corridor, costmap, linear_models
 
@@ -33,22 +33,24 @@ def test_ports_and_initial_outputs():
     dut = PlannerSystem(linear_models(), PlannerConfig())
     context = dut.CreateDefaultContext()
     assert [dut.get_input_port(i).get_name() for i in range(dut.num_input_ports())] == [
-        "high_level_state", "foot_costmap", "goal", "full_stance"]
+        "high_level_state", "foot_costmap", "goal", "touchdown_count"]
+    assert [dut.get_output_port(i).get_name() for i in range(dut.num_output_ports())] == [
+        "velocity_command", "plan"]
     assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), np.zeros(3))
     plan = dut.GetOutputPort("plan").Eval(context)
     assert isinstance(plan, Plan) and plan.replan_index == 0 and plan.status_code == 0
 
 
-def test_replans_only_on_rising_edges_and_holds_the_command():
+def test_replans_only_when_the_count_rises_and_holds_the_command():
     dut, simulator, context = make_dut()
-    stance = dut.GetInputPort("full_stance")
-    # (full-stance input, then simulate 10 ms): expected replans so far.
+    touchdowns = dut.GetInputPort("touchdown_count")
+    # (touchdown count, then simulate 10 ms): expected replans so far.
     script = [(0, 1),          # the first update plans
-              (0, 1), (1, 2), (1, 2), (0, 2), (0, 2), (1, 3),   # 0/1 flag: 0 -> 1 edges
-              (5, 4), (5, 4), (6, 5)]                           # a touchdown count
+              (0, 1), (1, 2), (1, 2), (2, 3), (2, 3),
+              (5, 4), (5, 4), (6, 5)]   # a jump of the count is one touchdown more
     t = 0.0
     for value, expected in script:
-        stance.FixValue(context, [value])
+        touchdowns.FixValue(context, [value])
         t += 0.01
         simulator.AdvanceTo(t)
         plan = dut.GetOutputPort("plan").Eval(context)
@@ -61,7 +63,7 @@ def test_replans_only_on_rising_edges_and_holds_the_command():
 
 def test_holds_the_command_between_edges_when_the_state_changes():
     dut, simulator, context = make_dut()
-    dut.GetInputPort("full_stance").FixValue(context, [1])
+    dut.GetInputPort("touchdown_count").FixValue(context, [1])
     simulator.AdvanceTo(0.01)
     first = dut.GetOutputPort("plan").Eval(context)
     # The robot moves on, close to the goal: no edge, so neither plan nor command change.
@@ -70,7 +72,7 @@ def test_holds_the_command_between_edges_when_the_state_changes():
     assert dut.GetOutputPort("plan").Eval(context) is first
     assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), [1.0, 0.0, 0.0])
     # The next touchdown: at the goal, the command is zero.
-    dut.GetInputPort("full_stance").FixValue(context, [2])
+    dut.GetInputPort("touchdown_count").FixValue(context, [2])
     simulator.AdvanceTo(0.06)
     assert dut.GetOutputPort("plan").Eval(context).status == "goal"
     assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), np.zeros(3))
@@ -79,7 +81,7 @@ def test_holds_the_command_between_edges_when_the_state_changes():
 def test_waits_for_a_robot_state_before_planning():
     dut, simulator, context = make_dut()
     dut.GetInputPort("high_level_state").FixValue(context, HighLevelState())  # no feet yet
-    dut.GetInputPort("full_stance").FixValue(context, [0])
+    dut.GetInputPort("touchdown_count").FixValue(context, [0])
     simulator.AdvanceTo(0.01)
     assert dut.GetOutputPort("plan").Eval(context).replan_index == 0
     assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), np.zeros(3))

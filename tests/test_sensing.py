@@ -8,10 +8,14 @@ import pytest
 from quadstep import aliengo
 from quadstep.scenario import SensingConfig
 from quadstep.sensing.high_level_state import HighLevelState, HighLevelStateSystem
-from quadstep.sensing.stance_detector import (DetectorLayout, StanceDetector, detector_step,
+from quadstep.sensing.stance_detector import (DetectorState, StanceDetector, detector_step,
                                               initial_detector_state)
 
-L = DetectorLayout
+
+
+def column(states, name):
+    """One field of the detector's state along a sequence of states."""
+    return np.array([getattr(DetectorState(x), name) for x in states])
 PERIOD = 0.002
 
 
@@ -59,11 +63,11 @@ def test_one_rising_edge_per_footstep_despite_impacts_and_bounces():
     for k in range(6):
         sequence += step_cycle(k % 2, bounce=(k % 3 == 1))
     states = run_forces(sequence)
-    full = states[:, L.FULL_STANCE]
+    full = column(states, "full_stance")
     edges = np.flatnonzero(np.diff(full) > 0)
     assert len(edges) == 6
-    assert states[-1, L.TOUCHDOWN_COUNT] == 6
-    np.testing.assert_array_equal(states[edges + 1, L.LAST_SWING_DIAGONAL], [0, 1, 0, 1, 0, 1])
+    assert DetectorState(states[-1]).touchdown_count == 6
+    np.testing.assert_array_equal(column(states, "last_swing_diagonal")[edges + 1], [0, 1, 0, 1, 0, 1])
     # A rising edge only after the hold (10 ms = 5 periods) of four-feet contact.
     first_landing = 110
     assert edges[0] + 1 >= first_landing + 5
@@ -72,8 +76,8 @@ def test_one_rising_edge_per_footstep_despite_impacts_and_bounces():
 def test_initial_zero_reading_does_not_end_full_stance():
     # Contact results read zero before the first plant step: one tick of zeros.
     states = run_forces([np.zeros(4)] + [np.full(4, 60.0)] * 20)
-    assert np.all(states[:, L.FULL_STANCE] == 1.0)
-    assert states[-1, L.TOUCHDOWN_COUNT] == 0
+    assert np.all(column(states, "full_stance") == 1.0)
+    assert DetectorState(states[-1]).touchdown_count == 0
 
 
 def test_stance_detector_system_keeps_its_state_in_the_context():
@@ -191,7 +195,7 @@ def test_a_stance_foot_unloading_mid_swing_does_not_relabel_the_step(swinging):
     unloaded[legs_stance[1]] = 2.0
     sequence[60:63] = [unloaded] * 3
     states = run_forces(sequence)
-    assert states[-1, L.TOUCHDOWN_COUNT] == 1
-    assert states[-1, L.LAST_SWING_DIAGONAL] == swinging
+    assert DetectorState(states[-1]).touchdown_count == 1
+    assert DetectorState(states[-1]).last_swing_diagonal == swinging
     # The per-diagonal air time starts again at each edge.
-    assert np.all(states[-1, L.AIR_UPDATES] == 0.0)
+    assert np.all(DetectorState(states[-1]).air_updates == 0.0)

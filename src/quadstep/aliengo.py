@@ -33,10 +33,6 @@ MODEL_PATH = resource_path("models", "aliengo", "aliengo.sdf")
 MODEL_URL = "package://quadstep/aliengo.sdf"
 PACKAGE_XML_PATH = resource_path("models", "aliengo", "package.xml")
 
-# Trot diagonals: 0 = FL + RR, 1 = FR + RL.
-DIAGONALS = ((0, 3), (1, 2))
-DIAGONAL_OF_LEG = np.array([0, 1, 1, 0])
-
 # Geometry (aliengo.md "Geometry").
 FRONT_HIND = np.array([1.0, 1.0, -1.0, -1.0])   # +1 front legs
 MIRROR = np.array([1.0, -1.0, 1.0, -1.0])       # +1 left legs

@@ -1,14 +1,13 @@
 """MakeTraversalDiagram: the paper's receding-horizon loop as one Drake Diagram.
 
-    plant (Aliengo on the scenario's terrain)
-      -> foot forces -> stance detector --full stance edge--> planner
-      -> high-level state (what the robot's API reports) ----> planner
-      -> elevation map (camera or ground truth) -> costmap --> planner
-    planner --velocity_command--> controller surrogate (the black box) -> plant
+    station (quadstep.station: the robot, behind its ports)
+      --high_level_state, touchdown_count--------------------> planner
+      --trunk_pose, depth_image--> elevation map -> costmap ---> planner
+    planner --velocity_command--> station
 
 Everything the metrics need is flattened into one vector and sampled by a
-VectorLogSink (evaluation/logging.py). The planner sees the robot only through
-the high-level state; only the controller surrogate reads the plant directly.
+VectorLogSink (evaluation/logging.py). The loop reads the robot only through the
+station's ports; only the controller surrogate, inside the station, reads the plant.
 """
 
 import dataclasses as dc
@@ -26,14 +25,22 @@ MAP_SOURCES = ("truth", "camera")
 class Traversal:
     """The diagram and the systems that a run reads."""
     diagram: typing.Any
-    world: typing.Any  # quadstep.world.World
-    robot: typing.Any  # quadstep.controller.robot.BlindRobot
+    station: typing.Any  # quadstep.station.RobotStation
     planner: typing.Any
-    log_sink: typing.Any  # VectorLogSink of evaluation.logging.LAYOUT
+    log_sink: typing.Any  # VectorLogSink of evaluation.logging.RunLogVector
     models: typing.Any = None  # the MotionModelSet that the planner uses
     mapper: typing.Any = None
     costmap_builder: typing.Any = None
-    camera: typing.Any = None
+
+    @property
+    def world(self):
+        """The station's World (plant, scene graph, robot, terrain, visualizer)."""
+        return self.station.world
+
+    @property
+    def camera(self):
+        """The station's RgbdSensor, or None."""
+        return self.station.camera
 
 
 def _plan_stats(plan):
@@ -48,7 +55,7 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
                          horizon: typing.Optional[int] = None, map_source: str = "truth",
                          models=None, blind_speed: float = 0.5, seed: int = 0, meshcat=None,
                          log_period_s: typing.Optional[float] = None) -> Traversal:
-    """Builds the closed loop of a scenario.
+    """Builds the closed loop of a scenario: station + perception + planner + log.
 
     Args:
         scenario: terrain, start, goal and every subsystem's configuration.
@@ -66,35 +73,34 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from quadstep.controller.robot import AddBlindRobot
-    from quadstep.sensing.high_level_state import HighLevelState
-    from quadstep.world import MakeWorld
+    from quadstep.interfaces import HighLevelState
+    from quadstep.station import MakeRobotStation
 
     if planner not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {planner!r}")
     if map_source not in MAP_SOURCES:
         raise ValueError(f"map_source must be one of {MAP_SOURCES}, got {map_source!r}")
     builder = DiagramBuilder()
-    world = MakeWorld(builder, scenario, meshcat=meshcat)
-    robot = AddBlindRobot(builder, world, scenario, seed=seed)
-    state_port = robot.high_level_state.GetOutputPort("high_level_state")
-    detector = robot.stance_detector
+    station = MakeRobotStation(scenario, camera=(planner == "astar" and map_source == "camera"),
+                               seed=seed, meshcat=meshcat)
+    robot = builder.AddSystem(station.diagram)
     goal = builder.AddNamedSystem(
         "goal", ConstantVectorSource(np.array([scenario.goal.x, scenario.goal.y])))
 
-    traversal = Traversal(diagram=None, world=world, robot=robot, planner=None, log_sink=None)
+    traversal = Traversal(diagram=None, station=station, planner=None, log_sink=None)
     if planner == "blind":
         from quadstep.planning.blind import BlindPlannerSystem
         system = builder.AddNamedSystem("planner", BlindPlannerSystem(
             blind_speed, scenario.goal_tolerance, state_type=HighLevelState()))
     else:
         system = _add_perceptive_planner(
-            builder, traversal, scenario, world, horizon, map_source, models, seed)
-    builder.Connect(state_port, system.GetInputPort("high_level_state"))
-    # Both planners decide at the rising edges of full stance (touchdown count increments).
-    builder.Connect(detector.GetOutputPort("touchdown_count"), system.GetInputPort("full_stance"))
+            builder, traversal, scenario, robot, horizon, map_source, models, seed)
+    builder.Connect(robot.GetOutputPort("high_level_state"),
+                    system.GetInputPort("high_level_state"))
+    # Both planners decide at full-stance touchdowns (when the count rises).
+    builder.Connect(robot.GetOutputPort("touchdown_count"), system.GetInputPort("touchdown_count"))
     builder.Connect(goal.get_output_port(), system.GetInputPort("goal"))
-    builder.Connect(system.GetOutputPort("velocity_command"), robot.velocity_command_input)
+    builder.Connect(system.GetOutputPort("velocity_command"), robot.GetInputPort("velocity_command"))
     traversal.planner = system
 
     plan_port = system.GetOutputPort("plan") if planner == "astar" else None
@@ -105,11 +111,11 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
     return traversal
 
 
-def _add_perceptive_planner(builder, traversal, scenario, world, horizon,
+def _add_perceptive_planner(builder, traversal, scenario, station, horizon,
                             map_source, models, seed):
     """Adds the map, the costmap builder and the A* planner; returns the planner."""
     from quadstep.motion_models import MotionModelSet, default_model_set_dir
-    from quadstep.perception.systems import AddPerception
+    from quadstep.perception.systems import AddMapping
     from quadstep.planning.system import PlannerSystem
 
     if models is None or isinstance(models, str):
@@ -118,7 +124,10 @@ def _add_perceptive_planner(builder, traversal, scenario, world, horizon,
     planner_config = dc.replace(scenario.planner)
     if horizon is not None:
         planner_config.horizon = int(horizon)
-    perception = AddPerception(builder, world, scenario, source=map_source, seed=seed)
+    depth_image = station.GetOutputPort("depth_image") if map_source == "camera" else None
+    perception = AddMapping(builder, scenario, traversal.world.terrain,
+                            station.GetOutputPort("trunk_pose"), depth_image,
+                            source=map_source, seed=seed)
     system = builder.AddNamedSystem("planner", PlannerSystem(
         models, planner_config, goal_tolerance_m=scenario.goal_tolerance,
         d_max_m=scenario.costmap.d_max))
@@ -127,17 +136,17 @@ def _add_perceptive_planner(builder, traversal, scenario, world, horizon,
     traversal.models = models
     traversal.mapper = perception["mapper"]
     traversal.costmap_builder = perception["costmap"]
-    traversal.camera = perception.get("camera")
     return system
 
 
-def AddRunLog(builder, robot, command_port, scenario: Scenario, plan_port=None,
+def AddRunLog(builder, station, command_port, scenario: Scenario, plan_port=None,
               period_s: typing.Optional[float] = None):
     """Logs what a run's metrics need (evaluation/logging.py) at the sensing period.
 
     Args:
         builder: the DiagramBuilder.
-        robot: the BlindRobot (high-level state and stance detector).
+        station: the station's Diagram (its high_level_state, touchdown_count and
+            full_stance ports).
         command_port: the output port of the velocity command sent to the robot.
         scenario: its sensing period is the default log period.
         plan_port: the planner's "plan" output, or None.
@@ -146,22 +155,18 @@ def AddRunLog(builder, robot, command_port, scenario: Scenario, plan_port=None,
     """
     from pydrake.systems.primitives import VectorLogSink
 
-    from quadstep.evaluation.logging import LAYOUT, RunLogVectorizer
-    from quadstep.sensing.high_level_state import HighLevelState
+    from quadstep.evaluation.logging import RunLogVector, RunLogVectorizer
+    from quadstep.interfaces import HighLevelState
 
     plan_type = plan_port.Allocate().get_value() if plan_port is not None else None
     vectorizer = builder.AddNamedSystem("run_log", RunLogVectorizer(
         HighLevelState(), plan_type=plan_type, plan_stats=_plan_stats))
-    detector = robot.stance_detector
-    builder.Connect(robot.high_level_state.GetOutputPort("high_level_state"),
-                    vectorizer.GetInputPort("high_level_state"))
-    builder.Connect(detector.GetOutputPort("touchdown_count"),
-                    vectorizer.GetInputPort("touchdown_count"))
-    builder.Connect(detector.GetOutputPort("full_stance"), vectorizer.GetInputPort("full_stance"))
+    for name in ("high_level_state", "touchdown_count", "full_stance"):
+        builder.Connect(station.GetOutputPort(name), vectorizer.GetInputPort(name))
     builder.Connect(command_port, vectorizer.GetInputPort("velocity_command"))
     if plan_port is not None:
         builder.Connect(plan_port, vectorizer.GetInputPort("plan"))
     sink = builder.AddNamedSystem(
-        "log", VectorLogSink(LAYOUT.size, period_s or scenario.sensing.sensing_period_s))
+        "log", VectorLogSink(RunLogVector.size, period_s or scenario.sensing.sensing_period_s))
     builder.Connect(vectorizer.get_output_port(), sink.get_input_port())
     return sink

@@ -2,9 +2,10 @@
 
 The gait alternates two modes. In FULL_STANCE all four feet are down; after
 `full_stance_duration_s`, and only once all four feet are really down (or after
-`max_swing_extension_s` more at most), the next diagonal lifts (diagonal 0 = FL + RR, 1 = FR + RL; they alternate). In SWING a diagonal
-follows its swing trajectory for `swing_duration_s`; a swing foot that touches down after
-half its swing stays down (early touchdown); the gait returns to FULL_STANCE when the swing
+`max_swing_extension_s` more at most), the next diagonal lifts (the diagonals are
+quadstep.interfaces.DIAGONAL_FEET; they alternate). In SWING a diagonal follows its swing
+trajectory for `swing_duration_s`; a swing foot that touches down after half its swing
+stays down (early touchdown); the gait returns to FULL_STANCE when the swing
 time is over and both swing feet are down, or after `max_swing_extension_s` more at most
 (late touchdown). Waiting for real contact makes every footstep produce exactly one
 full-stance phase, which is what the planner replans on.
@@ -16,11 +17,10 @@ import dataclasses as dc
 
 import numpy as np
 
+from quadstep.interfaces import DIAGONAL_MASKS
+
 FULL_STANCE = 0
 SWING = 1
-
-# Legs of each diagonal (FL, FR, RL, RR order).
-DIAGONAL_LEGS = (np.array([True, False, False, True]), np.array([False, True, True, False]))
 
 
 @dc.dataclass(frozen=True)
@@ -62,7 +62,7 @@ def gait_step(state: GaitState, time_s: float, feet_down: np.ndarray,
             next_diagonal = 0 if state.diagonal != 0 else 1
             return GaitState(SWING, next_diagonal, time_s, state.footsteps)
         return state
-    swing_legs = DIAGONAL_LEGS[state.diagonal]
+    swing_legs = DIAGONAL_MASKS[state.diagonal]
     swing_over = elapsed >= timing.swing_duration_s
     landed = bool(np.all(feet_down[swing_legs]))
     if (swing_over and landed) or elapsed >= timing.swing_duration_s + timing.max_swing_extension_s:
@@ -81,4 +81,4 @@ def swing_legs(state: GaitState) -> np.ndarray:
     """Which legs are scheduled to swing now (4 bools)."""
     if state.mode != SWING:
         return np.zeros(4, dtype=bool)
-    return DIAGONAL_LEGS[state.diagonal].copy()
+    return DIAGONAL_MASKS[state.diagonal].copy()

@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from quadstep.controller.trot import LAYOUT, StateIndices, TrotController, default_memory
+from quadstep.controller.trot import StateIndices, TrotController, TrotMemory, default_memory
 from quadstep.scenario import ControllerConfig
 
 
@@ -53,18 +53,15 @@ class ControllerSurrogate(LeafSystem):
         self._memory = self.DeclareDiscreteState(default_memory())
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         ticket = {self.discrete_state_ticket(self._memory)}
-        L = LAYOUT
-        desired = np.r_[np.arange(L.size)[L.q_desired], np.arange(L.size)[L.v_desired]]
-        gait = np.r_[np.arange(L.size)[L.gait_mode], np.arange(L.size)[L.gait_diagonal],
-                     np.arange(L.size)[L.swing_phase], np.arange(L.size)[L.footsteps]]
-        status = np.r_[np.arange(L.size)[L.command_clamped],
-                       np.arange(L.size)[L.command_non_finite]]
-        for name, index in (("desired_state", desired),
-                            ("feedforward_torque", np.arange(L.size)[L.tau_feedforward]),
-                            ("reference_velocity", np.arange(L.size)[L.reference]),
-                            ("clamped_command", np.arange(L.size)[L.command]),
-                            ("command_status", status),
-                            ("gait_state", gait)):
+        every = np.arange(TrotMemory.size)
+        for name, fields in (("desired_state", ("q_desired", "v_desired")),
+                             ("feedforward_torque", ("tau_feedforward",)),
+                             ("reference_velocity", ("reference",)),
+                             ("clamped_command", ("command",)),
+                             ("command_status", ("command_clamped", "command_non_finite")),
+                             ("gait_state", ("gait_mode", "gait_diagonal", "swing_phase",
+                                             "footsteps"))):
+            index = np.concatenate([every[TrotMemory.slices[field]] for field in fields])
             self.DeclareVectorOutputPort(name, len(index), self._make_calc(index),
                                          prerequisites_of_calc=ticket)
 

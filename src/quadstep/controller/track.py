@@ -17,6 +17,7 @@ import numpy as np
 
 from quadstep.cli_common import check_writable, write_json_atomic
 from quadstep.errors import UsageError
+from quadstep.interfaces import yaw_of_rotation
 
 # The contract's fall: trunk lower than this above the terrain under it ...
 FALL_HEIGHT_M = 0.15
@@ -47,7 +48,7 @@ class TrackingRun:
 
 def _rpy(R):
     return np.array([math.atan2(R[2, 1], R[2, 2]), -math.asin(max(-1.0, min(1.0, R[2, 0]))),
-                     math.atan2(R[1, 0], R[0, 0])])
+                     float(yaw_of_rotation(R))])
 
 
 def RunTracking(scenario, schedule, duration_s: float, seed: int = 0) -> TrackingRun:

@@ -29,6 +29,8 @@ from quadstep.controller import gait as gait_lib
 from quadstep.controller.response import response_step, sanitise_command
 from quadstep.controller.stance import distribute_forces
 from quadstep.controller.swing import raibert_footholds, swing_trajectory
+from quadstep.drake_util import BlockView
+from quadstep.interfaces import DIAGONAL_MASKS, wrap_angle, yaw_of_rotation
 from quadstep.scenario import ControllerConfig
 from quadstep.sensing.high_level_state import rotation_from_quaternion
 
@@ -40,36 +42,24 @@ FIRM_CONTACT_S = 0.010
 BODY_INERTIA_B = np.diag([0.35, 0.90, 1.00])
 
 
-class MemoryLayout:
-    """Named slices of the controller's memory vector (its discrete state)."""
-
-    def __init__(self):
-        fields = [
-            ("initialised", 1), ("gait_mode", 1), ("gait_diagonal", 1), ("gait_mode_start", 1),
-            ("footsteps", 1), ("reference", 3), ("p_ref_xy", 2), ("yaw_ref", 1),
-            ("ground_z", 1), ("foot_down", 4), ("liftoff_W", 12), ("touchdown_z", 4),
-            ("landed", 4), ("down_since", 4), ("command", 3), ("command_clamped", 1), ("command_non_finite", 1),
-            ("q_desired", 12), ("v_desired", 12), ("tau_feedforward", 12), ("swing_phase", 1),
-        ]
-        self.slices = {}
-        start = 0
-        for name, size in fields:
-            self.slices[name] = slice(start, start + size)
-            setattr(self, name, self.slices[name])
-            start += size
-        self.size = start
-
-
-LAYOUT = MemoryLayout()
+# The controller's memory (its discrete state vector), field by field.
+TrotMemory = BlockView("TrotMemory", [
+    ("initialised", 1), ("gait_mode", 1), ("gait_diagonal", 1), ("gait_mode_start", 1),
+    ("footsteps", 1), ("reference", 3), ("p_ref_xy", 2), ("yaw_ref", 1),
+    ("ground_z", 1), ("foot_down", 4), ("liftoff_W", 12), ("touchdown_z", 4),
+    ("landed", 4), ("down_since", 4), ("command", 3), ("command_clamped", 1),
+    ("command_non_finite", 1), ("q_desired", 12), ("v_desired", 12), ("tau_feedforward", 12),
+    ("swing_phase", 1),
+])
 
 
 def default_memory() -> np.ndarray:
     """The memory before the first tick: standing, nothing known yet."""
-    memory = np.zeros(LAYOUT.size)
-    memory[LAYOUT.gait_diagonal] = -1
-    memory[LAYOUT.foot_down] = 1
-    memory[LAYOUT.q_desired] = aliengo.STAND_JOINT_ANGLES
-    return memory
+    memory = TrotMemory.Zero()
+    memory.gait_diagonal = -1
+    memory.foot_down = 1
+    memory.q_desired = aliengo.STAND_JOINT_ANGLES
+    return memory[:]
 
 
 @dc.dataclass
@@ -168,14 +158,6 @@ def _rotz(yaw):
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _yaw_of(R):
-    return float(np.arctan2(R[1, 0], R[0, 0]))
-
-
-def _wrap(angle):
-    return (angle + np.pi) % (2 * np.pi) - np.pi
-
-
 class TrotController:
     """The surrogate's algorithm; all that changes between ticks is in `memory`.
 
@@ -205,8 +187,8 @@ class TrotController:
     def tick(self, memory, time_s, robot_state, foot_forces, command) -> np.ndarray:
         """The memory after one tick at `time_s` (a new array)."""
         c = self.config
-        L = LAYOUT
         out = np.array(memory, dtype=float)
+        m = TrotMemory(out)
         state = self.indices.parse(robot_state)
         p_WB, R_WB, w_WB, v_WB = state.p_WB, state.R_WB, state.w_WB, state.v_WB
         forces = np.asarray(foot_forces, dtype=float)
@@ -214,45 +196,45 @@ class TrotController:
         # Feet (proprioception: forward kinematics).
         p_BF, J = aliengo.leg_kinematics(state.q_joints)
         p_WF = p_WB + p_BF @ R_WB.T
-        yaw = _yaw_of(R_WB)
+        yaw = float(yaw_of_rotation(R_WB))
 
-        if out[L.initialised][0] == 0:
-            out[L.initialised] = 1
-            out[L.p_ref_xy] = p_WB[:2]
-            out[L.yaw_ref] = yaw
-            out[L.touchdown_z] = p_WF[:, 2]
-            out[L.ground_z] = np.mean(p_WF[:, 2]) - aliengo.FOOT_RADIUS_M
-            out[L.liftoff_W] = p_WF.ravel()
-            out[L.gait_mode_start] = time_s
-            out[L.down_since] = time_s - FIRM_CONTACT_S
+        if m.initialised == 0:
+            m.initialised = 1
+            m.p_ref_xy = p_WB[:2]
+            m.yaw_ref = yaw
+            m.touchdown_z = p_WF[:, 2]
+            m.ground_z = np.mean(p_WF[:, 2]) - aliengo.FOOT_RADIUS_M
+            m.liftoff_W = p_WF.ravel()
+            m.gait_mode_start = time_s
+            m.down_since = time_s - FIRM_CONTACT_S
 
         # 1. Command path.
         used, clamped, non_finite = sanitise_command(command, self.lower, self.upper)
-        out[L.command] = used
-        out[L.command_clamped] = float(clamped)
-        out[L.command_non_finite] = float(non_finite)
-        previous_reference = out[L.reference].copy()
+        m.command = used
+        m.command_clamped = float(clamped)
+        m.command_non_finite = float(non_finite)
+        previous_reference = m.reference.copy()
         reference = response_step(previous_reference, used * self.gain, self.dt,
                                   c.response_time_constant_s, self.accel, c.response_model)
-        out[L.reference] = reference
+        m.reference = reference
         # The reference's acceleration, fed forward to the trunk (base frame, vx and vy).
         accel_ref_B = (reference - previous_reference) / self.dt * c.acceleration_feedforward
 
         # 2. Contact (hysteresis) and gait.
-        down = out[L.foot_down] > 0.5
+        down = m.foot_down > 0.5
         now_down = (forces >= c.touchdown_force_n) | (down & (forces > self.liftoff_force))
-        down_since = np.where(now_down & ~down, time_s, out[L.down_since])
-        out[L.down_since] = down_since
+        down_since = np.where(now_down & ~down, time_s, m.down_since)
+        m.down_since = down_since
         down = now_down
-        out[L.foot_down] = down
+        m.foot_down = down
         # Down for a while (not a bounce off an edge): what lets the next diagonal lift.
         firmly_down = down & (time_s - down_since >= FIRM_CONTACT_S - 1e-9)
-        before = gait_lib.GaitState(int(out[L.gait_mode][0]), int(out[L.gait_diagonal][0]),
-                                    float(out[L.gait_mode_start][0]), int(out[L.footsteps][0]))
-        landed = out[L.landed] > 0.5
+        before = gait_lib.GaitState(int(m.gait_mode), int(m.gait_diagonal),
+                                    float(m.gait_mode_start), int(m.footsteps))
+        landed = m.landed > 0.5
         if before.mode == gait_lib.SWING:
             s_now = gait_lib.swing_phase(before, time_s, self.timing)
-            landed = landed | (down & (s_now > 0.5) & gait_lib.DIAGONAL_LEGS[before.diagonal])
+            landed = landed | (down & (s_now > 0.5) & DIAGONAL_MASKS[before.diagonal])
         # A swing foot that touched down counts as down for ending its swing, but the next
         # diagonal lifts only once all four feet carry load now (a foot that touched a riser
         # and slid off must get back to the ground first).
@@ -260,39 +242,39 @@ class TrotController:
         after = gait_lib.gait_step(before, time_s, feet_down, self.timing)
         if after.mode != before.mode:
             if after.mode == gait_lib.SWING:
-                legs = gait_lib.DIAGONAL_LEGS[after.diagonal]
-                liftoff = out[L.liftoff_W].reshape(4, 3)
+                legs = DIAGONAL_MASKS[after.diagonal]
+                liftoff = m.liftoff_W.reshape(4, 3)
                 liftoff[legs] = p_WF[legs]
-                out[L.liftoff_W] = liftoff.ravel()
+                m.liftoff_W = liftoff.ravel()
                 landed = np.zeros(4, dtype=bool)
             else:
-                legs = gait_lib.DIAGONAL_LEGS[after.diagonal]
-                touchdown_z = out[L.touchdown_z].copy()
+                legs = DIAGONAL_MASKS[after.diagonal]
+                touchdown_z = m.touchdown_z.copy()
                 touchdown_z[legs] = p_WF[legs, 2]
-                out[L.touchdown_z] = touchdown_z
-                out[L.ground_z] = np.mean(touchdown_z) - aliengo.FOOT_RADIUS_M
+                m.touchdown_z = touchdown_z
+                m.ground_z = np.mean(touchdown_z) - aliengo.FOOT_RADIUS_M
                 landed = np.zeros(4, dtype=bool)
-        out[L.gait_mode] = after.mode
-        out[L.gait_diagonal] = after.diagonal
-        out[L.gait_mode_start] = after.mode_start_s
-        out[L.footsteps] = after.footsteps
-        out[L.landed] = landed
+        m.gait_mode = after.mode
+        m.gait_diagonal = after.diagonal
+        m.gait_mode_start = after.mode_start_s
+        m.footsteps = after.footsteps
+        m.landed = landed
         swinging = gait_lib.swing_legs(after) & ~landed
         s = gait_lib.swing_phase(after, time_s + 0.5 * self.dt, self.timing)
-        out[L.swing_phase] = s
+        m.swing_phase = s
 
         # Reference twist and the integrated position reference (integral on velocity).
         R_yaw = _rotz(yaw)
         v_ref_W = R_yaw @ np.array([reference[0], reference[1], 0.0])
         w_ref_W = np.array([0.0, 0.0, reference[2]])
-        p_ref = out[L.p_ref_xy] + v_ref_W[:2] * self.dt
+        p_ref = m.p_ref_xy + v_ref_W[:2] * self.dt
         p_ref = p_WB[:2] + np.minimum(np.maximum(p_ref - p_WB[:2], -c.position_error_limit_m),
                                       c.position_error_limit_m)
-        out[L.p_ref_xy] = p_ref
-        yaw_ref = float(out[L.yaw_ref][0]) + reference[2] * self.dt
-        yaw_ref = yaw + min(max(_wrap(yaw_ref - yaw), -0.3), 0.3)
-        out[L.yaw_ref] = yaw_ref
-        ground_z = float(out[L.ground_z][0])
+        m.p_ref_xy = p_ref
+        yaw_ref = float(m.yaw_ref) + reference[2] * self.dt
+        yaw_ref = yaw + min(max(float(wrap_angle(yaw_ref - yaw)), -0.3), 0.3)
+        m.yaw_ref = yaw_ref
+        ground_z = float(m.ground_z)
 
         q_des = state.q_joints.reshape(4, 3).copy()
         v_des = np.zeros((4, 3))
@@ -309,7 +291,7 @@ class TrotController:
             target = np.empty((len(legs), 3))
             target[:, :2] = footholds
             target[:, 2] = ground_z + aliengo.FOOT_RADIUS_M - c.swing_target_below_ground_m
-            liftoff = out[L.liftoff_W].reshape(4, 3)[legs]
+            liftoff = m.liftoff_W.reshape(4, 3)[legs]
             p_sw, v_sw = swing_trajectory(s, c.swing_duration_s, liftoff, target,
                                           c.swing_clearance_m)
             p_des_B = (p_sw - p_WB) @ R_WB
@@ -350,9 +332,9 @@ class TrotController:
         if not np.isfinite(q_flat.sum() + v_flat.sum() + tau_flat.sum()):
             # A broken state (never from a finite one): hold the stand pose, no torque.
             q_flat, v_flat, tau_flat = aliengo.STAND_JOINT_ANGLES.copy(), np.zeros(12), np.zeros(12)
-        out[L.q_desired] = q_flat
-        out[L.v_desired] = v_flat
-        out[L.tau_feedforward] = tau_flat
+        m.q_desired = q_flat
+        m.v_desired = v_flat
+        m.tau_feedforward = tau_flat
         return out
 
 

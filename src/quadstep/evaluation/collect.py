@@ -32,7 +32,9 @@ import time
 import typing
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from quadstep.drake_util import DeclareTouchdownTrigger
 
 FORWARD_SPEEDS = tuple(round(0.1 * k, 1) for k in range(11))  # the paper's action set
 LATERAL_SPEEDS = (-0.3, -0.2, -0.1, 0.1, 0.2, 0.3)
@@ -137,27 +139,24 @@ class ScheduleCommander(LeafSystem):
         super().__init__()
         self._commands = np.asarray(commands, dtype=float).reshape(-1, 3)
         self._holds = np.asarray(holds_s, dtype=float).reshape(-1)
-        self._count = self.DeclareVectorInputPort("touchdown_count", 1)
-        # [segment index, segment start time, last touchdown count seen]
-        self._memory = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0]))
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        # [segment index, segment start time (s)]
+        self._memory = self.DeclareDiscreteState(np.array([0.0, 0.0]))
+        # The first segment starts at t = 0, not at the count's first poll.
+        DeclareTouchdownTrigger(self, period_s, self._next_touchdown, count_seen=0.0)
         ticket = {self.discrete_state_ticket(self._memory)}
         self.DeclareVectorOutputPort("velocity_command", 3, self._calc_command,
                                      prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("finished", 1, self._calc_finished,
                                      prerequisites_of_calc=ticket)
 
-    def _update(self, context, discrete_state):
-        index, started, seen = context.get_discrete_state(self._memory).value()
-        count = float(self._count.Eval(context)[0])
-        if count <= seen:
-            return EventStatus.DidNothing()
+    def _next_touchdown(self, context, discrete_state) -> bool:
+        index, started = context.get_discrete_state(self._memory).value()
         t = context.get_time()
         k = int(index)
         if k < len(self._holds) and t - started >= self._holds[k]:
             index, started = k + 1, t
-        discrete_state.get_mutable_vector(self._memory).SetFromVector([index, started, count])
-        return EventStatus.Succeeded()
+        discrete_state.get_mutable_vector(self._memory).SetFromVector([index, started])
+        return True
 
     def _segment(self, context):
         return int(context.get_discrete_state(self._memory).value()[0])
@@ -175,23 +174,24 @@ def RunEpisode(episode: Episode, scenario=None):
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
 
-    from quadstep.controller.robot import AddBlindRobot
     from quadstep.diagram import AddRunLog
     from quadstep.evaluation.logging import RunLog, touchdown_records
     from quadstep.evaluation.metrics import fall_reason
     from quadstep.motion_models.touchdowns import samples_from_touchdowns
     from quadstep.scenario import OpenGroundScenario
-    from quadstep.world import MakeWorld
+    from quadstep.station import MakeRobotStation
 
     scenario = OpenGroundScenario(scenario)
     builder = DiagramBuilder()
-    world = MakeWorld(builder, scenario)
-    robot = AddBlindRobot(builder, world, scenario, seed=episode.seed)
+    station = MakeRobotStation(scenario, seed=episode.seed)
+    world = station.world
+    robot = builder.AddSystem(station.diagram)
     commander = builder.AddNamedSystem("commander", ScheduleCommander(
         episode.commands, episode.holds_s, scenario.sensing.sensing_period_s))
-    builder.Connect(robot.stance_detector.GetOutputPort("touchdown_count"),
+    builder.Connect(robot.GetOutputPort("touchdown_count"),
                     commander.GetInputPort("touchdown_count"))
-    builder.Connect(commander.GetOutputPort("velocity_command"), robot.velocity_command_input)
+    builder.Connect(commander.GetOutputPort("velocity_command"),
+                    robot.GetInputPort("velocity_command"))
     sink = AddRunLog(builder, robot, commander.GetOutputPort("velocity_command"), scenario)
     diagram = builder.Build()
     simulator = Simulator(diagram)

@@ -15,29 +15,19 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from quadstep.drake_util import BlockView
+from quadstep.interfaces import DIAGONAL_FEET
 from quadstep.motion_models.touchdowns import TouchdownRecord
 
-
-class _Layout:
-    """Index ranges of the logged vector."""
-
-    def __init__(self):
-        self.fields = {}
-        self.size = 0
-
-    def add(self, name, width):
-        self.fields[name] = slice(self.size, self.size + width)
-        self.size += width
-        return self
-
-
-LAYOUT = (_Layout()
-          .add("p_com_W", 3).add("yaw", 1).add("v_com_B", 3).add("feet_rel_B", 12)
-          .add("R_WB", 9).add("last_swing_diagonal", 1).add("touchdown_count", 1)
-          .add("full_stance", 1).add("command", 3)
-          # The planner's latest replan: how many so far, its time and its first step's cost.
-          .add("replans", 1).add("planning_time_ms", 1).add("first_step_cost", 1)
-          .add("status", 1))
+# The logged vector, field by field.
+RunLogVector = BlockView("RunLogVector", [
+    ("p_com_W", 3), ("yaw", 1), ("v_com_B", 3), ("feet_rel_B", 12), ("R_WB", 9),
+    ("last_swing_diagonal", 1), ("touchdown_count", 1), ("full_stance", 1), ("command", 3),
+    # The planner's latest replan: how many so far, its time and its first step's cost.
+    ("replans", 1), ("planning_time_ms", 1), ("first_step_cost", 1), ("status", 1),
+])
+# The planner's fields, in the order of the RunLogVectorizer's plan_stats.
+PLAN_FIELDS = ("replans", "planning_time_ms", "first_step_cost", "status")
 
 
 class RunLogVectorizer(LeafSystem):
@@ -73,31 +63,31 @@ class RunLogVectorizer(LeafSystem):
         self._plan_stats = plan_stats
         if plan_type is not None:
             self._plan = self.DeclareAbstractInputPort("plan", AbstractValue.Make(plan_type))
-        self.DeclareVectorOutputPort("log_vector", LAYOUT.size, self._calc_log_vector)
+        self.DeclareVectorOutputPort("log_vector", RunLogVector.size, self._calc_log_vector)
 
     def _calc_log_vector(self, context, output: BasicVector):
         state = self._state.Eval(context)
-        v = np.zeros(LAYOUT.size)
-        f = LAYOUT.fields
-        v[f["p_com_W"]] = state.p_com_W
-        v[f["yaw"]] = state.yaw
-        v[f["v_com_B"]] = state.v_com_B
-        v[f["feet_rel_B"]] = np.asarray(state.feet_rel_B).reshape(12)
-        v[f["R_WB"]] = np.asarray(state.R_WB).reshape(9)
-        v[f["last_swing_diagonal"]] = state.last_swing_diagonal
-        v[f["touchdown_count"]] = self._touchdowns.Eval(context)[0]
-        v[f["full_stance"]] = self._full_stance.Eval(context)[0]
-        v[f["command"]] = self._command.Eval(context)
+        v = RunLogVector.Zero()
+        v.p_com_W = state.p_com_W
+        v.yaw = state.yaw
+        v.v_com_B = state.v_com_B
+        v.feet_rel_B = np.asarray(state.feet_rel_B).reshape(12)
+        v.R_WB = np.asarray(state.R_WB).reshape(9)
+        v.last_swing_diagonal = state.last_swing_diagonal
+        v.touchdown_count = self._touchdowns.Eval(context)[0]
+        v.full_stance = self._full_stance.Eval(context)[0]
+        v.command = self._command.Eval(context)
         if self._plan is not None:
-            v[f["replans"].start:f["status"].stop] = self._plan_stats(self._plan.Eval(context))
-        output.SetFromVector(v)
+            for field, value in zip(PLAN_FIELDS, self._plan_stats(self._plan.Eval(context))):
+                setattr(v, field, value)
+        output.SetFromVector(v[:])
 
 
 @dc.dataclass
 class RunLog:
     """A run's log as arrays: times (k,) and the named fields (k, width)."""
     times: np.ndarray
-    data: np.ndarray  # (k, LAYOUT.size)
+    data: np.ndarray  # (k, RunLogVector.size)
 
     @staticmethod
     def from_sink(log_sink, root_context) -> "RunLog":
@@ -105,7 +95,7 @@ class RunLog:
         return RunLog(times=np.array(log.sample_times()), data=np.array(log.data()).T)
 
     def field(self, name) -> np.ndarray:
-        return self.data[:, LAYOUT.fields[name]]
+        return self.data[:, RunLogVector.slices[name]]
 
 
 def touchdown_indices(log: RunLog) -> np.ndarray:
@@ -147,7 +137,6 @@ def touchdown_records(log: RunLog) -> typing.List[TouchdownRecord]:
 
 def touchdown_footholds_W(records: typing.Sequence[TouchdownRecord]) -> np.ndarray:
     """(k, 2, 2) world xy of the two feet that touched down at each record (the swing pair)."""
-    from quadstep.motion_models.dataset import DIAGONAL_FEET
     footholds = []
     for record in records:
         if record.swing_diagonal not in (0, 1):

@@ -38,14 +38,15 @@ class RunOutcome:
     traversal: typing.Any = None
 
 
-def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar", horizon: int = 5,
-                 map_source: str = "truth", models=None, blind_speed: float = 0.5, seed: int = 0,
+def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
+                 horizon: typing.Optional[int] = None, map_source: str = "truth", models=None, blind_speed: float = 0.5, seed: int = 0,
                  meshcat=None, keep_plans: bool = False) -> RunOutcome:
     """Simulates one traversal and measures it.
 
     The run ends when the CoM is within the goal tolerance of the goal (reached), when
     the robot falls (trunk under 0.15 m above the terrain, or roll/pitch beyond 45
-    degrees), or at the scenario's time limit.
+    degrees), or at the scenario's time limit. The A* planner plans `horizon` footsteps
+    ahead (default: the scenario's planner.horizon).
     """
     from pydrake.systems.analysis import Simulator
 
@@ -54,6 +55,8 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar", horiz
                                              touchdown_records)
     from quadstep.motion_models.touchdowns import samples_from_touchdowns
 
+    if horizon is None:
+        horizon = scenario.planner.horizon
     run_scenario = PerturbedStart(scenario, seed)
     traversal = MakeTraversalDiagram(run_scenario, planner=planner, horizon=horizon,
                                      map_source=map_source, models=models,

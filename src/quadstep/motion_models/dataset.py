@@ -36,15 +36,14 @@ import numpy as np
 
 from quadstep.cli_common import replace_folder_atomically
 from quadstep.errors import UsageError
+from quadstep.interfaces import DIAGONAL_FEET, FEET
 
 FORMAT = "quadstep-footsteps"
 FORMAT_VERSION = 1
 CSV_NAME = "footsteps.csv"
 META_NAME = "meta.json"
 
-FEET = ("FL", "FR", "RL", "RR")
-# Diagonal 0 = FL + RR, 1 = FR + RL (indices into FEET).
-DIAGONAL_FEET = ((0, 3), (1, 2))
+# FEET and DIAGONAL_FEET (0 = FL + RR, 1 = FR + RL: indices into FEET) come from the contract.
 
 _VEL = (("vx", "mps"), ("vy", "mps"), ("yaw_rate", "radps"))
 

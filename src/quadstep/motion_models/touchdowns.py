@@ -16,6 +16,7 @@ import typing
 
 import numpy as np
 
+from quadstep.interfaces import wrap_angle
 from quadstep.motion_models.dataset import make_samples
 
 
@@ -67,10 +68,6 @@ def drop_mismatched_diagonals(samples):
     return {name: np.asarray(column)[keep] for name, column in samples.items()}, int(n - keep.sum())
 
 
-def _wrap(angle):
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
-
-
 def samples_from_touchdowns(records: typing.Sequence[TouchdownRecord], run_id: str,
                             max_step_s: float = 0.6):
     """Turns touchdown records into dataset samples (a column dict of `make_samples`).
@@ -119,7 +116,7 @@ def samples_from_touchdowns(records: typing.Sequence[TouchdownRecord], run_id: s
     R_yaw_T = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], -2)  # heading frame at t
     p, p_next = stack("p_com_W", i)[:, :2], stack("p_com_W", i + 1)[:, :2]
     com_displacement = np.concatenate(
-        [np.einsum("kij,kj->ki", R_yaw_T, p_next - p), _wrap(yaw_next - yaw)[:, None]], axis=1)
+        [np.einsum("kij,kj->ki", R_yaw_T, p_next - p), wrap_angle(yaw_next - yaw)[:, None]], axis=1)
 
     def feet_world(index):
         R = stack("R_WB", index)

@@ -13,6 +13,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
+from quadstep.interfaces import yaw_of_rotation
 from quadstep.perception.camera import DepthProjector
 from quadstep.perception.costmap import build_costmap
 from quadstep.perception.elevation_map import map_depth_frame, window_geometry
@@ -34,8 +35,7 @@ def _pose_xy_yaw(X_WB: RigidTransform):
     X = X_WB.GetAsMatrix4()
     if not np.all(np.isfinite(X)):
         return np.array([np.nan, np.nan]), np.nan, X
-    R = X[:3, :3]
-    return X[:2, 3].copy(), float(np.arctan2(R[1, 0], R[0, 0])), X
+    return X[:2, 3].copy(), float(yaw_of_rotation(X[:3, :3])), X
 
 
 class ElevationMapper(LeafSystem):
@@ -224,8 +224,72 @@ class BodyPoseSelector(LeafSystem):
         output.set_value(self._poses_port.Eval(context)[self._body_index])
 
 
+def AddTrunkSensors(builder, world, scenario, camera: bool = True):
+    """Adds the trunk's pose (system "trunk_pose", port "X_WB") and the depth camera.
+
+    Args:
+        builder: the DiagramBuilder that holds `world`.
+        world: what quadstep.world.MakeWorld returned (plant, scene_graph, robot).
+        scenario: its camera section configures the RgbdSensor.
+        camera: add the depth camera ("depth_camera", port "depth_image_32f") too.
+
+    Returns:
+        dict with the "pose" system and, with camera, the "camera" system.
+    """
+    from quadstep.perception.camera import AddDepthCamera
+
+    plant = world.plant
+    trunk = plant.GetBodyByName("trunk", world.robot)
+    pose = builder.AddSystem(BodyPoseSelector(plant, trunk))
+    pose.set_name("trunk_pose")
+    builder.Connect(plant.get_body_poses_output_port(), pose.get_input_port())
+    systems = {"pose": pose}
+    if camera:
+        systems["camera"] = AddDepthCamera(builder, world.scene_graph, plant, "trunk",
+                                           scenario.camera, world.robot)
+    return systems
+
+
+def AddMapping(builder, scenario, terrain, X_WB_port, depth_image_port=None,
+               source: str = "camera", seed: int = 0):
+    """Adds the map (camera or ground truth) and the costmap builder, fed by the given ports.
+
+    Args:
+        builder: the DiagramBuilder.
+        scenario: the Scenario (camera, elevation_map and costmap sections).
+        terrain: the Terrain3D whose exact heights the "truth" map reads.
+        X_WB_port: an output port of the trunk's pose (RigidTransform).
+        depth_image_port: an output port of the depth image (ImageDepth32F, m); "camera" only.
+        source: "camera" (ElevationMapper) or "truth" (TruthMapper).
+        seed: the depth noise's seed.
+
+    Returns:
+        dict with the "mapper" and "costmap" systems; the map is on mapper's
+        "elevation_map" port, the costmap on costmap's "foot_costmap" port.
+    """
+    from quadstep.errors import UsageError
+
+    if source == "camera":
+        mapper = builder.AddSystem(ElevationMapper(scenario.camera, scenario.elevation_map, seed))
+        builder.Connect(depth_image_port, mapper.GetInputPort("depth_image"))
+    elif source == "truth":
+        bounds = (None if terrain.open_ground else
+                  (terrain.x_min, terrain.x_max, -terrain.half_width, terrain.half_width))
+        mapper = builder.AddSystem(TruthMapper(terrain.height_at, scenario.elevation_map,
+                                               scenario.camera.rate_hz, bounds))
+    else:
+        raise UsageError(f"map source must be 'camera' or 'truth', got '{source}'")
+    mapper.set_name(f"{source}_elevation_mapper")
+    builder.Connect(X_WB_port, mapper.GetInputPort("X_WB"))
+    costmap = builder.AddSystem(CostmapBuilder(scenario.costmap))
+    costmap.set_name("costmap_builder")
+    builder.Connect(mapper.GetOutputPort("elevation_map"), costmap.GetInputPort("elevation_map"))
+    return {"mapper": mapper, "costmap": costmap}
+
+
 def AddPerception(builder, world, scenario, source: str = "camera", seed: int = 0):
-    """Adds the map (camera or ground truth) and the costmap builder, wired to the world.
+    """Adds the trunk's sensors, the map (camera or ground truth) and the costmap builder,
+    wired to the world (AddTrunkSensors, then AddMapping).
 
     Args:
         builder: the DiagramBuilder that holds `world`.
@@ -238,33 +302,10 @@ def AddPerception(builder, world, scenario, source: str = "camera", seed: int = 
         dict with "mapper", "costmap", "pose" and (camera) "camera" systems; the map is
         on mapper's "elevation_map" port, the costmap on costmap's "foot_costmap" port.
     """
-    from quadstep.errors import UsageError
-    from quadstep.perception.camera import AddDepthCamera
-
-    plant = world.plant
-    trunk = plant.GetBodyByName("trunk", world.robot)
-    pose = builder.AddSystem(BodyPoseSelector(plant, trunk))
-    pose.set_name("trunk_pose")
-    builder.Connect(plant.get_body_poses_output_port(), pose.get_input_port())
-    systems = {"pose": pose}
-    if source == "camera":
-        camera = AddDepthCamera(builder, world.scene_graph, plant, "trunk", scenario.camera,
-                                world.robot)
-        mapper = builder.AddSystem(ElevationMapper(scenario.camera, scenario.elevation_map, seed))
-        builder.Connect(camera.GetOutputPort("depth_image_32f"), mapper.GetInputPort("depth_image"))
-        systems["camera"] = camera
-    elif source == "truth":
-        terrain = world.terrain
-        bounds = (None if terrain.open_ground else
-                  (terrain.x_min, terrain.x_max, -terrain.half_width, terrain.half_width))
-        mapper = builder.AddSystem(TruthMapper(terrain.height_at, scenario.elevation_map,
-                                               scenario.camera.rate_hz, bounds))
-    else:
-        raise UsageError(f"map source must be 'camera' or 'truth', got '{source}'")
-    mapper.set_name(f"{source}_elevation_mapper")
-    builder.Connect(pose.get_output_port(), mapper.GetInputPort("X_WB"))
-    costmap = builder.AddSystem(CostmapBuilder(scenario.costmap))
-    costmap.set_name("costmap_builder")
-    builder.Connect(mapper.GetOutputPort("elevation_map"), costmap.GetInputPort("elevation_map"))
-    systems.update(mapper=mapper, costmap=costmap)
+    systems = AddTrunkSensors(builder, world, scenario, camera=(source == "camera"))
+    camera = systems.get("camera")
+    systems.update(AddMapping(
+        builder, scenario, world.terrain, systems["pose"].get_output_port(),
+        camera.GetOutputPort("depth_image_32f") if camera is not None else None,
+        source=source, seed=seed))
     return systems

@@ -8,7 +8,9 @@ command in between, so that commands change only when all four feet are down.
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from quadstep.drake_util import DeclareTouchdownTrigger
 
 
 def blind_command(p_com_W, goal_xy, speed_mps: float, tolerance_m: float) -> np.ndarray:
@@ -27,12 +29,12 @@ class BlindPlannerSystem(LeafSystem):
         input_ports:
         - high_level_state
         - goal
-        - full_stance
+        - touchdown_count
         output_ports:
         - velocity_command
 
-    ``full_stance`` takes the stance detector's touchdown count: the command is
-    recomputed when it increases (and at the first update).
+    ``touchdown_count`` is the station's count of full-stance touchdowns: the command is
+    recomputed when it rises (and at the first update).
 
     Args:
         speed_mps: the forward command (the contract's default 0.5 m/s).
@@ -49,24 +51,19 @@ class BlindPlannerSystem(LeafSystem):
         self._state_port = self.DeclareAbstractInputPort(
             "high_level_state", AbstractValue.Make(state_type))
         self._goal_port = self.DeclareVectorInputPort("goal", 2)
-        self._edge_port = self.DeclareVectorInputPort("full_stance", 1)
-        # [vx, vy, yaw_rate, last touchdown count seen (-1: none yet)]
-        self._memory = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, -1.0]))
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        # (vx, vy, yaw_rate): the command decided at the last touchdown.
+        self._command = self.DeclareDiscreteState(3)
+        DeclareTouchdownTrigger(self, period_s, self._decide)
         self.DeclareVectorOutputPort(
             "velocity_command", 3, self._calc_velocity_command,
-            prerequisites_of_calc={self.discrete_state_ticket(self._memory)})
+            prerequisites_of_calc={self.discrete_state_ticket(self._command)})
 
-    def _update(self, context, discrete_state):
-        memory = context.get_discrete_state(self._memory).value()
-        count = float(self._edge_port.Eval(context)[0])
-        if count <= memory[3] and memory[3] >= 0:
-            return EventStatus.DidNothing()
+    def _decide(self, context, discrete_state) -> bool:
         state = self._state_port.Eval(context)
         command = blind_command(state.p_com_W, self._goal_port.Eval(context), self._speed_mps,
                                 self._tolerance_m)
-        discrete_state.get_mutable_vector(self._memory).SetFromVector(np.r_[command, count])
-        return EventStatus.Succeeded()
+        discrete_state.get_mutable_vector(self._command).SetFromVector(command)
+        return True
 
     def _calc_velocity_command(self, context, output: BasicVector):
-        output.SetFromVector(context.get_discrete_state(self._memory).value()[:3])
+        output.SetFromVector(context.get_discrete_state(self._command).value())

@@ -12,7 +12,9 @@ import math
 import numpy as np
 
 # Feet order everywhere: FL, FR, RL, RR. Diagonal 0 = FL + RR, diagonal 1 = FR + RL.
-DIAGONAL_FEET = np.array([[0, 3], [1, 2]])
+from quadstep.interfaces import DIAGONAL_FEET
+
+__all__ = ["DIAGONAL_FEET", "PlannerState", "rotation_2d"]
 
 
 def rotation_2d(yaw: float) -> np.ndarray:

@@ -1,36 +1,28 @@
 """PlannerSystem: the A* footstep planner as a Drake LeafSystem, replanning at touchdowns."""
 
-import math
+import dataclasses as dc
+import gc
 import warnings
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
+from quadstep.drake_util import DeclareTouchdownTrigger
+from quadstep.interfaces import HighLevelState
+from quadstep.perception.grid import FootCostmap, GridGeometry
 from quadstep.planning.actions import action_set_from_config
 from quadstep.planning.astar import Plan, astar_plan, fast_models
 from quadstep.planning.state import PlannerState
 
 
-def _default_state_value():
-    try:
-        from quadstep.sensing.high_level_state import HighLevelState
-        return HighLevelState()
-    except ImportError:  # pragma: no cover
-        return None
-
-
 def _default_costmap_value():
-    try:
-        from quadstep.perception.grid import FootCostmap, GridGeometry
-    except ImportError:  # pragma: no cover
-        return None
     return FootCostmap(GridGeometry((0.0, 0.0), 0.02, (1, 1)), np.full((1, 1), np.nan),
                        np.zeros((1, 1), bool), np.ones((1, 1), bool), np.zeros((1, 1)))
 
 
 class PlannerSystem(LeafSystem):
-    """Replans with `astar_plan` at each rising edge of full stance; holds the first command.
+    """Replans with `astar_plan` at each full-stance touchdown; holds the first command.
 
     .. pydrake_system::
 
@@ -39,7 +31,7 @@ class PlannerSystem(LeafSystem):
         - high_level_state
         - foot_costmap
         - goal
-        - full_stance
+        - touchdown_count
         output_ports:
         - velocity_command
         - plan
@@ -47,17 +39,16 @@ class PlannerSystem(LeafSystem):
     ``high_level_state`` is a HighLevelState (AbstractValue; read by duck typing:
     p_com_W, yaw, v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B,
     last_swing_diagonal), ``foot_costmap`` a FootCostmap (AbstractValue), ``goal`` the
-    CoM goal (x, y) in the world, ``full_stance`` either the stance detector's 0/1
-    full-stance flag or its touchdown count: the planner replans whenever the value rises
-    above the last one seen (a 0 -> 1 edge or a count increment), and at its first update.
-    A periodic unrestricted update (every ``config.poll_period_s``) looks at the input;
-    between edges it returns DidNothing. The command and the plan are Context state.
-    Until the high-level state holds feet (all zero: no sample yet) it does not plan.
+    CoM goal (x, y) in the world, ``touchdown_count`` the station's count of full-stance
+    touchdowns: the planner replans whenever it has risen since the last replan, and at
+    its first update. A periodic unrestricted update (every ``config.poll_period_s``)
+    looks at the count; between touchdowns it does nothing. Until the high-level state
+    holds feet (all zero: no sample yet) it does not plan.
 
-    ``velocity_command`` is (vx, vy, yaw_rate), base frame: the first command of the
-    latest plan (zero before the first plan, when no safe step exists, and at the goal).
-    ``plan`` is the latest Plan (AbstractValue) with its predicted footholds, status,
-    planning time, ``replan_index`` (1, 2, ...) and ``time_s``.
+    ``plan`` is the latest Plan (the system's abstract state) with its predicted
+    footholds, status, planning time, ``replan_index`` (1, 2, ...; 0 before the first)
+    and ``time_s``. ``velocity_command`` is (vx, vy, yaw_rate), base frame: the plan's
+    first command (zero before the first plan, when no safe step exists, and at the goal).
 
     Args:
         models: a MotionModelSet (linearised once here when it is affine).
@@ -85,56 +76,48 @@ class PlannerSystem(LeafSystem):
         self._d_max_m = float(d_max_m)
         self._state_port = self.DeclareAbstractInputPort(
             "high_level_state", AbstractValue.Make(
-                state_type if state_type is not None else _default_state_value()))
+                state_type if state_type is not None else HighLevelState()))
         self._costmap_port = self.DeclareAbstractInputPort(
             "foot_costmap", AbstractValue.Make(
                 costmap_type if costmap_type is not None else _default_costmap_value()))
         self._goal_port = self.DeclareVectorInputPort("goal", 2)
-        self._edge_port = self.DeclareVectorInputPort("full_stance", 1)
-        # [vx, vy, yaw_rate, last full_stance value seen (-inf: none yet), replans]
-        self._memory = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, -math.inf, 0.0]))
         self._plan_index = self.DeclareAbstractState(AbstractValue.Make(Plan.empty()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(
-            float(config.poll_period_s), 0.0, self._update)
+        DeclareTouchdownTrigger(self, float(config.poll_period_s), self._replan,
+                                unrestricted=True)
         self.DeclareVectorOutputPort(
             "velocity_command", 3, self._calc_velocity_command,
-            prerequisites_of_calc={self.discrete_state_ticket(self._memory)})
-        self.DeclareAbstractOutputPort(
-            "plan", lambda: AbstractValue.Make(Plan.empty()), self._calc_plan,
             prerequisites_of_calc={self.abstract_state_ticket(self._plan_index)})
+        self.DeclareStateOutputPort("plan", self._plan_index)
 
-    def _update(self, context, state):
-        memory = context.get_discrete_state(self._memory).value()
-        value = float(self._edge_port.Eval(context)[0])
-        if value == memory[3]:
-            return EventStatus.DidNothing()
-        new_memory = memory.copy()
-        new_memory[3] = value
-        if value > memory[3]:
-            robot = self._state_port.Eval(context)
-            if not np.any(np.asarray(robot.feet_rel_B, float).reshape(4, -1)[:, :2]):
-                # No robot state yet (the sensing system's first sample is still to come):
-                # keep the stop and look again at the next update.
-                return EventStatus.DidNothing()
-            plan = self.plan(context)
-            plan.replan_index = int(memory[4]) + 1
-            plan.time_s = float(context.get_time())
-            new_memory[:3] = plan.first_command
-            new_memory[4] = plan.replan_index
-            state.get_mutable_abstract_state(int(self._plan_index)).set_value(plan)
-        state.get_mutable_discrete_state(self._memory).SetFromVector(new_memory)
-        return EventStatus.Succeeded()
+    def _replan(self, context, state) -> bool:
+        robot = self._state_port.Eval(context)
+        if not np.any(np.asarray(robot.feet_rel_B, float).reshape(4, -1)[:, :2]):
+            # No robot state yet (the sensing system's first sample is still to come):
+            # keep the stop and look again at the next update.
+            return False
+        previous = context.get_abstract_state(int(self._plan_index)).get_value()
+        plan = dc.replace(self.plan(context), replan_index=previous.replan_index + 1,
+                          time_s=float(context.get_time()))
+        state.get_mutable_abstract_state(int(self._plan_index)).set_value(plan)
+        return True
 
     def plan(self, context) -> Plan:
         """One search from the inputs in `context` (what a replan computes)."""
         start = PlannerState.from_high_level_state(self._state_port.Eval(context))
-        return astar_plan(start, self._goal_port.Eval(context), self._models,
-                          self._costmap_port.Eval(context), self._config,
-                          goal_tolerance_m=self._goal_tolerance_m, d_max_m=self._d_max_m,
-                          actions=self._actions, terrain=self._terrain)
+        # The cyclic garbage collector is paused during the search (and restored, also on
+        # an error): a collection triggered by the search's allocations can take 10 ms with
+        # many live objects in the process, inside a replan; the search leaves no cycles.
+        gc_was_enabled = gc.isenabled()
+        gc.disable()
+        try:
+            return astar_plan(start, self._goal_port.Eval(context), self._models,
+                              self._costmap_port.Eval(context), self._config,
+                              goal_tolerance_m=self._goal_tolerance_m, d_max_m=self._d_max_m,
+                              actions=self._actions, terrain=self._terrain)
+        finally:
+            if gc_was_enabled:
+                gc.enable()
 
     def _calc_velocity_command(self, context, output: BasicVector):
-        output.SetFromVector(context.get_discrete_state(self._memory).value()[:3])
-
-    def _calc_plan(self, context, output):
-        output.set_value(context.get_abstract_state(int(self._plan_index)).get_value())
+        plan = context.get_abstract_state(int(self._plan_index)).get_value()
+        output.SetFromVector(plan.first_command)

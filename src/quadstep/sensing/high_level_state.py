@@ -1,6 +1,6 @@
 """The robot's high-level state: what the paper's planner reads from Aliengo's API.
 
-`HighLevelState` (a dataclass, carried as an AbstractValue on the port
+`HighLevelState` (quadstep.interfaces, carried as an AbstractValue on the port
 "high_level_state") holds the CoM position (world), the CoM velocity (base frame: vx, vy,
 yaw rate), the feet relative to the CoM (base frame), the foot contact forces, R_WB, the
 current and previous commanded references and the previous CoM velocity.
@@ -15,29 +15,22 @@ Measurement noise (SensingConfig.position_noise_std, velocity_noise_std; default
 drawn from a generator seeded with (seed, tick index): reproducible, no hidden state.
 """
 
-import dataclasses as dc
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from quadstep import aliengo
+from quadstep.drake_util import BlockView
+from quadstep.interfaces import HighLevelState, yaw_of_rotation
 from quadstep.scenario import SensingConfig
 
+__all__ = ["HighLevelState", "HighLevelStateSystem", "compute_high_level_state",
+           "rotation_from_quaternion"]
 
-@dc.dataclass
-class HighLevelState:
-    time_s: float = 0.0
-    p_com_W: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
-    yaw: float = 0.0
-    R_WB: np.ndarray = dc.field(default_factory=lambda: np.eye(3))
-    v_com_B: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))       # vx, vy, yaw_rate
-    v_com_prev_B: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
-    feet_rel_B: np.ndarray = dc.field(default_factory=lambda: np.zeros((4, 3)))  # FL,FR,RL,RR
-    foot_forces: np.ndarray = dc.field(default_factory=lambda: np.zeros(4))
-    v_ref: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
-    v_ref_prev: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
-    last_swing_diagonal: int = -1
+# The latch (discrete state): the last touchdown count seen, the CoM velocity and the
+# command at that touchdown, and the same at the touchdown before it.
+Latch = BlockView("Latch", [("count", 1), ("v_com_B", 3), ("v_ref", 3),
+                            ("v_com_before_B", 3), ("v_ref_before", 3)])
 
 
 def rotation_from_quaternion(quaternion_wxyz) -> np.ndarray:
@@ -61,7 +54,7 @@ def compute_high_level_state(time_s, p_WB, quaternion_wxyz, w_WB, v_WB, q_joints
     feet = aliengo.leg_forward_kinematics(np.asarray(q_joints, dtype=float).reshape(4, 3))
     return HighLevelState(
         time_s=float(time_s), p_com_W=np.asarray(p_WB, dtype=float) + position_noise,
-        yaw=float(np.arctan2(R_WB[1, 0], R_WB[0, 0])), R_WB=R_WB, v_com_B=v_com_B,
+        yaw=float(yaw_of_rotation(R_WB)), R_WB=R_WB, v_com_B=v_com_B,
         v_com_prev_B=np.array(v_com_prev_B, dtype=float), feet_rel_B=feet,
         foot_forces=np.array(foot_forces, dtype=float), v_ref=np.array(v_ref, dtype=float),
         v_ref_prev=np.array(v_ref_prev, dtype=float),
@@ -92,10 +85,6 @@ class HighLevelStateSystem(LeafSystem):
         seed: the run's seed (added to config.noise_seed).
     """
 
-    # Discrete state: [last touchdown count, v_com at it (3), v_ref at it (3),
-    #                  v_com at the one before (3), v_ref at the one before (3)].
-    _SIZE = 13
-
     def __init__(self, indices, config: SensingConfig = None, seed: int = 0):
         super().__init__()
         self._config = config or SensingConfig()
@@ -106,7 +95,7 @@ class HighLevelStateSystem(LeafSystem):
         self._command = self.DeclareVectorInputPort("velocity_command", 3)
         self._count = self.DeclareVectorInputPort("touchdown_count", 1)
         self._diagonal = self.DeclareVectorInputPort("last_swing_diagonal", 1)
-        self._latch = self.DeclareDiscreteState(self._SIZE)
+        self._latch = self.DeclareDiscreteState(Latch.size)
         self.DeclarePeriodicDiscreteUpdateEvent(self._config.sensing_period_s, 0.0, self._update)
         self.DeclareAbstractOutputPort("high_level_state", lambda: AbstractValue.Make(HighLevelState()),
                                        self._calc_state)
@@ -125,16 +114,16 @@ class HighLevelStateSystem(LeafSystem):
     def _state(self, context) -> HighLevelState:
         x = self._robot_state.Eval(context)
         i = self._indices
-        latch = context.get_discrete_state(self._latch).value()
+        latch = Latch(context.get_discrete_state(self._latch).value())
         command = self._command.Eval(context)
         v_ref = np.where(np.isfinite(command), command, 0.0)
         position_noise, velocity_noise = self._noise(context.get_time())
         # A touchdown that the latch has not seen yet (same-tick updates): its "previous"
         # values are the ones latched at the touchdown before it.
-        if self._count.Eval(context)[0] != latch[0]:
-            v_com_prev, v_ref_prev = latch[1:4], latch[4:7]
+        if self._count.Eval(context)[0] != latch.count:
+            v_com_prev, v_ref_prev = latch.v_com_B, latch.v_ref
         else:
-            v_com_prev, v_ref_prev = latch[7:10], latch[10:13]
+            v_com_prev, v_ref_prev = latch.v_com_before_B, latch.v_ref_before
         return compute_high_level_state(
             context.get_time(), x[i.position], x[i.quaternion], x[i.angular], x[i.linear],
             x[i.joint_q], self._forces.Eval(context), v_ref, v_ref_prev, v_com_prev,
@@ -155,16 +144,16 @@ class HighLevelStateSystem(LeafSystem):
         output.SetFromVector(self._robot_state.Eval(context)[self._indices.position])
 
     def _update(self, context, discrete_state):
-        latch = context.get_discrete_state(self._latch).value()
+        latch = Latch(context.get_discrete_state(self._latch).value())
         count = self._count.Eval(context)[0]
-        if count == latch[0]:
+        if count == latch.count:
             return EventStatus.DidNothing()
         state = self._state(context)
-        new = np.empty(self._SIZE)
-        new[0] = count
-        new[1:4] = state.v_com_B
-        new[4:7] = state.v_ref
-        new[7:10] = latch[1:4]
-        new[10:13] = latch[4:7]
-        discrete_state.get_mutable_vector(self._latch).SetFromVector(new)
+        new = Latch.Zero()
+        new.count = count
+        new.v_com_B = state.v_com_B
+        new.v_ref = state.v_ref
+        new.v_com_before_B = latch.v_com_B
+        new.v_ref_before = latch.v_ref
+        discrete_state.get_mutable_vector(self._latch).SetFromVector(new[:])
         return EventStatus.Succeeded()

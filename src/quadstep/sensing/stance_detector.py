@@ -23,64 +23,65 @@ EventStatus.DidNothing() when it is unchanged).
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from quadstep.aliengo import DIAGONAL_OF_LEG
+from quadstep.drake_util import BlockView
+from quadstep.interfaces import DIAGONAL_OF_FOOT
 from quadstep.scenario import SensingConfig
 
-
-class DetectorLayout:
-    CONTACT = slice(0, 4)
-    CANDIDATE = 4          # all four in contact, unfiltered
-    CANDIDATE_SINCE = 5    # time at which CANDIDATE took its value (s)
-    FULL_STANCE = 6
-    TOUCHDOWN_COUNT = 7
-    LAST_SWING_DIAGONAL = 8
-    PENDING_DIAGONAL = 9   # the diagonal of the foot that lifted off last (a fallback)
-    LAST_TOUCHDOWN_TIME = 10
-    AIR_UPDATES = slice(11, 13)   # per diagonal: foot-updates out of contact since the edge
-    SIZE = 13
+# The detector's state (its discrete state vector).
+DetectorState = BlockView("DetectorState", [
+    ("foot_contact", 4),          # per foot, with hysteresis (1: in contact)
+    ("candidate", 1),             # all four in contact, unfiltered
+    ("candidate_since", 1),       # time at which `candidate` took its value (s)
+    ("full_stance", 1),
+    ("touchdown_count", 1),
+    ("last_swing_diagonal", 1),
+    ("pending_diagonal", 1),      # the diagonal of the foot that lifted off last (a fallback)
+    ("last_touchdown_time", 1),
+    ("air_updates", 2),           # per diagonal: foot-updates out of contact since the edge
+])
 
 
 def initial_detector_state() -> np.ndarray:
     """Standing: all feet in contact, in full stance, no touchdown counted yet."""
-    x = np.zeros(DetectorLayout.SIZE)
-    x[DetectorLayout.CONTACT] = 1.0
-    x[DetectorLayout.CANDIDATE] = 1.0
-    x[DetectorLayout.FULL_STANCE] = 1.0
-    x[DetectorLayout.LAST_SWING_DIAGONAL] = -1.0
-    x[DetectorLayout.PENDING_DIAGONAL] = -1.0
-    x[DetectorLayout.LAST_TOUCHDOWN_TIME] = -1.0
-    return x
+    x = DetectorState.Zero()
+    x.foot_contact = 1.0
+    x.candidate = 1.0
+    x.full_stance = 1.0
+    x.last_swing_diagonal = -1.0
+    x.pending_diagonal = -1.0
+    x.last_touchdown_time = -1.0
+    return x[:]
 
 
 def detector_step(x, foot_forces, time_s, liftoff_force_n=5.0, touchdown_force_n=10.0,
                   hold_s=0.010) -> np.ndarray:
     """The detector's state after reading `foot_forces` (4,) at `time_s` (a new array)."""
-    L = DetectorLayout
-    x = np.array(x, dtype=float)
+    new = np.array(x, dtype=float)
+    x = DetectorState(new)
     forces = np.asarray(foot_forces, dtype=float)
-    was = x[L.CONTACT] > 0.5
+    was = x.foot_contact > 0.5
     contact = np.where(forces >= touchdown_force_n, True,
                        np.where(forces <= liftoff_force_n, False, was))
     lifted = np.flatnonzero(was & ~contact)
     if len(lifted):
-        x[L.PENDING_DIAGONAL] = DIAGONAL_OF_LEG[lifted[0]]
-    x[L.CONTACT] = contact
+        x.pending_diagonal = DIAGONAL_OF_FOOT[lifted[0]]
+    x.foot_contact = contact
     for leg in np.flatnonzero(~contact):
-        x[L.AIR_UPDATES.start + DIAGONAL_OF_LEG[leg]] += 1.0
+        x.air_updates[DIAGONAL_OF_FOOT[leg]] += 1.0
     candidate = float(np.all(contact))
-    if candidate != x[L.CANDIDATE]:
-        x[L.CANDIDATE] = candidate
-        x[L.CANDIDATE_SINCE] = time_s
-    if candidate != x[L.FULL_STANCE] and time_s - x[L.CANDIDATE_SINCE] >= hold_s - 1e-9:
-        x[L.FULL_STANCE] = candidate
+    if candidate != x.candidate:
+        x.candidate = candidate
+        x.candidate_since = time_s
+    if candidate != x.full_stance and time_s - x.candidate_since >= hold_s - 1e-9:
+        x.full_stance = candidate
         if candidate:
-            x[L.TOUCHDOWN_COUNT] += 1
-            air = x[L.AIR_UPDATES]
-            x[L.LAST_SWING_DIAGONAL] = (float(np.argmax(air)) if air[0] != air[1]
-                                        else x[L.PENDING_DIAGONAL])
-            x[L.AIR_UPDATES] = 0.0
-            x[L.LAST_TOUCHDOWN_TIME] = time_s
-    return x
+            x.touchdown_count += 1
+            air = x.air_updates
+            x.last_swing_diagonal = (float(np.argmax(air)) if air[0] != air[1]
+                                     else x.pending_diagonal)
+            x.air_updates = 0.0
+            x.last_touchdown_time = time_s
+    return new
 
 
 class StanceDetector(LeafSystem):
@@ -99,9 +100,9 @@ class StanceDetector(LeafSystem):
         - last_touchdown_time
 
     ``full_stance`` is 1 or 0; ``touchdown_count`` increments once per rising edge of full
-    stance; ``last_swing_diagonal`` is the diagonal (0 = FL+RR, 1 = FR+RL) whose feet were
-    longest in the air before that edge (-1 before the first); ``foot_contact`` (4) the per-foot hysteresis;
-    ``last_touchdown_time`` the time of the last rising edge (-1 before the first).
+    stance; ``last_swing_diagonal`` is the diagonal (quadstep.interfaces.DIAGONAL_FEET) whose
+    feet were longest in the air before that edge (-1 before the first); ``foot_contact`` (4)
+    the per-foot hysteresis; ``last_touchdown_time`` the time of the last rising edge (-1 before the first).
 
     Args:
         config: the scenario's SensingConfig (thresholds, hold, update period).
@@ -116,19 +117,16 @@ class StanceDetector(LeafSystem):
         self._forces = self.DeclareVectorInputPort("foot_forces", 4)
         self._state = self.DeclareDiscreteState(initial_detector_state())
         self.DeclarePeriodicDiscreteUpdateEvent(config.sensing_period_s, 0.0, self._update)
-        L = DetectorLayout
-        for name, start, size in (("full_stance", L.FULL_STANCE, 1),
-                                  ("touchdown_count", L.TOUCHDOWN_COUNT, 1),
-                                  ("last_swing_diagonal", L.LAST_SWING_DIAGONAL, 1),
-                                  ("foot_contact", 0, 4),
-                                  ("last_touchdown_time", L.LAST_TOUCHDOWN_TIME, 1)):
+        for name in ("full_stance", "touchdown_count", "last_swing_diagonal", "foot_contact",
+                     "last_touchdown_time"):
+            block = DetectorState.slices[name]
             self.DeclareVectorOutputPort(
-                name, size, self._make_calc(start, size),
+                name, block.stop - block.start, self._make_calc(block),
                 prerequisites_of_calc={self.discrete_state_ticket(self._state)})
 
-    def _make_calc(self, start, size):
+    def _make_calc(self, block: slice):
         def calc(context, output: BasicVector):
-            output.SetFromVector(context.get_discrete_state(self._state).value()[start:start + size])
+            output.SetFromVector(context.get_discrete_state(self._state).value()[block])
         return calc
 
     def _update(self, context, discrete_state):

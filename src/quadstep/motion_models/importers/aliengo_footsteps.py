@@ -35,6 +35,7 @@ import os
 import numpy as np
 
 from quadstep.errors import UsageError
+from quadstep.interfaces import wrap_angle, yaw_of_rotation
 from quadstep.motion_models.dataset import concatenate_samples, make_samples, sha256_file
 from quadstep.motion_models.importers import ImportResult
 
@@ -94,12 +95,8 @@ def _yaw_and_rotation(q_xyzw):
     R[:, 2, 0] = 2 * (x * z - y * w)
     R[:, 2, 1] = 2 * (y * z + x * w)
     R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
+    yaw = yaw_of_rotation(R)
     return yaw, R
-
-
-def _wrap(angle):
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
 def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD):
@@ -133,7 +130,7 @@ def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD):
     # heading change over the step that ends at row i+1, with no yaw command at row i
     turn_step = np.zeros(max(n - 1, 0), dtype=bool)
     if n > 1:
-        dyaw = np.abs(_wrap(yaw[1:] - yaw[:-1]))
+        dyaw = np.abs(wrap_angle(yaw[1:] - yaw[:-1]))
         turn_step = link & (np.abs(A[:-1, 3]) < ZERO_YAW_COMMAND_RADPS) & (dyaw > turn_threshold_rad)
     turn_before = np.concatenate([[False], turn_step])
     turn_after = np.concatenate([turn_step, [False]])
@@ -157,7 +154,7 @@ def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD):
     R_yaw_T = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], -2)      # heading frame at t, (k,2,2)
     dp_W = p_W[nxt] - p_W[i]
     com_d = np.concatenate([np.einsum("kij,kj->ki", R_yaw_T, dp_W),
-                            _wrap(yaw[nxt] - yaw[i])[:, None]], axis=1)
+                            wrap_angle(yaw[nxt] - yaw[i])[:, None]], axis=1)
     feet_B = A[:, 4:16].reshape(n, 4, 3)
     feet_W = p_W[:, None, :] + np.einsum("nij,nfj->nfi", R_WB, feet_B)[:, :, :2]
     feet_d = np.einsum("kij,kfj->kfi", R_yaw_T, feet_W[nxt] - feet_W[i])
