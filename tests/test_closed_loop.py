@@ -48,8 +48,8 @@ def test_committed_traversal_diagram_names_every_system():
     traversal = MakeTraversalDiagram(LoadScenario(None, "scenario_1"), map_source="truth")
     dot = open(resource_path("diagrams", "traversal.dot")).read()
     names = [system.get_name() for system in traversal.diagram.GetSystems()]
-    for name in ("plant", "controller", "stance_detector", "high_level_state", "planner",
-                 "costmap_builder", "truth_elevation_mapper", "log"):
+    # The robot is one box, the station (tests/test_station.py looks inside it).
+    for name in ("station", "planner", "costmap_builder", "truth_elevation_mapper", "log"):
         assert name in names
     for name in names:
         assert f"name={name}" in dot, name
