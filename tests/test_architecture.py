@@ -1,5 +1,6 @@
 """The black-box boundary: the planner, the models and the perception never import the
-controller; they see the robot only through the high-level state and the command."""
+robot's side (the controller, the sensing, the station); they see the robot only through
+the station's ports, whose types are in the contract module quadstep.interfaces."""
 
 import ast
 import pathlib
@@ -8,6 +9,8 @@ import quadstep
 
 PACKAGE = pathlib.Path(quadstep.__file__).parent
 WALLED_OFF = ("planning", "motion_models", "perception")
+# The robot's side of the station's ports.
+ROBOT_SIDE = ("quadstep.controller", "quadstep.sensing", "quadstep.station")
 
 
 def _imported_modules(path):
@@ -20,13 +23,23 @@ def _imported_modules(path):
             yield from (f"{node.module}.{alias.name}" for alias in node.names)
 
 
-def test_planning_models_and_perception_never_import_the_controller():
+def _offenders(forbidden):
     offenders = []
     for package in WALLED_OFF:
         files = sorted((PACKAGE / package).rglob("*.py"))
         assert files, package
         for path in files:
             for module in _imported_modules(path):
-                if module.startswith("quadstep.controller") or module == "quadstep.controller":
+                if any(module == name or module.startswith(name + ".") for name in forbidden):
                     offenders.append(f"{path.relative_to(PACKAGE)} imports {module}")
-    assert offenders == []
+    return offenders
+
+
+def test_planning_models_and_perception_never_import_the_controller():
+    assert _offenders(("quadstep.controller",)) == []
+
+
+def test_planning_models_and_perception_import_only_the_contract_of_the_robot_side():
+    assert _offenders(ROBOT_SIDE) == []
+    # The contract itself is what they import (the check sees it).
+    assert _offenders(("quadstep.interfaces",))
