@@ -13,8 +13,8 @@
 
 `PlannerSystem(models, planner_config, goal_tolerance_m, d_max_m)` (system.py) wraps it in a
 Drake LeafSystem: inputs "high_level_state", "foot_costmap" (AbstractValue), "goal" (2),
-"full_stance" (1: the 0/1 flag or the touchdown count; it replans when the value rises),
-outputs "velocity_command" (3) and "plan" (AbstractValue Plan, with replan_index and
+"touchdown_count" (1: the station's count of touchdowns; it replans when the count rises),
+outputs "velocity_command" (3) and "plan" (its state: a Plan, with replan_index and
 time_s). It is imported lazily, so that the search itself never imports pydrake.
 `quadstep bench planner` (bench.py) times the search alone.
 """
