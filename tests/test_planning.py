@@ -411,13 +411,15 @@ def test_polynomial_form_is_exact_for_linear_and_quadratic_models():
     X = rng.uniform(-1, 1, (50, 20))
     for models in (linear_models(momentum=0.3), quadratic_models()):
         form = models.polynomial
-        expected = form.bias + X @ form.weights + np.einsum("ni,oij,nj->no", X, form.quad, X)
+        expected = form.bias + X @ form.weights
+        if len(form.quad):
+            expected += np.einsum("ni,oij,nj->no", X, form.quad, X)
         assert_allclose(models.predict_inputs(X), expected, atol=1e-12)
     quad = quadratic_models().polynomial.quad
     assert quad[0, 6, 1] == pytest.approx(0.1) and quad[0, 1, 6] == pytest.approx(0.1)
     assert quad[4, 6, 6] == pytest.approx(0.1)          # foot dy: output 4
     assert np.count_nonzero(quad) == 3
-    assert not np.any(linear_models().polynomial.quad)
+    assert linear_models().polynomial.quad.shape == (0, 20, 20)   # linear: no quadratic part
 
 
 def step_up_costmap(edge_x=0.70, height=0.06):

@@ -52,7 +52,7 @@ class PolynomialForm(typing.NamedTuple):
     y = bias + z @ weights + [z @ quad[o] @ z for each output o] (8,: cdm 3, fdm 2, cvm 3)."""
     bias: np.ndarray      # (8,)
     weights: np.ndarray   # (20, 8)
-    quad: np.ndarray      # (8, 20, 20), symmetric in its last two axes; zero for linear kinds
+    quad: np.ndarray      # (8, 20, 20), symmetric in its last two axes; (0, 20, 20): linear
 
 
 class _Model:
@@ -131,10 +131,11 @@ class MotionModelSet:
             self._W = np.concatenate([self.models[n].full_weights() for n in MODELS], axis=1)   # (20, 8)
             self._b = np.concatenate([self.models[n].intercept for n in MODELS])
         parts = [self.models[n].polynomial() for n in MODELS]
+        quad = np.concatenate([q for _, q in parts], axis=0)
         self.polynomial = PolynomialForm(
             bias=np.concatenate([self.models[n].intercept for n in MODELS]),
             weights=np.ascontiguousarray(np.concatenate([w for w, _ in parts], axis=1)),
-            quad=np.ascontiguousarray(np.concatenate([q for _, q in parts], axis=0)))
+            quad=np.ascontiguousarray(quad if np.any(quad) else quad[:0]))
         for array in self.polynomial:
             array.setflags(write=False)
         self.has_std = all(m.kind == "bayes_linear" for m in self.models.values())

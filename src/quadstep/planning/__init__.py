@@ -20,10 +20,10 @@ time_s). It is imported lazily, so that the search itself never imports pydrake.
 """
 
 from quadstep.planning.actions import ActionSet, action_set_from_config, make_action_set
-from quadstep.planning.astar import STATUSES, FootholdRules, Plan, astar_plan
+from quadstep.planning.astar import STATUSES, Plan, astar_plan
 from quadstep.planning.state import DIAGONAL_FEET, PlannerState
 
-__all__ = ["ActionSet", "DIAGONAL_FEET", "FootholdRules", "Plan", "PlannerState",
+__all__ = ["ActionSet", "DIAGONAL_FEET", "Plan", "PlannerState",
            "PlannerSystem", "STATUSES", "action_set_from_config", "astar_plan",
            "make_action_set"]
 

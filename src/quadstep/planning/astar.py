@@ -5,7 +5,7 @@ footsteps from the start. Expanding a node predicts its M successors, one per ac
 with the motion models (eqs. (3)-(5)): the CoM and the swinging diagonal's feet move by
 the predicted base-frame displacements rotated into the world, the stance feet stay, and
 the CoM velocity at the next touchdown comes from the CVM. A successor is kept only if
-the foothold rules (`FootholdRules`) accept both predicted swing footholds; nothing
+the foothold rules (one small function each, below) accept both predicted swing footholds; nothing
 unsafe is ever returned. The CoM itself is not checked: only footholds touch the terrain.
 
 Cost, per footstep and in total (the weights are PlannerConfig's fields):
@@ -37,245 +37,41 @@ The search itself is one compiled function (numba, cached on disk); `astar_plan`
 the problem into arrays for it and unpacks the Plan.
 """
 
-import dataclasses as dc
 import functools
 import heapq
 import math
 import time
 import typing
 
-import numba
 import numpy as np
-from llvmlite import ir
-from numba.core import cgutils
-from numba.extending import intrinsic
 
 from quadstep.motion_models.terrain import HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M
-from quadstep.planning.actions import ActionSet, action_set_from_config, make_action_set
-from quadstep.planning.state import DIAGONAL_FEET, PlannerState
+from quadstep.planning.actions import ActionSet, action_set_from_config
+from quadstep.planning.compiled import grow, jit, monotonic_s
+from quadstep.planning.footholds import cell, foothold_ok
+from quadstep.planning.layout import (B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
+                                      C_GOAL, C_HEIGHT, C_POSE, C_USABLE, C_V, DEADLINE, D_MAX,
+                                      FEET_OF_DIAGONAL, GOAL_TOL, GOAL_X, GOAL_Y, HEADING_RAMP,
+                                      HORIZON, INV_COM, INV_YAW, LATERAL_TOL, N_BATCH,
+                                      N_BATCH_INFO, N_COLUMNS, N_DEPTH, N_FEET, N_G, N_HEIGHTS,
+                                      N_NODE, N_PARAMS, N_PLAN, N_POSE, N_ROW, N_SWING, N_V,
+                                      N_VPREV, N_VREF, P_COMMAND, P_F, P_FEET, P_POSE, P_STEP,
+                                      P_SWING, P_V, STEER, STEP_COST, TERRAIN, W_FOOT, W_GOAL,
+                                      W_HEADING, XY_OFFSET, YAW_OFFSET)
+from quadstep.planning.plan import STATUSES, Plan
+from quadstep.planning.state import PlannerState
 
-STATUSES = ("goal", "horizon", "time_budget", "exhausted", "no_safe_step")
-# Plan.status_code: 0 for "none" (no plan yet: PlannerSystem's initial value), else 1 + index.
-NO_PLAN = "none"
 MAX_ACTIONS = 1 << 9
 
 
-@dc.dataclass(frozen=True)
-class Plan:
-    """The result of one search; an immutable value (its arrays are read-only).
-
-    Attributes:
-        commands: (k, 3) velocity commands (vx, vy, yaw_rate), one per planned footstep;
-            only commands[0] is sent (k = 0: send `first_command`, a stop).
-        com_poses_W: (k, 3) predicted CoM x, y, yaw after each footstep.
-        footholds_W: (k, 2, 2) predicted world x, y of the swing pair's feet per footstep.
-        swing_diagonals: (k,) the diagonal that swings at each footstep (0: FL+RR, 1: FR+RL).
-        com_velocities_B: (k, 3) predicted CoM velocity at each touchdown (base frame).
-        step_costs: (k,) each footstep's contribution to g.
-        first_step_cost: step_costs[0] (0 when k = 0): the paper's per-replan cost.
-        cost: f = g + h of the node that the plan leads to.
-        expansions: nodes expanded.
-        planning_time_ms: wall-clock time of the search.
-        status: one of STATUSES (see the module docstring), or "none" (no plan yet).
-        replan_index: PlannerSystem's count of replans (1 for the first; 0: no plan yet).
-        time_s: the simulation time of the replan (PlannerSystem; NaN otherwise).
-    """
-    commands: np.ndarray
-    com_poses_W: np.ndarray
-    footholds_W: np.ndarray
-    swing_diagonals: np.ndarray
-    com_velocities_B: np.ndarray
-    step_costs: np.ndarray
-    first_step_cost: float
-    cost: float
-    expansions: int
-    planning_time_ms: float
-    status: str
-    replan_index: int = 0
-    time_s: float = math.nan
-
-    def __post_init__(self):
-        for field in ("commands", "com_poses_W", "footholds_W", "swing_diagonals",
-                      "com_velocities_B", "step_costs"):
-            getattr(self, field).setflags(write=False)
-
-    def __deepcopy__(self, memo):
-        # An immutable value is its own copy (as tuples are). Drake copies the planner's
-        # abstract state at every stance poll; copying the arrays took 6 % of a run.
-        return self
-
-    @property
-    def status_code(self) -> int:
-        """0 for "none", else 1 + the status's index in STATUSES (for numeric logs)."""
-        return 0 if self.status == NO_PLAN else 1 + STATUSES.index(self.status)
-
-    @classmethod
-    def empty(cls, status: str = NO_PLAN, expansions: int = 0,
-              planning_time_ms: float = 0.0) -> "Plan":
-        """A plan without footsteps (its first_command is a stop)."""
-        return cls(commands=np.zeros((0, 3)), com_poses_W=np.zeros((0, 3)),
-                   footholds_W=np.zeros((0, 2, 2)), swing_diagonals=np.zeros(0, int),
-                   com_velocities_B=np.zeros((0, 3)), step_costs=np.zeros(0),
-                   first_step_cost=0.0, cost=0.0, expansions=expansions,
-                   planning_time_ms=planning_time_ms, status=status)
-
-    @property
-    def first_command(self) -> np.ndarray:
-        """The command to send now: commands[0], or zero for an empty plan."""
-        return self.commands[0].copy() if len(self.commands) else np.zeros(3)
-
-    @property
-    def depth(self) -> int:
-        return len(self.commands)
-
-
-class FootholdRules(typing.NamedTuple):
-    """The rules a predicted swing foothold must pass, from a PlannerConfig (`from_config`).
-
-    Each rule is one small function in the search (`_clear`, `_height_change_ok`,
-    `_step_up_ok`, `_level_change_ok`); a rule that is off passes everything.
-    """
-    clearance_m: float              # usable at least this far from unsafe cells
-    clearance_per_mps: float        # + this times |command vx - CoM vx| (s)
-    max_height_change_m: float      # at most this far above or below where the foot was
-    step_up_height_m: float         # a level change beyond this is a step up / down
-    step_up_margin_m: float         # a foot stepping up: also usable this far behind
-    step_up_both: bool              # ... only where both swing feet step up
-    level_change_max_dv_mps: float  # at a level change: |command vx - CoM vx| at most this
-
-    @classmethod
-    def from_config(cls, config) -> "FootholdRules":
-        rules = config.foothold_rules
-        return cls(max(float(config.min_foot_clearance_m), 1e-12),
-                   float(rules.clearance_per_speed_change_s),
-                   float(rules.max_foot_height_change_m), float(rules.step_up_height_m),
-                   float(rules.step_up_margin_m), rules.step_up_margin_feet == "both",
-                   float(rules.level_change_max_speed_change_mps))
-
-
-# ----------------------------------------------------------------------------------------
-# The compiled search. Its records are float arrays with named columns:
-# the scalar settings (one array, from `_parameters`),
-(GOAL_X, GOAL_Y, HORIZON, GOAL_TOL, LATERAL_TOL, INV_COM, INV_YAW, ORIGIN_X, ORIGIN_Y,
- INV_GRID, STEP_COST, W_GOAL, W_FOOT, D_MAX, W_HEADING, HEADING_RAMP, CLEARANCE,
- CLEARANCE_PER_MPS, MAX_DH, STEP_UP_H, STEP_UP_MARGIN, STEP_UP_BOTH, LEVEL_DV, FROM_REST,
- REVERSE_SPEED, TERRAIN, STEER, DEADLINE, N_PARAMS) = range(29)
-# a node (expanded: its state, g, and where it came from; the start is node 0),
-(N_POSE, N_FEET, N_HEIGHTS, N_V, N_VPREV, N_VREF, N_SWING, N_DEPTH, N_G, N_BATCH, N_ROW,
- N_NODE) = 0, 3, 11, 15, 18, 21, 24, 25, 26, 27, 28, 29
-# a successor (one row per action in its expansion's batch): CoM pose; the swing pair's
-# footholds A, B; CoM velocity; CoM minus goal (times the goal weight); the pair's usable
-# distances and heights; f,
-C_POSE, C_A, C_B, C_V, C_GOAL, C_USABLE, C_HEIGHT, C_F, N_COLUMNS = 0, 3, 5, 7, 10, 12, 14, 16, 17
-# a batch (one expansion): safe successors, parent node, depth, diagonal that swung, parent key,
-B_SAFE, B_PARENT, B_DEPTH, B_SWING, B_KEY, N_BATCH_INFO = range(6)
-# and a plan's footstep: CoM pose; footholds A, B; CoM velocity; command; step cost; swing; f.
-P_POSE, P_FEET, P_V, P_COMMAND, P_STEP, P_SWING, P_F, N_PLAN = 0, 3, 7, 10, 13, 14, 15, 16
-# Duplicate keys: CoM x cell 20 bits, y cell 20 bits, yaw cell 14 bits, action 9 bits.
-XY_OFFSET, YAW_OFFSET = float(1 << 19), float(1 << 13)
-FEET_OF_DIAGONAL = ((0, 3), (1, 2))    # DIAGONAL_FEET as a constant of the compiled code
-
-
-@intrinsic
-def _monotonic_s(typingctx):
-    """clock_gettime(CLOCK_MONOTONIC) in seconds: time.perf_counter's clock on Linux."""
-    def codegen(context, builder, signature, args):
-        i32, i64, f64 = ir.IntType(32), ir.IntType(64), ir.DoubleType()
-        spec_type = ir.LiteralStructType([i64, i64])
-        clock = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(i32, [i32, spec_type.as_pointer()]), "clock_gettime")
-        spec = cgutils.alloca_once(builder, spec_type)
-        builder.call(clock, [ir.Constant(i32, 1), spec])
-        seconds = builder.sitofp(builder.load(cgutils.gep_inbounds(builder, spec, 0, 0)), f64)
-        nanos = builder.sitofp(builder.load(cgutils.gep_inbounds(builder, spec, 0, 1)), f64)
-        return builder.fadd(seconds, builder.fmul(nanos, ir.Constant(f64, 1e-9)))
-    return numba.types.float64(), codegen
-
-
-_jit = functools.partial(numba.njit, cache=True, nogil=True, error_model="numpy")
-
-
-@_jit
-def _cell(x, y, p, grid):
-    """The grid cell (clipped onto the window) nearest to world (x, y), and if it lies inside."""
-    ix = int(math.floor((x - p[ORIGIN_X]) * p[INV_GRID] + 0.5))
-    iy = int(math.floor((y - p[ORIGIN_Y]) * p[INV_GRID] + 0.5))
-    nx, ny = grid.shape
-    inside = 0 <= ix < nx and 0 <= iy < ny
-    return min(max(ix, 0), nx - 1), min(max(iy, 0), ny - 1), inside
-
-
-@_jit
-def _usable(x, y, p, usable):
-    """The usable distance at (x, y): > 0 only on known safe cells, -1 outside the window."""
-    ix, iy, inside = _cell(x, y, p, usable)
-    return usable[ix, iy] if inside else -1.0
-
-
-@_jit
+@jit
 def _key(x, y, yaw, action, p):
     return ((int(math.floor(x * p[INV_COM] + XY_OFFSET)) << 43)
             + (int(math.floor(y * p[INV_COM] + XY_OFFSET)) << 23)
             + (int(math.floor(yaw * p[INV_YAW] + YAW_OFFSET)) << 9) + action)
 
 
-# The foothold rules: each takes a successor and says whether it may be kept.
-
-@_jit
-def _clear(row, dv, p):
-    """Both footholds at least the clearance (+ per speed change) from unsafe cells."""
-    needed = p[CLEARANCE] + p[CLEARANCE_PER_MPS] * abs(dv)
-    return row[C_USABLE] >= needed and row[C_USABLE + 1] >= needed
-
-
-@_jit
-def _height_change_ok(row, h_a, h_b, p):
-    """No foot lands more than max_foot_height_change_m above or below where it was (a foot
-    whose old height is unknown may land anywhere known)."""
-    if p[MAX_DH] == math.inf:
-        return True
-    for h_new, h_old in ((row[C_HEIGHT], h_a), (row[C_HEIGHT + 1], h_b)):
-        if not abs(h_new - (h_old if h_old == h_old else 0.0)) <= (p[MAX_DH] if h_old == h_old
-                                                                   else math.inf):
-            return False
-    return True
-
-
-@_jit
-def _step_up_ok(row, h_a, h_b, c, s, p, usable):
-    """A foot that steps up is also usable step_up_margin_m behind its foothold, along the
-    heading (stepping up, the robot lands short); with "both", only where both step up."""
-    if p[STEP_UP_MARGIN] <= 0.0:
-        return True
-    up_a, up_b = row[C_HEIGHT] - h_a > p[STEP_UP_H], row[C_HEIGHT + 1] - h_b > p[STEP_UP_H]
-    if p[STEP_UP_BOTH] > 0.0 and not (up_a and up_b):
-        return True
-    back = p[STEP_UP_MARGIN]
-    for up, x, y in ((up_a, row[C_A], row[C_A + 1]), (up_b, row[C_B], row[C_B + 1])):
-        if up and _usable(x - back * c, y - back * s, p, usable) < p[CLEARANCE]:
-            return False
-    return True
-
-
-@_jit
-def _level_change_ok(row, h_a, h_b, dv, p):
-    """Where a swing foot changes level, the command is close to the CoM's speed."""
-    changes = (abs(row[C_HEIGHT] - h_a) > p[STEP_UP_H]
-               or abs(row[C_HEIGHT + 1] - h_b) > p[STEP_UP_H])
-    return not changes or abs(dv) <= p[LEVEL_DV]
-
-
-@_jit
-def _command_ok(r, v_ref, v_com_x, command_x, from_rest, p):
-    """From rest only the small commands (limit_start_from_rest); backward commands (the
-    models never saw any) only near rest."""
-    if p[FROM_REST] > 0.0 and v_ref[0] == 0.0 and v_ref[1] == 0.0 and v_ref[2] == 0.0:
-        if not from_rest[r]:
-            return False
-    return not (command_x < 0.0 and abs(v_com_x) > p[REVERSE_SPEED])
-
-
-@_jit
+@jit
 def _terrain_features(dh_a, dh_b, tilt, out):
     """motion_models.terrain.base_features for one successor, written into out (5,)."""
     dh_a = dh_a if abs(dh_a) <= MAX_LEVEL_CHANGE_M else 0.0
@@ -286,7 +82,7 @@ def _terrain_features(dh_a, dh_b, tilt, out):
     out[4] = tilt / HEIGHT_SCALE_M
 
 
-@_jit
+@jit
 def _heading_h(row, p):
     """h's heading term."""
     if p[W_HEADING] <= 0.0:
@@ -298,13 +94,13 @@ def _heading_h(row, p):
     return p[W_HEADING] * abs(error) * min(1.0, distance / p[HEADING_RAMP])
 
 
-@_jit
+@jit
 def _goal_h(row, p):
     """h's goal term: the norm of the goal columns, which carry the weight."""
     return math.hypot(row[C_GOAL], row[C_GOAL + 1]) if p[W_GOAL] > 0 else 0.0
 
 
-@_jit
+@jit
 def _at_goal(dx, dy, yaw, p):
     """(dx, dy), goal minus CoM, within the goal tolerance (see the module docstring)."""
     if dx * dx + dy * dy <= p[GOAL_TOL] * p[GOAL_TOL]:
@@ -315,17 +111,7 @@ def _at_goal(dx, dy, yaw, p):
     return abs(c * dx + s * dy) <= p[GOAL_TOL] and abs(c * dy - s * dx) <= p[LATERAL_TOL]
 
 
-@_jit
-def _grow(a, n):
-    """a with room for at least n rows along its first axis."""
-    if n <= a.shape[0]:
-        return a
-    bigger = np.empty((2 * n,) + a.shape[1:], a.dtype)
-    bigger[:a.shape[0]] = a
-    return bigger
-
-
-@_jit
+@jit
 def _predict(node, bias, weights, quad, action_terms, commands, y):
     """Fills y (M, 8) with the models' prediction for each action from `node`'s state: the
     inputs are v_com, v_com_prev, the action, v_ref, and the feet relative to the CoM in
@@ -355,7 +141,7 @@ def _predict(node, bias, weights, quad, action_terms, commands, y):
                 y[r, o] += action_terms[r, o]
 
 
-@_jit
+@jit
 def _place(node, y_r, swing, p, usable, height, row):
     """Writes the successor's row from its prediction y_r (8,): eqs. (3), (4), the
     predicted displacements rotated into the world, and the footholds' cells."""
@@ -371,12 +157,12 @@ def _place(node, y_r, swing, p, usable, height, row):
     w = p[W_GOAL] if p[W_GOAL] > 0 else 1.0
     row[C_GOAL], row[C_GOAL + 1] = w * (px - p[GOAL_X] + dxw), w * (py - p[GOAL_Y] + dyw)
     for k, col in ((0, C_A), (1, C_B)):
-        ix, iy, inside = _cell(row[col], row[col + 1], p, usable)
+        ix, iy, inside = cell(row[col], row[col + 1], p, usable)
         row[C_USABLE + k] = usable[ix, iy] if inside else -1.0
         row[C_HEIGHT + k] = height[ix, iy]
 
 
-@_jit
+@jit
 def _expand(node, p, y, commands, from_rest, turning, usable, height, terrain, table, keys,
             safe):
     """One expansion: every successor's row, key and f, and whether it is safe."""
@@ -399,11 +185,8 @@ def _expand(node, p, y, commands, from_rest, turning, usable, height, terrain, t
             if np.any(base != 0.0):
                 y[r] += base @ terrain[swing, 0] + (base * commands[r, 0]) @ terrain[swing, 1]
                 _place(node, y[r], swing, p, usable, height, row)
-        dv = commands[r, 0] - v_com_x
-        safe[r] = (_clear(row, dv, p) and _height_change_ok(row, h_a, h_b, p)
-                   and _level_change_ok(row, h_a, h_b, dv, p)
-                   and _step_up_ok(row, h_a, h_b, c, s, p, usable)
-                   and _command_ok(r, v_ref, v_com_x, commands[r, 0], from_rest, p))
+        safe[r] = foothold_ok(r, row, h_a, h_b, c, s, v_com_x, v_ref, commands[r, 0],
+                              from_rest, p, usable)
         # f = g + step cost + h (module docstring).
         f = ((-p[W_FOOT] * min(row[C_USABLE], p[D_MAX]) - p[W_FOOT] * min(row[C_USABLE + 1], p[D_MAX]))
              + (_goal_h(row, p) + (node[N_G] + foot_cost_zero)))
@@ -413,10 +196,10 @@ def _expand(node, p, y, commands, from_rest, turning, usable, height, terrain, t
         keys[r] = _key(row[C_POSE], row[C_POSE + 1], row[C_POSE + 2], r, p)
 
 
-@_jit
-def _child(parent, batch, r, row, command, p):
-    """The node record of a popped successor."""
-    node = parent.copy()
+@jit
+def _child(parent, batch, r, row, command, p, node):
+    """Writes the node record of a popped successor."""
+    node[:] = parent
     a, b = FEET_OF_DIAGONAL[int(parent[N_SWING])]
     node[N_POSE:N_POSE + 3] = row[C_POSE:C_POSE + 3]
     node[N_FEET + 2 * a:N_FEET + 2 * a + 2] = row[C_A:C_A + 2]
@@ -427,10 +210,30 @@ def _child(parent, batch, r, row, command, p):
     node[N_SWING], node[N_DEPTH] = 1 - parent[N_SWING], parent[N_DEPTH] + 1
     node[N_G] = row[C_F] - _goal_h(row, p) - _heading_h(row, p)   # g = f - h
     node[N_BATCH], node[N_ROW] = batch, r
-    return node
 
 
-@_jit
+@jit
+def _order_safe(table, safe, last_level, order):
+    """Writes the safe rows into order by increasing f (ties: by row), and returns how
+    many; on the last level only the cheapest, since popping any depth-N node ends the
+    search."""
+    n = 0
+    for r in range(table.shape[0]):
+        if not safe[r]:
+            continue
+        if last_level:
+            if n == 0 or table[r, C_F] < table[order[0], C_F]:
+                order[0], n = r, 1
+            continue
+        k = n
+        while k > 0 and table[order[k - 1], C_F] > table[r, C_F]:
+            order[k] = order[k - 1]
+            k -= 1
+        order[k], n = r, n + 1
+    return n
+
+
+@jit
 def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable, height, terrain):
     """The search of the module docstring from the start node. Returns (status index,
     expansions, the plan's footsteps (k, N_PLAN))."""
@@ -438,7 +241,7 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
     if _at_goal(p[GOAL_X] - start[N_POSE], p[GOAL_Y] - start[N_POSE + 1], start[N_POSE + 2], p):
         return 0, 0, np.zeros((0, N_PLAN))
     # The action-only quadratic terms (none for a linear model).
-    action_terms = np.zeros((m if np.any(quad != 0.0) else 0, 8))
+    action_terms = np.zeros((m if quad.shape[0] else 0, 8))
     for r in range(action_terms.shape[0]):
         for o in range(8):
             for i in range(3):
@@ -446,6 +249,9 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
                     action_terms[r, o] += commands[r, i] * quad[o, 6 + i, 6 + j] * commands[r, j]
     nodes = np.zeros((64, N_NODE))
     nodes[0] = start
+    for i in range(4):
+        ix, iy, inside = cell(start[N_FEET + 2 * i], start[N_FEET + 2 * i + 1], p, height)
+        nodes[0, N_HEIGHTS + i] = height[ix, iy] if inside else math.nan
     tables = np.zeros((16, m, N_COLUMNS))
     keys = np.zeros((16, m), np.int64)
     orders = np.zeros((16, m), np.int64)             # each batch's safe rows in f order
@@ -471,28 +277,23 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
         expansions += 1
         depth = int(nodes[node, N_DEPTH])
         n_batches += 1
-        tables, keys, orders = _grow(tables, n_batches), _grow(keys, n_batches), _grow(orders, n_batches)
-        batch_info = _grow(batch_info, n_batches)
+        tables, keys, orders = grow(tables, n_batches), grow(keys, n_batches), grow(orders, n_batches)
+        batch_info = grow(batch_info, n_batches)
         batch = n_batches - 1
         _predict(nodes[node], bias, weights, quad, action_terms, commands, y)
         _expand(nodes[node], p, y, commands, from_rest, turning, usable, height, terrain,
                 tables[batch], keys[batch], safe)
-        f_new = tables[batch, :, C_F]
-        rows = np.nonzero(safe)[0]
-        if depth + 1 >= horizon and len(rows):
-            # The last level: popping any depth-N node ends the search, so only the
-            # cheapest safe one matters (and no key).
-            rows = rows[np.argmin(f_new[rows]):][:1]
-            keys[batch, rows[0]] = -1
-        rows = rows[np.argsort(f_new[rows], kind="mergesort")]
-        orders[batch, :len(rows)] = rows
-        batch_info[batch, B_SAFE], batch_info[batch, B_PARENT] = len(rows), node
+        n_safe = _order_safe(tables[batch], safe, depth + 1 >= horizon, orders[batch])
+        if depth + 1 >= horizon and n_safe:
+            keys[batch, orders[batch, 0]] = -1   # the last level: a terminal, no key
+        batch_info[batch, B_SAFE], batch_info[batch, B_PARENT] = n_safe, node
         batch_info[batch, B_DEPTH], batch_info[batch, B_SWING] = depth + 1, nodes[node, N_SWING]
         batch_info[batch, B_KEY] = node_key
-        if len(rows):
-            heapq.heappush(heap, (f_new[rows[0]], batch, 0))
-            if depth + 1 > best_depth or (depth + 1 == best_depth and f_new[rows[0]] < best_f):
-                best_depth, best_f, best_batch = depth + 1, f_new[rows[0]], batch
+        if n_safe:
+            f_best = tables[batch, orders[batch, 0], C_F]
+            heapq.heappush(heap, (f_best, batch, 0))
+            if depth + 1 > best_depth or (depth + 1 == best_depth and f_best < best_f):
+                best_depth, best_f, best_batch = depth + 1, f_best, batch
         # Pop the next node.
         node = -1
         while heap:
@@ -515,13 +316,13 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
                 break
             closed.add(key)
             n_nodes += 1
-            nodes = _grow(nodes, n_nodes)
+            nodes = grow(nodes, n_nodes)
             node, node_key = n_nodes - 1, key
-            nodes[node] = _child(nodes[info[B_PARENT]], batch, r, row, commands[r], p)
+            _child(nodes[info[B_PARENT]], batch, r, row, commands[r], p, nodes[node])
             break
         if result_batch >= 0 or node < 0:
             break
-        if _monotonic_s() > p[DEADLINE]:
+        if monotonic_s() > p[DEADLINE]:
             status = 2
             break
     if result_batch < 0:
@@ -532,7 +333,7 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
                                           tables, batch_info, nodes, commands, turning, p)
 
 
-@_jit
+@jit
 def _walk_back(batch, r, tables, batch_info, nodes, commands, turning, p):
     """The plan's footsteps, from the start to the successor (batch, r)."""
     plan = np.zeros((batch_info[batch, B_DEPTH], N_PLAN))
@@ -580,17 +381,19 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     p = _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, terrain)
     p[DEADLINE] = t0 + config.time_budget_s
     form = models.polynomial
-    form = models.polynomial
     status, expansions, rows = _search(
-        _start_node(start, costmap), p, form.bias, form.weights, form.quad, actions.commands,
+        _start_node(start), p, form.bias, form.weights, form.quad, actions.commands,
         actions.from_rest, actions.turning, costmap.usable_distance_m,
         np.ascontiguousarray(costmap.height_m, float), _terrain_maps(terrain))
     elapsed_ms = (time.perf_counter() - t0) * 1e3
     if len(rows) == 0:
         return Plan.empty(STATUSES[status], expansions, elapsed_ms)
+    rows.setflags(write=False)     # and so every view of it in the Plan
+    swings = rows[:, P_SWING].astype(np.int64)
+    swings.setflags(write=False)
     return Plan(commands=rows[:, P_COMMAND:P_COMMAND + 3], com_poses_W=rows[:, P_POSE:P_POSE + 3],
                 footholds_W=rows[:, P_FEET:P_FEET + 4].reshape(-1, 2, 2),
-                swing_diagonals=rows[:, P_SWING].astype(np.int64),
+                swing_diagonals=swings,
                 com_velocities_B=rows[:, P_V:P_V + 3], step_costs=rows[:, P_STEP],
                 first_step_cost=float(rows[0, P_STEP]), cost=float(rows[-1, P_F]),
                 expansions=int(expansions), planning_time_ms=elapsed_ms, status=STATUSES[status])
@@ -603,7 +406,7 @@ def _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, te
         # Automatic: a forward-only action set cannot undo a sideways offset, so only the
         # distance along the heading counts (the original implementation's x-only test).
         lateral = math.inf if actions.forward_only else 0.0
-    geometry = costmap.geometry
+    geometry, rules = costmap.geometry, config.foothold_rules
     return np.array((
         goal_xy[0], goal_xy[1], config.horizon, goal_tolerance_m, lateral,
         1.0 / config.com_resolution_m,
@@ -612,22 +415,22 @@ def _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, te
         config.step_cost, config.goal_weight_per_m, config.foot_weight_per_m, d_max_m,
         # The heading term steers only an action set that can turn.
         config.heading_weight_per_rad if actions.yaw_rates else 0.0,
-        max(config.heading_ramp_m, 1e-9), *FootholdRules.from_config(config),
+        max(config.heading_ramp_m, 1e-9), max(config.min_foot_clearance_m, 1e-12),
+        rules.clearance_per_speed_change_s, rules.max_foot_height_change_m,
+        rules.step_up_height_m, rules.step_up_margin_m, rules.step_up_margin_feet == "both",
+        rules.level_change_max_speed_change_mps,
         config.limit_start_from_rest, config.reverse_max_speed_mps, terrain is not None,
         config.steer_cost, math.inf), float)
 
 
-def _start_node(start: PlannerState, costmap) -> np.ndarray:
-    """The start as the search's node 0 (N_* above)."""
-    node = np.zeros(N_NODE)
-    node[N_POSE:N_POSE + 2], node[N_POSE + 2] = start.p_com_W, start.yaw
-    node[N_FEET:N_FEET + 8] = start.feet_W.ravel()
-    node[N_HEIGHTS:N_HEIGHTS + 4] = [costmap.height_at(x, y) for x, y in start.feet_W.tolist()]
-    node[N_V:N_V + 3], node[N_VPREV:N_VPREV + 3] = start.v_com_B, start.v_com_prev_B
-    node[N_VREF:N_VREF + 3], node[N_SWING] = start.v_ref, start.next_swing_diagonal
-    return node
+def _start_node(start: PlannerState) -> np.ndarray:
+    """The start as the search's node 0 (N_* above; the search looks up its feet's heights)."""
+    return np.concatenate((start.p_com_W, (start.yaw,), start.feet_W.ravel(), _NO_HEIGHTS,
+                           start.v_com_B, start.v_com_prev_B, start.v_ref,
+                           (start.next_swing_diagonal, 0.0, 0.0, 0.0, 0.0)))
 
 
+_NO_HEIGHTS = np.full(4, math.nan)
 _NO_TERRAIN = np.zeros((2, 2, 5, 8))
 _NO_TERRAIN.setflags(write=False)
 
@@ -637,28 +440,23 @@ def _terrain_maps(terrain) -> np.ndarray:
     (W_level, W_speed) (TerrainCorrection.side_maps); zeros without one."""
     if terrain is None:
         return _NO_TERRAIN
-    return np.array([terrain.side_maps(1.0), terrain.side_maps(-1.0)])
+    maps = np.array([terrain.side_maps(1.0), terrain.side_maps(-1.0)])
+    maps.setflags(write=False)
+    return maps
 
 
 @functools.cache
 def _compiled() -> bool:
-    """Loads (or compiles, the first time on a machine) the search, outside any timed plan:
-    a tiny problem, planned once per process."""
-    from quadstep.motion_models import MotionModelSet
-    from quadstep.perception.grid import FootCostmap, GridGeometry
+    """Loads the search (compiling it, the first time on a machine) outside any timed plan,
+    with the argument types of a real one (read-only model, action and terrain arrays)."""
+    def read_only(*shape, dtype=float):
+        array = np.zeros(shape, dtype)
+        array.setflags(write=False)
+        return array
 
-    zeros = (np.zeros((3, 20)), np.zeros(3))
-    models = MotionModelSet.from_coefficients(zeros, (np.zeros((2, 20)), np.zeros(2)), zeros)
-    shape = (8, 8)
-    costmap = FootCostmap(GridGeometry((0.0, 0.0), 0.1, shape), np.zeros(shape),
-                          np.ones(shape, bool), np.zeros(shape, bool), np.ones(shape))
-    form, actions = models.polynomial, make_action_set([0.0, 0.1])
-    start = PlannerState(p_com_W=(0.3, 0.3), yaw=0.0, v_com_B=np.zeros(3),
-                         v_com_prev_B=np.zeros(3), v_ref=np.zeros(3), v_ref_prev=np.zeros(3),
-                         feet_W=np.full((4, 2), 0.3))
-    p = np.zeros(N_PARAMS)
-    p[HORIZON], p[INV_GRID], p[INV_COM], p[DEADLINE] = 2, 10.0, 100.0, math.inf
-    _search(_start_node(start, costmap), p, form.bias, form.weights, form.quad,
-            actions.commands, actions.from_rest, actions.turning, costmap.usable_distance_m,
-            np.ascontiguousarray(costmap.height_m, float), _NO_TERRAIN)
+    grid, p = np.zeros((4, 4)), np.zeros(N_PARAMS)
+    p[HORIZON], p[DEADLINE] = 1, math.inf
+    _search(np.zeros(N_NODE), p, read_only(8), read_only(20, 8), read_only(0, 20, 20),
+            read_only(1, 3), read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid,
+            _NO_TERRAIN)
     return True

@@ -1,0 +1,24 @@
+"""The records of the compiled search: float arrays whose columns these constants name.
+
+`astar.py` is the search and `footholds.py` its foothold rules; both read these layouts.
+"""
+
+# the scalar settings (one array, from `_parameters`),
+(GOAL_X, GOAL_Y, HORIZON, GOAL_TOL, LATERAL_TOL, INV_COM, INV_YAW, ORIGIN_X, ORIGIN_Y,
+ INV_GRID, STEP_COST, W_GOAL, W_FOOT, D_MAX, W_HEADING, HEADING_RAMP, CLEARANCE,
+ CLEARANCE_PER_MPS, MAX_DH, STEP_UP_H, STEP_UP_MARGIN, STEP_UP_BOTH, LEVEL_DV, FROM_REST,
+ REVERSE_SPEED, TERRAIN, STEER, DEADLINE, N_PARAMS) = range(29)
+# a node (expanded: its state, g, and where it came from; the start is node 0),
+(N_POSE, N_FEET, N_HEIGHTS, N_V, N_VPREV, N_VREF, N_SWING, N_DEPTH, N_G, N_BATCH, N_ROW,
+ N_NODE) = 0, 3, 11, 15, 18, 21, 24, 25, 26, 27, 28, 29
+# a successor (one row per action in its expansion's batch): CoM pose; the swing pair's
+# footholds A, B; CoM velocity; CoM minus goal (times the goal weight); the pair's usable
+# distances and heights; f,
+C_POSE, C_A, C_B, C_V, C_GOAL, C_USABLE, C_HEIGHT, C_F, N_COLUMNS = 0, 3, 5, 7, 10, 12, 14, 16, 17
+# a batch (one expansion): safe successors, parent node, depth, diagonal that swung, parent key,
+B_SAFE, B_PARENT, B_DEPTH, B_SWING, B_KEY, N_BATCH_INFO = range(6)
+# and a plan's footstep: CoM pose; footholds A, B; CoM velocity; command; step cost; swing; f.
+P_POSE, P_FEET, P_V, P_COMMAND, P_STEP, P_SWING, P_F, N_PLAN = 0, 3, 7, 10, 13, 14, 15, 16
+# Duplicate keys: CoM x cell 20 bits, y cell 20 bits, yaw cell 14 bits, action 9 bits.
+XY_OFFSET, YAW_OFFSET = float(1 << 19), float(1 << 13)
+FEET_OF_DIAGONAL = ((0, 3), (1, 2))    # DIAGONAL_FEET as a constant of the compiled code
