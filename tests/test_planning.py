@@ -106,8 +106,27 @@ def test_gap_forces_a_speed_change_and_the_footholds_avoid_it():
     assert plan.status == "horizon"
     assert plan.commands[0, 0] < 1.0
     assert np.all(clearance_of(cm, plan.footholds_W) >= config.min_foot_clearance_m)
-    # The foot term pushes the feet beyond d_max of the gap where that is cheap.
+    # And the plan carries the CoM across the gap (it does not stop before it).
     assert plan.com_poses_W[-1, 0] > 1.0
+
+
+def test_without_a_heuristic_the_foot_term_picks_the_widest_margin():
+    # Goal weight 0 and one footstep: f is the step cost plus the foot term alone, so the
+    # plan takes the safe action whose swing pair keeps the most margin (up to d_max) from
+    # the gap. The answer by hand: every action's footholds (x + 2 * STEP_S * v).
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
+    config = Config(horizon=1, goal_weight_per_m=0.0)
+    start = start_state(speed=0.5)
+    plan = astar_plan(start, (3.0, 0.0), linear_models(), cm, config, d_max_m=0.12)
+    pair = start.feet_W[DIAGONAL_FEET[start.next_swing_diagonal]]
+    margins = {}
+    for v in np.round(np.arange(0.0, 1.01, 0.1), 9):
+        d = clearance_of(cm, pair + [2 * STEP_S * v, 0.0])
+        if np.all(d >= config.min_foot_clearance_m):
+            margins[v] = np.minimum(d, 0.12).sum()
+    best = max(margins.values())
+    assert len(margins) > 3 and min(margins.values()) < best   # the term has a choice
+    assert margins[plan.commands[0, 0]] == pytest.approx(best)
 
 
 def test_wall_within_reach_of_every_command_returns_a_stop():
@@ -162,13 +181,23 @@ def test_unreachable_goal_returns_the_best_partial_plan_at_the_horizon():
 
 
 def test_exhausted_search_returns_the_deepest_safe_sequence():
-    # Every branch dead-ends within 5 steps: the plan leads to the deepest node found.
-    band = lambda x, y: corridor(x, y) | (x >= 1.0)  # noqa: E731
-    cm = costmap(band)
-    config = Config(horizon=12)
-    plan = astar_plan(start_state(), (3.0, 0.0), linear_models(momentum=0.5), cm, config)
-    assert plan.status in ("exhausted", "horizon")
-    assert plan.depth >= 2
+    # One action (0.1 m/s: the robot can neither stop nor step in place) and unsafe cells
+    # from x = 1 on: the only sequence ends where a swing foot would enter them, so the
+    # search exhausts and returns all of it. The answer by hand: each footstep moves its
+    # swing pair 2 * STEP_S * 0.1 m; count the footsteps until a pair is unsafe.
+    cm = costmap(lambda x, y: corridor(x, y) | (x >= 1.0))
+    config = Config(horizon=100, forward_speed_min_mps=0.1, forward_speed_max_mps=0.1)
+    start = start_state(speed=0.1)
+    plan = astar_plan(start, (3.0, 0.0), linear_models(), cm, config)
+    feet, depth = start.feet_W.copy(), 0
+    while True:
+        pair = DIAGONAL_FEET[(start.next_swing_diagonal + depth) % 2]
+        feet[pair, 0] += 2 * STEP_S * 0.1
+        if np.any(clearance_of(cm, feet[pair]) < config.min_foot_clearance_m):
+            break
+        depth += 1
+    assert plan.status == "exhausted"
+    assert depth > 5 and plan.depth == depth
     assert np.all(clearance_of(cm, plan.footholds_W) >= config.min_foot_clearance_m)
 
 
