@@ -114,7 +114,9 @@ def test_without_a_heuristic_the_foot_term_picks_the_widest_margin():
     # Goal weight 0 and one footstep: f is the step cost plus the foot term alone, so the
     # plan takes the safe action whose swing pair keeps the most margin (up to d_max) from
     # the gap. The answer by hand: every action's footholds (x + 2 * STEP_S * v).
-    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
+    # The gap lies 7 cm ahead of the swing pair's front foot: a stop keeps 7 cm, faster
+    # steps land in it or clear it by up to d_max (the first row, 0, is not the answer).
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.32) & (x <= 0.42)))
     config = Config(horizon=1, goal_weight_per_m=0.0)
     start = start_state(speed=0.5)
     plan = astar_plan(start, (3.0, 0.0), linear_models(), cm, config, d_max_m=0.12)
@@ -127,6 +129,7 @@ def test_without_a_heuristic_the_foot_term_picks_the_widest_margin():
     best = max(margins.values())
     assert len(margins) > 3 and min(margins.values()) < best   # the term has a choice
     assert margins[plan.commands[0, 0]] == pytest.approx(best)
+    assert margins[0.0] < best
 
 
 def test_wall_within_reach_of_every_command_returns_a_stop():
