@@ -2,16 +2,15 @@
 
     .venv/bin/python analysis/bench_planner.py [--repeats 3] [--quick]
 
-Runs the `quadstep bench planner` benchmark (quadstep.planning.bench) three ways on the
-same problems, all with the planner's default model set (models/motion/surrogate):
+Runs the `quadstep bench planner` benchmark (quadstep.planning.bench) two ways on the
+same problems, both with the planner's default model set (models/motion/surrogate):
   1. the default configuration, the paper's action set and the widened one
-     (-> bench_planner.json, the contract's shape plus extras);
-  2. the generic model path (MotionModelSet.predict per expansion, no affine fast path);
-  3. goal_lateral_tolerance_m = 0 (the goal disc only, instead of the default along-heading
+     (-> bench_planner.json, the command's JSON);
+  2. goal_lateral_tolerance_m = 0 (the goal disc only, instead of the default along-heading
      test for a forward-only action set): the real model's lateral drift then puts the disc
-     out of reach near the goal and the search turns breadth-first there;
-(2 and 3 -> bench_planner_variants.json) and writes bench_planner.md with the paper's
-figures beside ours and the command lines.
+     out of reach near the goal and the search turns breadth-first there
+     (-> bench_planner_variants.json)
+and writes bench_planner.md with the paper's figures beside ours and the command lines.
 """
 
 import argparse
@@ -30,7 +29,8 @@ RESULTS = os.path.join(HERE, "results")
 
 def _row(label, stats):
     return (f"| {label} | {stats['median_ms']:.3f} | {stats['p99_ms']:.3f} | "
-            f"{stats['max_ms']:.3f} | {stats['cpu_ms']['median']:.3f} | "
+            f"{stats['max_ms']:.3f} | {stats['us_per_expansion_median']:.1f} | "
+            f"{stats['cpu_ms']['median']:.3f} | "
             f"{stats['expansions']['median']:.0f} / {stats['expansions']['max']} | "
             f"{stats['over_10ms']} ({stats['over_10ms_cpu']} in CPU time) |")
 
@@ -48,9 +48,8 @@ def main(argv=None) -> int:
                   progress=lambda line: print(line, flush=True))
 
     main_result = run_bench(**common)
-    generic = run_bench(widened=False, generic=True, **common)
     lateral = run_bench(widened=False, goal_lateral_tolerance_m=0.0, **common)
-    variants = {"generic_predict": generic, "goal_disc_only": lateral}
+    variants = {"goal_disc_only": lateral}
 
     command = "PYTHONPATH=src .venv/bin/python analysis/bench_planner.py"
     command += f" --repeats {args.repeats}" if args.repeats != 3 else ""
@@ -73,13 +72,12 @@ def main(argv=None) -> int:
         "states whose feet stand on unsafe cells left out), each with the ground-truth foot "
         "costmap of its map window (truth_elevation_grid + build_costmap); each planned "
         f"{main_result['repeats']} times. Models: `{os.path.relpath(main_result['models'])}` "
-        "(linearised once, as PlannerSystem does). Planner: `PlannerConfig()` defaults "
+        "(the compiled search evaluates their polynomial form). Planner: `PlannerConfig()` defaults "
         f"(weights {_config.step_cost:g} / {_config.goal_weight_per_m:g} / "
         f"{_config.foot_weight_per_m:g}, d_max 0.12 m, clearance {_config.min_foot_clearance_m:g} m, "
         f"duplicate cells {_config.com_resolution_m:g} m, time budget "
         f"{1e3 * _config.time_budget_s:g} ms, no height-change check, automatic goal test: along "
-        "the heading for the forward-only set). Times: wall clock around astar_plan, ms (the garbage "
-        "collector is paused inside a search, as always).",
+        "the heading for the forward-only set). Times: wall clock around astar_plan, ms.",
         "",
         "## Against the paper (target: median at most half of the paper's, no replan over 10 ms)",
         "",
@@ -87,12 +85,11 @@ def main(argv=None) -> int:
         "",
         "## Variants (paper action set)",
         "",
-        "| variant | N | median (ms) | p99 | max | CPU median | expansions median / max | "
-        "over 10 ms |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| variant | N | median (ms) | p99 | max | µs per expansion (median) | CPU median | "
+        "expansions median / max | over 10 ms |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for label, result in (("default (affine models)", main_result),
-                          ("generic MotionModelSet.predict", generic),
+    for label, result in (("default", main_result),
                           ("goal disc only (goal_lateral_tolerance_m 0)", lateral)):
         for horizon, stats in result["horizons"].items():
             lines.append(_row(f"{label} | {horizon}", stats))
