@@ -83,21 +83,21 @@ def _terrain_features(dh_a, dh_b, tilt, out):
 
 
 @jit
-def _heading_h(row, p):
-    """h's heading term."""
+def _heading_h(t, r, p):
+    """h's heading term of successor r (row r of table t)."""
     if p[W_HEADING] <= 0.0:
         return 0.0
-    gx, gy = row[C_GOAL], row[C_GOAL + 1]
-    error = math.atan2(-gy, -gx) - row[C_POSE + 2]
+    gx, gy = t[r, C_GOAL], t[r, C_GOAL + 1]
+    error = math.atan2(-gy, -gx) - t[r, C_POSE + 2]
     error = math.atan2(math.sin(error), math.cos(error))
     distance = math.hypot(gx, gy) / (p[W_GOAL] if p[W_GOAL] > 0 else 1.0)
     return p[W_HEADING] * abs(error) * min(1.0, distance / p[HEADING_RAMP])
 
 
 @jit
-def _goal_h(row, p):
+def _goal_h(t, r, p):
     """h's goal term: the norm of the goal columns, which carry the weight."""
-    return math.hypot(row[C_GOAL], row[C_GOAL + 1]) if p[W_GOAL] > 0 else 0.0
+    return math.hypot(t[r, C_GOAL], t[r, C_GOAL + 1]) if p[W_GOAL] > 0 else 0.0
 
 
 @jit
@@ -112,16 +112,17 @@ def _at_goal(dx, dy, yaw, p):
 
 
 @jit
-def _predict(node, bias, weights, quad, action_terms, commands, y):
-    """Fills y (M, 8) with the models' prediction for each action from `node`'s state: the
+def _predict(nodes, n, bias, weights, quad, action_terms, commands, y):
+    """Fills y (M, 8) with the models' prediction for each action from node n's state: the
     inputs are v_com, v_com_prev, the action, v_ref, and the feet relative to the CoM in
     the base frame (eq. (5))."""
-    c, s = math.cos(node[N_POSE + 2]), math.sin(node[N_POSE + 2])
+    c, s = math.cos(nodes[n, N_POSE + 2]), math.sin(nodes[n, N_POSE + 2])
     z = np.zeros(20)
-    z[0:6] = node[N_V:N_V + 6]
-    z[9:12] = node[N_VREF:N_VREF + 3]
+    z[0:6] = nodes[n, N_V:N_V + 6]
+    z[9:12] = nodes[n, N_VREF:N_VREF + 3]
     for i in range(4):
-        dx, dy = node[N_FEET + 2 * i] - node[N_POSE], node[N_FEET + 2 * i + 1] - node[N_POSE + 1]
+        dx = nodes[n, N_FEET + 2 * i] - nodes[n, N_POSE]
+        dy = nodes[n, N_FEET + 2 * i + 1] - nodes[n, N_POSE + 1]
         z[12 + 2 * i], z[13 + 2 * i] = c * dx + s * dy, c * dy - s * dx
     # y = y(z with the action 0) + action @ gradient + the action's own quadratic terms.
     common = bias.copy()
@@ -142,74 +143,77 @@ def _predict(node, bias, weights, quad, action_terms, commands, y):
 
 
 @jit
-def _place(node, y_r, swing, p, usable, height, row):
-    """Writes the successor's row from its prediction y_r (8,): eqs. (3), (4), the
+def _place(nodes, n, y, r, p, usable, height, t):
+    """Writes successor r's row of table t from its prediction y[r]: eqs. (3), (4), the
     predicted displacements rotated into the world, and the footholds' cells."""
-    px, py, yaw = node[N_POSE], node[N_POSE + 1], node[N_POSE + 2]
+    px, py, yaw = nodes[n, N_POSE], nodes[n, N_POSE + 1], nodes[n, N_POSE + 2]
     c, s = math.cos(yaw), math.sin(yaw)
-    a, b = FEET_OF_DIAGONAL[swing]
-    dxw, dyw = c * y_r[0] - s * y_r[1], s * y_r[0] + c * y_r[1]
-    fxw, fyw = c * y_r[3] - s * y_r[4], s * y_r[3] + c * y_r[4]
-    row[C_POSE], row[C_POSE + 1], row[C_POSE + 2] = px + dxw, py + dyw, yaw + y_r[2]
-    row[C_A], row[C_A + 1] = node[N_FEET + 2 * a] + fxw, node[N_FEET + 2 * a + 1] + fyw
-    row[C_B], row[C_B + 1] = node[N_FEET + 2 * b] + fxw, node[N_FEET + 2 * b + 1] + fyw
-    row[C_V:C_V + 3] = y_r[5:8]
+    a, b = FEET_OF_DIAGONAL[int(nodes[n, N_SWING])]
+    dxw, dyw = c * y[r, 0] - s * y[r, 1], s * y[r, 0] + c * y[r, 1]
+    fxw, fyw = c * y[r, 3] - s * y[r, 4], s * y[r, 3] + c * y[r, 4]
+    t[r, C_POSE], t[r, C_POSE + 1], t[r, C_POSE + 2] = px + dxw, py + dyw, yaw + y[r, 2]
+    t[r, C_A], t[r, C_A + 1] = nodes[n, N_FEET + 2 * a] + fxw, nodes[n, N_FEET + 2 * a + 1] + fyw
+    t[r, C_B], t[r, C_B + 1] = nodes[n, N_FEET + 2 * b] + fxw, nodes[n, N_FEET + 2 * b + 1] + fyw
+    t[r, C_V], t[r, C_V + 1], t[r, C_V + 2] = y[r, 5], y[r, 6], y[r, 7]
     w = p[W_GOAL] if p[W_GOAL] > 0 else 1.0
-    row[C_GOAL], row[C_GOAL + 1] = w * (px - p[GOAL_X] + dxw), w * (py - p[GOAL_Y] + dyw)
+    t[r, C_GOAL], t[r, C_GOAL + 1] = w * (px - p[GOAL_X] + dxw), w * (py - p[GOAL_Y] + dyw)
     for k, col in ((0, C_A), (1, C_B)):
-        ix, iy, inside = cell(row[col], row[col + 1], p, usable)
-        row[C_USABLE + k] = usable[ix, iy] if inside else -1.0
-        row[C_HEIGHT + k] = height[ix, iy]
+        ix, iy, inside = cell(t[r, col], t[r, col + 1], p, usable)
+        t[r, C_USABLE + k] = usable[ix, iy] if inside else -1.0
+        t[r, C_HEIGHT + k] = height[ix, iy]
 
 
 @jit
-def _expand(node, p, y, commands, from_rest, turning, usable, height, terrain, table, keys,
+def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrain, t, keys,
             safe):
-    """One expansion: every successor's row, key and f, and whether it is safe."""
-    swing = int(node[N_SWING])
+    """Expands node n: every successor's row of table t, key and f, and whether it is safe."""
+    swing = int(nodes[n, N_SWING])
     a, b = FEET_OF_DIAGONAL[swing]
     c_, d_ = FEET_OF_DIAGONAL[1 - swing]
-    h_a, h_b = node[N_HEIGHTS + a], node[N_HEIGHTS + b]
-    c, s = math.cos(node[N_POSE + 2]), math.sin(node[N_POSE + 2])
-    v_com_x, v_ref = node[N_V], node[N_VREF:N_VREF + 3]
+    h_a, h_b = nodes[n, N_HEIGHTS + a], nodes[n, N_HEIGHTS + b]
+    c, s = math.cos(nodes[n, N_POSE + 2]), math.sin(nodes[n, N_POSE + 2])
+    v_com_x, g = nodes[n, N_V], nodes[n, N_G]
+    at_rest = (nodes[n, N_VREF] == 0.0 and nodes[n, N_VREF + 1] == 0.0
+               and nodes[n, N_VREF + 2] == 0.0)
     foot_cost_zero = p[STEP_COST] + 2.0 * p[W_FOOT] * p[D_MAX]
     base = np.zeros(5)
     for r in range(commands.shape[0]):
-        row = table[r]
-        _place(node, y[r], swing, p, usable, height, row)
+        _place(nodes, n, y, r, p, usable, height, t)
         if p[TERRAIN] > 0.0:
             # The terrain correction: the prediction bent by the level changes under the
             # predicted footholds, then the footholds placed again.
-            _terrain_features(row[C_HEIGHT] - h_a, row[C_HEIGHT + 1] - h_b,
-                              node[N_HEIGHTS + c_] - node[N_HEIGHTS + d_], base)
+            _terrain_features(t[r, C_HEIGHT] - h_a, t[r, C_HEIGHT + 1] - h_b,
+                              nodes[n, N_HEIGHTS + c_] - nodes[n, N_HEIGHTS + d_], base)
             if np.any(base != 0.0):
                 y[r] += base @ terrain[swing, 0] + (base * commands[r, 0]) @ terrain[swing, 1]
-                _place(node, y[r], swing, p, usable, height, row)
-        safe[r] = foothold_ok(r, row, h_a, h_b, c, s, v_com_x, v_ref, commands[r, 0],
+                _place(nodes, n, y, r, p, usable, height, t)
+        safe[r] = foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands[r, 0],
                               from_rest, p, usable)
         # f = g + step cost + h (module docstring).
-        f = ((-p[W_FOOT] * min(row[C_USABLE], p[D_MAX]) - p[W_FOOT] * min(row[C_USABLE + 1], p[D_MAX]))
-             + (_goal_h(row, p) + (node[N_G] + foot_cost_zero)))
+        f = ((-p[W_FOOT] * min(t[r, C_USABLE], p[D_MAX])
+              - p[W_FOOT] * min(t[r, C_USABLE + 1], p[D_MAX]))
+             + (_goal_h(t, r, p) + (g + foot_cost_zero)))
         if turning[r]:
             f += p[STEER]
-        row[C_F] = f + _heading_h(row, p)
-        keys[r] = _key(row[C_POSE], row[C_POSE + 1], row[C_POSE + 2], r, p)
+        t[r, C_F] = f + _heading_h(t, r, p)
+        keys[r] = _key(t[r, C_POSE], t[r, C_POSE + 1], t[r, C_POSE + 2], r, p)
 
 
 @jit
-def _child(parent, batch, r, row, command, p, node):
-    """Writes the node record of a popped successor."""
-    node[:] = parent
-    a, b = FEET_OF_DIAGONAL[int(parent[N_SWING])]
-    node[N_POSE:N_POSE + 3] = row[C_POSE:C_POSE + 3]
-    node[N_FEET + 2 * a:N_FEET + 2 * a + 2] = row[C_A:C_A + 2]
-    node[N_FEET + 2 * b:N_FEET + 2 * b + 2] = row[C_B:C_B + 2]
-    node[N_HEIGHTS + a], node[N_HEIGHTS + b] = row[C_HEIGHT], row[C_HEIGHT + 1]
-    node[N_V:N_V + 3], node[N_VPREV:N_VPREV + 3] = row[C_V:C_V + 3], parent[N_V:N_V + 3]
-    node[N_VREF:N_VREF + 3] = command
-    node[N_SWING], node[N_DEPTH] = 1 - parent[N_SWING], parent[N_DEPTH] + 1
-    node[N_G] = row[C_F] - _goal_h(row, p) - _heading_h(row, p)   # g = f - h
-    node[N_BATCH], node[N_ROW] = batch, r
+def _child(nodes, parent, n, t, batch, r, commands, p):
+    """Writes node n, the popped successor r of `batch` (table t) of node `parent`."""
+    nodes[n] = nodes[parent]
+    a, b = FEET_OF_DIAGONAL[int(nodes[parent, N_SWING])]
+    for k in range(3):
+        nodes[n, N_POSE + k] = t[r, C_POSE + k]
+        nodes[n, N_V + k], nodes[n, N_VPREV + k] = t[r, C_V + k], nodes[parent, N_V + k]
+        nodes[n, N_VREF + k] = commands[r, k]
+    for k in range(2):
+        nodes[n, N_FEET + 2 * a + k], nodes[n, N_FEET + 2 * b + k] = t[r, C_A + k], t[r, C_B + k]
+    nodes[n, N_HEIGHTS + a], nodes[n, N_HEIGHTS + b] = t[r, C_HEIGHT], t[r, C_HEIGHT + 1]
+    nodes[n, N_SWING], nodes[n, N_DEPTH] = 1 - nodes[parent, N_SWING], nodes[parent, N_DEPTH] + 1
+    nodes[n, N_G] = t[r, C_F] - _goal_h(t, r, p) - _heading_h(t, r, p)   # g = f - h
+    nodes[n, N_BATCH], nodes[n, N_ROW] = batch, r
 
 
 @jit
@@ -280,8 +284,8 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
         tables, keys, orders = grow(tables, n_batches), grow(keys, n_batches), grow(orders, n_batches)
         batch_info = grow(batch_info, n_batches)
         batch = n_batches - 1
-        _predict(nodes[node], bias, weights, quad, action_terms, commands, y)
-        _expand(nodes[node], p, y, commands, from_rest, turning, usable, height, terrain,
+        _predict(nodes, node, bias, weights, quad, action_terms, commands, y)
+        _expand(nodes, node, p, y, commands, from_rest, turning, usable, height, terrain,
                 tables[batch], keys[batch], safe)
         n_safe = _order_safe(tables[batch], safe, depth + 1 >= horizon, orders[batch])
         if depth + 1 >= horizon and n_safe:
@@ -298,27 +302,27 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
         node = -1
         while heap:
             _, batch, rank = heapq.heappop(heap)
-            info = batch_info[batch]
-            if rank + 1 < info[B_SAFE]:
+            if rank + 1 < batch_info[batch, B_SAFE]:
                 heapq.heappush(heap, (tables[batch, orders[batch, rank + 1], C_F], batch, rank + 1))
             r = orders[batch, rank]
-            key, row = keys[batch, r], tables[batch, r]
+            key = keys[batch, r]
             if key in closed:
-                if key == info[B_KEY]:        # stepping in place: a terminal, like depth N
+                if key == batch_info[batch, B_KEY]:   # stepping in place: a terminal, like depth N
                     status, result_batch, result_rank = 1, batch, rank
                     break
                 continue
-            if _at_goal(-row[C_GOAL] / w_goal, -row[C_GOAL + 1] / w_goal, row[C_POSE + 2], p):
+            if _at_goal(-tables[batch, r, C_GOAL] / w_goal, -tables[batch, r, C_GOAL + 1] / w_goal,
+                        tables[batch, r, C_POSE + 2], p):
                 status, result_batch, result_rank = 0, batch, rank
                 break
-            if info[B_DEPTH] >= horizon:
+            if batch_info[batch, B_DEPTH] >= horizon:
                 status, result_batch, result_rank = 1, batch, rank
                 break
             closed.add(key)
             n_nodes += 1
             nodes = grow(nodes, n_nodes)
             node, node_key = n_nodes - 1, key
-            _child(nodes[info[B_PARENT]], batch, r, row, commands[r], p, nodes[node])
+            _child(nodes, batch_info[batch, B_PARENT], node, tables[batch], batch, r, commands, p)
             break
         if result_batch >= 0 or node < 0:
             break

@@ -1,6 +1,6 @@
 """The foothold rules of the search: one small compiled function each.
 
-A successor (a row of layout.py's C_* columns) is kept only if every rule accepts it. Each
+A successor (row r of its batch's table, columns layout.C_*) is kept only if every rule accepts it. Each
 rule reads its settings from the search's parameter array (set from PlannerConfig and its
 `foothold_rules` block by astar._parameters); a rule that is off (an infinite limit, a zero
 margin) accepts everything.
@@ -32,19 +32,19 @@ def _usable(x, y, p, usable):
 
 
 @jit
-def _clear(row, dv, p):
+def _clear(t, r, dv, p):
     """Both footholds at least the clearance (+ per speed change) from unsafe cells."""
     needed = p[CLEARANCE] + p[CLEARANCE_PER_MPS] * abs(dv)
-    return row[C_USABLE] >= needed and row[C_USABLE + 1] >= needed
+    return t[r, C_USABLE] >= needed and t[r, C_USABLE + 1] >= needed
 
 
 @jit
-def _height_change_ok(row, h_a, h_b, p):
+def _height_change_ok(t, r, h_a, h_b, p):
     """No foot lands more than max_foot_height_change_m above or below where it was (a foot
     whose old height is unknown may land anywhere known)."""
     if p[MAX_DH] == math.inf:
         return True
-    for h_new, h_old in ((row[C_HEIGHT], h_a), (row[C_HEIGHT + 1], h_b)):
+    for h_new, h_old in ((t[r, C_HEIGHT], h_a), (t[r, C_HEIGHT + 1], h_b)):
         if not abs(h_new - (h_old if h_old == h_old else 0.0)) <= (p[MAX_DH] if h_old == h_old
                                                                    else math.inf):
             return False
@@ -52,44 +52,44 @@ def _height_change_ok(row, h_a, h_b, p):
 
 
 @jit
-def _step_up_ok(row, h_a, h_b, c, s, p, usable):
+def _step_up_ok(t, r, h_a, h_b, c, s, p, usable):
     """A foot that steps up is also usable step_up_margin_m behind its foothold, along the
     heading (stepping up, the robot lands short); with "both", only where both step up."""
     if p[STEP_UP_MARGIN] <= 0.0:
         return True
-    up_a, up_b = row[C_HEIGHT] - h_a > p[STEP_UP_H], row[C_HEIGHT + 1] - h_b > p[STEP_UP_H]
+    up_a, up_b = t[r, C_HEIGHT] - h_a > p[STEP_UP_H], t[r, C_HEIGHT + 1] - h_b > p[STEP_UP_H]
     if p[STEP_UP_BOTH] > 0.0 and not (up_a and up_b):
         return True
     back = p[STEP_UP_MARGIN]
-    for up, x, y in ((up_a, row[C_A], row[C_A + 1]), (up_b, row[C_B], row[C_B + 1])):
+    for up, x, y in ((up_a, t[r, C_A], t[r, C_A + 1]), (up_b, t[r, C_B], t[r, C_B + 1])):
         if up and _usable(x - back * c, y - back * s, p, usable) < p[CLEARANCE]:
             return False
     return True
 
 
 @jit
-def _level_change_ok(row, h_a, h_b, dv, p):
+def _level_change_ok(t, r, h_a, h_b, dv, p):
     """Where a swing foot changes level, the command is close to the CoM's speed."""
-    changes = (abs(row[C_HEIGHT] - h_a) > p[STEP_UP_H]
-               or abs(row[C_HEIGHT + 1] - h_b) > p[STEP_UP_H])
+    changes = (abs(t[r, C_HEIGHT] - h_a) > p[STEP_UP_H]
+               or abs(t[r, C_HEIGHT + 1] - h_b) > p[STEP_UP_H])
     return not changes or abs(dv) <= p[LEVEL_DV]
 
 
 @jit
-def _command_ok(r, v_ref, v_com_x, command_x, from_rest, p):
-    """From rest only the small commands (limit_start_from_rest); backward commands (the
-    models never saw any) only near rest."""
-    if p[FROM_REST] > 0.0 and v_ref[0] == 0.0 and v_ref[1] == 0.0 and v_ref[2] == 0.0:
-        if not from_rest[r]:
-            return False
+def _command_ok(r, at_rest, v_com_x, command_x, from_rest, p):
+    """From rest (a zero command) only the small commands (limit_start_from_rest); backward
+    commands (the models never saw any) only near rest."""
+    if p[FROM_REST] > 0.0 and at_rest and not from_rest[r]:
+        return False
     return not (command_x < 0.0 and abs(v_com_x) > p[REVERSE_SPEED])
 
 
 @jit
-def foothold_ok(r, row, h_a, h_b, c, s, v_com_x, v_ref, command_x, from_rest, p, usable):
-    """Every rule, for successor r (its row; h_a, h_b: where its swing feet were; c, s: the
-    node's heading)."""
+def foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, command_x, from_rest, p, usable):
+    """Every rule, for successor r (row r of its batch's table t; h_a, h_b: where its swing
+    feet were; c, s: the node's heading; at_rest: the node's command is zero)."""
     dv = command_x - v_com_x
-    return (_clear(row, dv, p) and _height_change_ok(row, h_a, h_b, p)
-            and _level_change_ok(row, h_a, h_b, dv, p) and _step_up_ok(row, h_a, h_b, c, s, p, usable)
-            and _command_ok(r, v_ref, v_com_x, command_x, from_rest, p))
+    return (_clear(t, r, dv, p) and _height_change_ok(t, r, h_a, h_b, p)
+            and _level_change_ok(t, r, h_a, h_b, dv, p)
+            and _step_up_ok(t, r, h_a, h_b, c, s, p, usable)
+            and _command_ok(r, at_rest, v_com_x, command_x, from_rest, p))
