@@ -1,0 +1,151 @@
+"""How far the swing feet land from the motion models' prediction, and what that depends on:
+analysis/results/foothold_error.{md,json}.
+
+    .venv/bin/python analysis/foothold_error.py [--walks 120] [--workers 2]
+
+Closed-loop walks (A* at N = 5, ground-truth map, scenarios/paper.yaml's planner block)
+over random terrains of the paper's kind (analysis/terrain_correction.py's generator at
+seeds 3000 + k: none of its training or held-out walks, none of random_terrains.py's).
+For every footstep, the error of the FDM's foothold (measured minus predicted swing-foot
+displacement, metres, its norm over x and y) beside what the planner knows when it
+predicts it: the forward speed change (command minus CoM forward speed), the level change
+under each swing foot (up or down, from the ground truth at the predicted foothold) and
+the lateral and yaw-rate commands. It reports the error's quantiles per condition and fits
+a linear model of its mean absolute value (a heteroscedastic error model: sigma as a
+function of those features) on the even-seeded walks, checked on the odd-seeded ones.
+"""
+
+import argparse
+import json
+import multiprocessing
+import os
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+RESULTS = os.path.join(HERE, "results")
+FIRST_SEED = 3000
+sys.path.insert(0, HERE)
+
+FEATURES = ("1", "|dv| (m/s)", "up (m)", "down (m)", "|vy| (m/s)", "|yaw rate| (rad/s)")
+
+
+def _walk(seed):
+    import dataclasses as dc
+
+    from quadstep.evaluation.runs import RunTraversal
+    from quadstep.motion_models.touchdowns import samples_from_touchdowns
+    from quadstep.motion_models.dataset import FootstepDataset, DIAGONAL_FEET
+    from quadstep.scenario import LoadScenario
+    from terrain_correction import training_scenario
+
+    scenario = dc.replace(training_scenario(seed), planner=LoadScenario(None, "scenario_1").planner)
+    outcome = RunTraversal(scenario, f"walk{seed}", map_source="truth", seed=seed % 3)
+    records, terrain = outcome.records, outcome.traversal.world.terrain
+    if not outcome.result["reason"].startswith("reached"):
+        records = records[:max(0, len(records) - 3)]     # not the steps that led to a fall
+    samples, _ = samples_from_touchdowns(records, run_id=f"walk{seed}")
+    data = FootstepDataset(samples, {})
+    if len(data) == 0:
+        return seed, outcome.result["reason"], np.zeros((0, 8))
+    models = outcome.traversal.models
+    predicted = models.predict_inputs(data.inputs)
+    error = data.swing_foot_displacement_B - predicted[:, 3:5]
+    index = {float(r.time_s): k for k, r in enumerate(records)}
+    rows = []
+    for row, t in enumerate(data.time_s):
+        record = records[index[float(t)]]
+        feet_W = record.p_com_W[:2] + (record.R_WB @ record.feet_rel_B.T).T[:, :2]
+        swing = list(DIAGONAL_FEET[int(data.swing_diagonal[row])])
+        c, s = np.cos(record.yaw), np.sin(record.yaw)
+        dx, dy = predicted[row, 3:5]
+        target = feet_W[swing] + np.array([c * dx - s * dy, s * dx + c * dy])
+        dh = (terrain.height_at(target[:, 0], target[:, 1])
+              - terrain.height_at(feet_W[swing, 0], feet_W[swing, 1]))
+        dh = np.where(np.abs(dh) < 0.12, dh, 0.0)          # beyond: into a gap, not a level
+        rows.append([error[row, 0], error[row, 1], data.v_ref[row, 0] - data.v_com_B[row, 0],
+                     dh.max(), dh.min(), data.v_ref[row, 1], data.v_ref[row, 2]])
+    return seed, outcome.result["reason"], np.array(rows)
+
+
+def design(rows):
+    """(n, len(FEATURES)) features of the error model from the per-footstep rows."""
+    return np.column_stack([np.ones(len(rows)), np.abs(rows[:, 2]), np.maximum(rows[:, 3], 0.0),
+                            np.maximum(-rows[:, 4], 0.0), np.abs(rows[:, 5]), np.abs(rows[:, 6])])
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--walks", type=int, default=120)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--cache", default=None, help="reuse (or save) the walks' rows (npz)")
+    args = parser.parse_args(argv)
+    from scipy.optimize import nnls
+
+    seeds = [FIRST_SEED + k for k in range(args.walks)]
+    if args.cache and os.path.isfile(args.cache):
+        cached = np.load(args.cache)
+        walks = [(int(s), str(r), cached[f"w{s}"]) for s, r in zip(cached["seeds"], cached["reasons"])]
+    else:
+        with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
+            walks = pool.map(_walk, seeds)
+        if args.cache:
+            np.savez(args.cache, seeds=[w[0] for w in walks], reasons=[w[1] for w in walks],
+                     **{f"w{w[0]}": w[2] for w in walks})
+    rows = np.concatenate([w[2] for w in walks if len(w[2])])
+    seed_of = np.concatenate([np.full(len(w[2]), w[0]) for w in walks if len(w[2])])
+    norm = np.hypot(rows[:, 0], rows[:, 1])
+    conditions = {
+        "level, |dv| <= 0.1": (np.abs(rows[:, 2]) <= 0.1) & (rows[:, 3] < 0.02) & (rows[:, 4] > -0.02),
+        "level, 0.1 < |dv| <= 0.4": (np.abs(rows[:, 2]) > 0.1) & (np.abs(rows[:, 2]) <= 0.4)
+        & (rows[:, 3] < 0.02) & (rows[:, 4] > -0.02),
+        "level, |dv| > 0.4": (np.abs(rows[:, 2]) > 0.4) & (rows[:, 3] < 0.02) & (rows[:, 4] > -0.02),
+        "a foot steps up > 2 cm": rows[:, 3] >= 0.02,
+        "a foot steps down > 2 cm": rows[:, 4] <= -0.02,
+        "turning (yaw rate != 0)": rows[:, 6] != 0.0,
+    }
+    table = []
+    for label, mask in conditions.items():
+        e = norm[mask]
+        table.append({"condition": label, "footsteps": int(mask.sum()),
+                      **({f"q{q}": float(np.percentile(e, q)) for q in (50, 90, 99)} if len(e) else {})})
+    fit_mask, test_mask = seed_of % 2 == 0, seed_of % 2 == 1
+    X = design(rows)
+    # Mean absolute error as a non-negative combination of the features (sigma's shape).
+    coef, _ = nnls(X[fit_mask], norm[fit_mask])
+    predicted = X @ coef
+    ratio = norm / np.maximum(predicted, 1e-9)
+    result = {"walks": len(walks), "footsteps": int(len(rows)), "features": FEATURES,
+              "coef": coef.tolist(), "conditions": table,
+              "reasons": {r: sum(w[1] == r for w in walks) for r in sorted({w[1] for w in walks})},
+              "held_out": {"mae": float(np.abs(norm[test_mask] - predicted[test_mask]).mean()),
+                           "constant_mae": float(np.abs(norm[test_mask] - norm[fit_mask].mean()).mean()),
+                           "ratio_quantiles": {q: float(np.percentile(ratio[test_mask], q))
+                                               for q in (50, 90, 95, 99)}}}
+    lines = ["# Foothold error of the motion models in closed loop, and what it depends on", "",
+             f"Produced by `.venv/bin/python analysis/foothold_error.py --walks {args.walks}`: "
+             f"{len(walks)} walks (seeds {seeds[0]}-{seeds[-1]}), {len(rows)} footsteps; "
+             "error = |measured - predicted swing-foot displacement| (m).", "",
+             "| condition | footsteps | median | 90 % | 99 % |", "| --- | --- | --- | --- | --- |"]
+    for row in table:
+        lines.append(f"| {row['condition']} | {row['footsteps']} | " + " | ".join(
+            f"{row.get(f'q{q}', float('nan')):.3f}" for q in (50, 90, 99)) + " |")
+    lines += ["", "Mean absolute error fitted on even seeds (non-negative least squares): "
+              + ", ".join(f"{c:.4f} x {f}" for c, f in zip(coef, FEATURES)) + ".",
+              f"Held-out (odd seeds) absolute deviation {result['held_out']['mae']:.4f} m "
+              f"against {result['held_out']['constant_mae']:.4f} m for a constant; error / "
+              "model quantiles " + ", ".join(f"{q} %: {v:.2f}" for q, v in
+                                             result["held_out"]["ratio_quantiles"].items()) + ".",
+              "", "Walk outcomes: " + "; ".join(f"{r}: {n}" for r, n in result["reasons"].items()) + "."]
+    os.makedirs(RESULTS, exist_ok=True)
+    with open(os.path.join(RESULTS, "foothold_error.json"), "w") as f:
+        json.dump(result, f, indent=1)
+    with open(os.path.join(RESULTS, "foothold_error.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
