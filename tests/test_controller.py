@@ -236,3 +236,51 @@ def test_bad_controller_configuration_is_a_usage_error_naming_the_field():
         TrotController(ControllerConfig(command_lower=[1.0, 0.0, 0.0], command_upper=[0.5, 0.3, 0.6]))
     with pytest.raises(UsageError, match="controller.command_gain"):
         TrotController(ControllerConfig(command_gain=[1.0, 1.0]))
+
+
+def test_bounded_force_distribution_holds_the_vertical_force_when_a_foot_would_pull():
+    # The swing pair's partner just landed (three feet down) and the trunk must roll back:
+    # the unconstrained least squares asks the landed foot to pull.
+    m_g = aliengo.TOTAL_MASS_KG * 9.81
+    r = aliengo.STAND_FEET_B
+    three = np.array([True, False, True, True])
+    wrench = np.array([0.0, 0.0, m_g, -30.0, 0.0, 0.0])
+    unconstrained = distribute_forces(r, three, wrench, 20.0, 1e-6, 10.0, -1e6)
+    assert unconstrained[2, 2] < 0.0
+    bounded = distribute_forces(r, three, wrench, 20.0, 1e-6, 10.0, 25.0, bounded=True)
+    np.testing.assert_allclose(bounded[2, 2], 25.0)
+    np.testing.assert_allclose(bounded[:, 2].sum(), m_g, rtol=0.02)
+    # Clipped afterwards, the other two keep their share: far more than the weight.
+    clipped = distribute_forces(r, three, wrench, 20.0, 1e-6, 10.0, 25.0)
+    assert clipped[:, 2].sum() > 1.2 * m_g
+    # Where nothing would pull, bounded and clipped agree.
+    level = np.array([0.0, 0.0, m_g, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(distribute_forces(r, ALL_DOWN, level, 20.0, 1e-6, 0.6, 5.0, True),
+                               distribute_forces(r, ALL_DOWN, level, 20.0, 1e-6, 0.6, 5.0))
+
+
+def _asked_vertical_force(dut, context):
+    """Sum of the stance feet's normal forces that the feed-forward torques ask for (N)."""
+    tau = dut.GetOutputPort("feedforward_torque").Eval(context).reshape(4, 3)
+    _, J = aliengo.leg_kinematics(aliengo.STAND_JOINT_ANGLES)
+    return sum(np.linalg.solve(-J[i].T, tau[i])[2] for i in range(4))
+
+
+def test_controller_surrogate_bounded_forces_do_not_push_the_trunk_up_while_it_rolls():
+    from quadstep.controller.surrogate import ControllerSurrogate
+    rolling = _standing_state()
+    rolling[19] = -4.0   # rolling right at 4 rad/s: the right feet would have to pull
+    totals = {}
+    for bounded in (False, True):
+        dut = ControllerSurrogate(ControllerConfig(force_distribution_bounded=bounded))
+        context = dut.CreateDefaultContext()
+        dut.GetInputPort("robot_state").FixValue(context, rolling)
+        dut.GetInputPort("foot_forces").FixValue(context, np.full(4, 57.0))
+        dut.GetInputPort("velocity_command").FixValue(context, np.zeros(3))
+        _tick(dut, context)
+        totals[bounded] = _asked_vertical_force(dut, context)
+    m_g = aliengo.TOTAL_MASS_KG * 9.81
+    # Bounded: about the weight (the left pair trades a little lift for roll moment);
+    # clipped: the right feet are raised to the floor and the left keep their share.
+    assert abs(totals[True] - m_g) < 0.12 * m_g
+    assert totals[False] > 1.3 * m_g

@@ -65,3 +65,24 @@ def test_foot_forces_carry_the_weight_while_standing():
     assert detector.GetOutputPort("full_stance").Eval(detector.GetMyContextFromRoot(context))[0] == 1
     assert detector.GetOutputPort("touchdown_count").Eval(
         detector.GetMyContextFromRoot(context))[0] == 0
+
+
+@pytest.mark.slow
+def test_bounded_force_distribution_steps_off_a_7cm_platform_blind():
+    # analysis/blind_stepdown.py's platform_7cm at 0.3 m/s from the nominal start: with the
+    # forces solved and then clipped the robot falls at 5.75 s, 0.13 m past the edge
+    # (analysis/results/blind_stepdown.md); with them bounded it walks on.
+    import dataclasses as dc
+    import sys
+
+    from quadstep.evaluation.runs import RunTraversal
+    from quadstep.scenario import LoadScenarioFromString
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).parents[1] / "analysis"))
+    from blind_stepdown import scenario_text
+
+    scenario = LoadScenarioFromString(scenario_text("{force_distribution_bounded: true}"),
+                                      "platform_7cm")
+    scenario = dc.replace(scenario, time_limit=6.5)
+    result = RunTraversal(scenario, "platform_7cm", planner="blind", blind_speed=0.3).result
+    assert not result["fell"], result["reason"]
+    assert result["final_com_W"][0] > 1.8   # past the step down at x = 1.6

@@ -169,6 +169,9 @@ class ControllerConfig:
     friction_coefficient: float = 0.6
     # Smallest normal force that a stance foot is asked for (N).
     min_normal_force_n: float = 25.0
+    # Stance forces by least squares bounded by that normal force, as a QP force distribution
+    # solves them, instead of solved and then clipped (which pushes the trunk up) (-).
+    force_distribution_bounded: bool = False
 
 
 @dc.dataclass

@@ -9,13 +9,21 @@ then each force is clipped into its friction cone (normal force at least f_min, 
 most mu * normal). The rotational rows are weighted well above the linear ones: with only a
 diagonal pair down no moment can act about the line through the two feet, and asking for
 linear force at the expense of attitude makes the trunk rock in roll.
+
+With `bounded` (ControllerConfig.force_distribution_bounded) the normal-force floor is a
+constraint of the least squares (an active set: feet that would fall below it are held at it
+and the others solved again), as a QP force distribution on a real robot treats it. Solved
+and then clipped, a foot that the unconstrained solution asks to pull is raised to the floor
+while the others keep their share: on a step down, with the late swing foot's partner just
+landed, the other two feet then push 1.6-1.8 times the robot's weight and throw the trunk up
+(analysis/results/blind_stepdown.md).
 """
 
 import numpy as np
 
 
 def distribute_forces(r_feet_W, in_stance, wrench_W, rotational_weight, regularisation,
-                      friction_coefficient, min_normal_force):
+                      friction_coefficient, min_normal_force, bounded=False):
     """Foot forces (4, 3) in the world frame (zero for feet not in stance).
 
     Args:
@@ -26,6 +34,7 @@ def distribute_forces(r_feet_W, in_stance, wrench_W, rotational_weight, regulari
         regularisation: lambda.
         friction_coefficient: mu of the cone the forces are clipped into.
         min_normal_force: smallest normal (z) force of a stance foot.
+        bounded: solve with that floor as a constraint rather than clip to it afterwards.
     """
     forces = np.zeros((4, 3))
     legs = np.flatnonzero(in_stance)
@@ -45,7 +54,10 @@ def distribute_forces(r_feet_W, in_stance, wrench_W, rotational_weight, regulari
     H = Aw.T @ Aw
     H.flat[::3 * n + 1] += regularisation
     g = Aw.T @ (weights * np.asarray(wrench_W, dtype=float))
-    f = np.linalg.solve(H, g).reshape(n, 3)
+    if bounded:
+        f = _solve_with_normal_bound(H, g, n, min_normal_force)
+    else:
+        f = np.linalg.solve(H, g).reshape(n, 3)
     # Friction cone (a pyramid would do too): clip normal, then scale the tangential part.
     fz = np.maximum(f[:, 2], min_normal_force)
     tangential = np.hypot(f[:, 0], f[:, 1])
@@ -56,3 +68,28 @@ def distribute_forces(r_feet_W, in_stance, wrench_W, rotational_weight, regulari
     f[:, 2] = fz
     forces[legs] = f
     return forces
+
+
+def _solve_with_normal_bound(H, g, n, min_normal_force):
+    """min 1/2 f'Hf - g'f subject to f_z >= min_normal_force per foot (active set, (n, 3)).
+
+    A foot whose normal force would fall below the bound is held at it and the others are
+    solved again, until no free foot violates it: the bounded least squares that a QP
+    force distribution solves, rather than the unconstrained solution clipped afterwards
+    (which keeps the other feet's share and so pushes the trunk up).
+    """
+    fixed = np.zeros(3 * n, dtype=bool)
+    x = np.zeros(3 * n)
+    for _ in range(n + 1):
+        free = ~fixed
+        x[fixed] = min_normal_force
+        rhs = g[free] - H[np.ix_(free, fixed)] @ x[fixed]
+        x[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+        z = x[2::3]
+        violating = (z < min_normal_force - 1e-9) & ~fixed[2::3]
+        if not violating.any():
+            break
+        # Hold the worst violator at the floor (one at a time keeps the set small).
+        worst = int(np.argmin(np.where(violating, z, np.inf)))
+        fixed[3 * worst + 2] = True
+    return x.reshape(n, 3)

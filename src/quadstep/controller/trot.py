@@ -315,7 +315,7 @@ class TrotController:
         wrench = np.concatenate([force, moment])
         f_W = distribute_forces(p_WF - p_WB, stance, wrench, c.rotational_weight,
                                 c.force_regularisation, c.friction_coefficient,
-                                c.min_normal_force_n)
+                                c.min_normal_force_n, c.force_distribution_bounded)
         f_B = f_W @ R_WB                       # (4, 3) forces in the trunk frame
         # tau = -J^T f on the stance legs; their PD targets follow the measured motion (the
         # force distribution does the work; the PD only damps within a control period).
