@@ -6,11 +6,11 @@ analysis/results/foothold_error.{md,json}.
 Closed-loop walks (A* at N = 5, ground-truth map, scenarios/paper.yaml's planner block)
 over random terrains of the paper's kind (analysis/terrain_correction.py's generator at
 seeds 3000 + k: none of its training or held-out walks, none of random_terrains.py's).
-For every footstep, the error of the FDM's foothold (measured minus predicted swing-foot
-displacement, metres, its norm over x and y) beside what the planner knows when it
-predicts it: the forward speed change (command minus CoM forward speed), the level change
-under each swing foot (up or down, from the ground truth at the predicted foothold) and
-the lateral and yaw-rate commands. It reports the error's quantiles per condition and fits
+For every swing foot of every footstep, the error of the FDM's foothold (the foot's measured
+minus the predicted swing-foot displacement, metres, its norm over x and y) beside what the
+planner knows when it predicts it: the forward speed change (command minus CoM forward
+speed), the foot's level change (up or down, from the ground truth at the predicted
+foothold) and the lateral and yaw-rate commands. It reports the error's quantiles per condition and fits
 a linear model of its mean absolute value (a heteroscedastic error model: sigma as a
 function of those features) on the even-seeded walks, checked on the odd-seeded ones.
 """
@@ -51,9 +51,8 @@ def _walk(seed):
         return seed, outcome.result["reason"], np.zeros((0, 8))
     models = outcome.traversal.models
     predicted = models.predict_inputs(data.inputs)
-    error = data.swing_foot_displacement_B - predicted[:, 3:5]
     index = {float(r.time_s): k for k, r in enumerate(records)}
-    rows = []
+    rows = []      # one per swing foot: its error (x, y), dv, its level change, vy, yaw rate
     for row, t in enumerate(data.time_s):
         record = records[index[float(t)]]
         feet_W = record.p_com_W[:2] + (record.R_WB @ record.feet_rel_B.T).T[:, :2]
@@ -64,8 +63,10 @@ def _walk(seed):
         dh = (terrain.height_at(target[:, 0], target[:, 1])
               - terrain.height_at(feet_W[swing, 0], feet_W[swing, 1]))
         dh = np.where(np.abs(dh) < 0.12, dh, 0.0)          # beyond: into a gap, not a level
-        rows.append([error[row, 0], error[row, 1], data.v_ref[row, 0] - data.v_com_B[row, 0],
-                     dh.max(), dh.min(), data.v_ref[row, 1], data.v_ref[row, 2]])
+        for k, foot in enumerate(swing):
+            error = data.feet_displacement_B[row, foot] - predicted[row, 3:5]
+            rows.append([error[0], error[1], data.v_ref[row, 0] - data.v_com_B[row, 0],
+                         dh[k], dh[k], data.v_ref[row, 1], data.v_ref[row, 2]])
     return seed, outcome.result["reason"], np.array(rows)
 
 
@@ -101,8 +102,8 @@ def main(argv=None) -> int:
         "level, 0.1 < |dv| <= 0.4": (np.abs(rows[:, 2]) > 0.1) & (np.abs(rows[:, 2]) <= 0.4)
         & (rows[:, 3] < 0.02) & (rows[:, 4] > -0.02),
         "level, |dv| > 0.4": (np.abs(rows[:, 2]) > 0.4) & (rows[:, 3] < 0.02) & (rows[:, 4] > -0.02),
-        "a foot steps up > 2 cm": rows[:, 3] >= 0.02,
-        "a foot steps down > 2 cm": rows[:, 4] <= -0.02,
+        "the foot steps up > 2 cm": rows[:, 3] >= 0.02,
+        "the foot steps down > 2 cm": rows[:, 4] <= -0.02,
         "turning (yaw rate != 0)": rows[:, 6] != 0.0,
     }
     table = []
@@ -125,9 +126,9 @@ def main(argv=None) -> int:
                                                for q in (50, 90, 95, 99)}}}
     lines = ["# Foothold error of the motion models in closed loop, and what it depends on", "",
              f"Produced by `.venv/bin/python analysis/foothold_error.py --walks {args.walks}`: "
-             f"{len(walks)} walks (seeds {seeds[0]}-{seeds[-1]}), {len(rows)} footsteps; "
+             f"{len(walks)} walks (seeds {seeds[0]}-{seeds[-1]}), {len(rows)} swing feet; "
              "error = |measured - predicted swing-foot displacement| (m).", "",
-             "| condition | footsteps | median | 90 % | 99 % |", "| --- | --- | --- | --- | --- |"]
+             "| condition | swing feet | median | 90 % | 99 % |", "| --- | --- | --- | --- | --- |"]
     for row in table:
         lines.append(f"| {row['condition']} | {row['footsteps']} | " + " | ".join(
             f"{row.get(f'q{q}', float('nan')):.3f}" for q in (50, 90, 99)) + " |")

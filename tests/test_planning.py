@@ -629,3 +629,33 @@ def test_backward_commands_return_to_an_overshot_goal_but_only_from_near_rest():
     speeds = np.concatenate([[1.0], fast.com_velocities_B[:-1, 0]])
     assert np.all((fast.commands[:, 0] >= 0.0) | (np.abs(speeds) <= 0.3 + 1e-9))
     assert np.any(fast.commands[:, 0] < 0.0)   # once it has slowed down, it backs up
+
+
+def test_error_margin_follows_the_error_model():
+    # A foothold error model that grows with the speed change only (sigma = 0.06 s *
+    # |command vx - CoM vx|), k = 1: every planned foothold keeps the clearance plus that
+    # margin, computed by hand from the plan's commands and predicted velocities; without
+    # the margin the same search lands a foot inside it.
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
+    models = linear_models(momentum=0.5)
+    models.foothold_error = FootholdErrorModel([0.0, 0.06, 0.0, 0.0, 0.0, 0.0])
+    config = Config(horizon=5)
+
+    def margins(plan):
+        v_com = np.concatenate([[1.0], plan.com_velocities_B[:-1, 0]])
+        needed = config.min_foot_clearance_m + 0.06 * np.abs(plan.commands[:, 0] - v_com)
+        return clearance_of(cm, plan.footholds_W).reshape(-1, 2) - needed[:, None]
+
+    with_margin = astar_plan(start_state(), (3.0, 0.0), models, cm,
+                             with_rules(config, error_margin_sigmas=1.0))
+    without = astar_plan(start_state(), (3.0, 0.0), models, cm, config)
+    assert with_margin.depth == 5 and without.depth == 5
+    assert np.all(margins(with_margin) >= -1e-9)
+    assert np.any(margins(without) < 0)
+
+
+def test_error_margin_needs_an_error_model():
+    with pytest.raises(ValueError, match="foothold error model"):
+        astar_plan(start_state(), (3.0, 0.0), linear_models(), costmap(corridor),
+                   with_rules(Config(), error_margin_sigmas=1.0))

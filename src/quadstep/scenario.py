@@ -302,6 +302,8 @@ class FootholdRulesConfig:
     step_up_margin_feet: str = "both"
     # Largest |forward command - CoM forward speed| where a swing foot changes level (m/s); inf: none.
     level_change_max_speed_change_mps: float = math.inf
+    # k: a foothold must also be k times the model set's foothold error (foothold_error.json) clear (-); 0: off.
+    error_margin_sigmas: float = 0.0
 
 
 @dc.dataclass
@@ -534,6 +536,9 @@ def ValidateScenario(scenario: Scenario) -> typing.List[str]:
         problems.append(f"field 'planner.foothold_rules.level_change_max_speed_change_mps' must "
                         f"be a non-negative number (or .inf), got "
                         f"{rules.level_change_max_speed_change_mps}")
+    if not (_finite(rules.error_margin_sigmas) and rules.error_margin_sigmas >= 0):
+        problems.append(f"field 'planner.foothold_rules.error_margin_sigmas' must be a "
+                        f"non-negative number, got {rules.error_margin_sigmas}")
     if rules.step_up_margin_feet not in STEP_UP_MARGIN_FEET:
         problems.append(f"field 'planner.foothold_rules.step_up_margin_feet' must be one of "
                         f"{', '.join(STEP_UP_MARGIN_FEET)}, got '{rules.step_up_margin_feet}'")

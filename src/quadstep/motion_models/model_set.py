@@ -27,6 +27,7 @@ import numpy as np
 
 from quadstep.errors import UsageError
 from quadstep.motion_models.dataset import COM_DISPLACEMENT, SWING_FOOT_DISPLACEMENT, V_COM_NEXT
+from quadstep.motion_models.foothold_error import FootholdErrorModel
 from quadstep.motion_models.terrain import TerrainCorrection
 from quadstep.motion_models.features import INPUT_NAMES, LINEAR_KINDS, VARIANTS, poly2_expand, stack_inputs
 
@@ -140,8 +141,10 @@ class MotionModelSet:
             array.setflags(write=False)
         self.has_std = all(m.kind == "bayes_linear" for m in self.models.values())
         self.untrained_inputs = sorted(set().union(*[set(specs[n].get("constant_inputs", {})) for n in MODELS]))
-        # The learned terrain correction (motion_models/terrain.py), when the folder has one.
+        # The learned terrain correction (motion_models/terrain.py) and foothold error model
+        # (motion_models/foothold_error.py), when the folder has them.
         self.terrain = None
+        self.foothold_error = None
 
     @classmethod
     def load(cls, folder, variant="full"):
@@ -172,6 +175,7 @@ class MotionModelSet:
                 meta = json.load(f)
         model_set = cls(specs, variant, meta)
         model_set.terrain = TerrainCorrection.load(folder)
+        model_set.foothold_error = FootholdErrorModel.load(folder)
         return model_set
 
     @classmethod

@@ -187,8 +187,8 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
             if np.any(base != 0.0):
                 y[r] += base @ terrain[swing, 0] + (base * commands[r, 0]) @ terrain[swing, 1]
                 _place(nodes, n, y, r, p, usable, height, t)
-        safe[r] = foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands[r, 0],
-                              from_rest, p, usable)
+        safe[r] = foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p,
+                              usable)
         # f = g + step cost + h (module docstring).
         f = ((-p[W_FOOT] * min(t[r, C_USABLE], p[D_MAX])
               - p[W_FOOT] * min(t[r, C_USABLE + 1], p[D_MAX]))
@@ -382,7 +382,8 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
     actions = action_set_from_config(config) if actions is None else actions
     if len(actions) > MAX_ACTIONS:
         raise ValueError(f"at most {MAX_ACTIONS} actions, got {len(actions)}")
-    p = _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, terrain)
+    p = _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, terrain,
+                    models.foothold_error)
     p[DEADLINE] = t0 + config.time_budget_s
     form = models.polynomial
     status, expansions, rows = _search(
@@ -403,8 +404,9 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
                 expansions=int(expansions), planning_time_ms=elapsed_ms, status=STATUSES[status])
 
 
-def _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, terrain):
-    """The search's scalar settings as one float array, in the order of the indices above."""
+def _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, terrain,
+                foothold_error):
+    """The search's scalar settings as one float array, in layout.py's order."""
     lateral = config.goal_lateral_tolerance_m
     if lateral is None or lateral < 0:
         # Automatic: a forward-only action set cannot undo a sideways offset, so only the
@@ -424,7 +426,21 @@ def _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, te
         rules.step_up_height_m, rules.step_up_margin_m, rules.step_up_margin_feet == "both",
         rules.level_change_max_speed_change_mps,
         config.limit_start_from_rest, config.reverse_max_speed_mps, terrain is not None,
-        config.steer_cost, math.inf), float)
+        config.steer_cost, math.inf, rules.error_margin_sigmas,
+        *_error_coefficients(rules.error_margin_sigmas, foothold_error)), float)
+
+
+def _error_coefficients(sigmas, foothold_error):
+    """The foothold error model's coefficients (zeros where the margin is off)."""
+    if sigmas <= 0:
+        return _NO_ERROR_MODEL
+    if foothold_error is None:
+        raise ValueError("planner.foothold_rules.error_margin_sigmas > 0 needs a model set "
+                         "with a foothold error model (foothold_error.json)")
+    return foothold_error.coef
+
+
+_NO_ERROR_MODEL = (0.0,) * 6
 
 
 def _start_node(start: PlannerState) -> np.ndarray:

@@ -8,10 +8,12 @@ margin) accepts everything.
 
 import math
 
+from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M
 from quadstep.planning.compiled import jit
 from quadstep.planning.layout import (C_A, C_B, C_HEIGHT, C_USABLE, CLEARANCE, CLEARANCE_PER_MPS,
-                                      FROM_REST, INV_GRID, LEVEL_DV, MAX_DH, ORIGIN_X, ORIGIN_Y,
-                                      REVERSE_SPEED, STEP_UP_BOTH, STEP_UP_H, STEP_UP_MARGIN)
+                                      ERROR_COEF, ERROR_SIGMAS, FROM_REST, INV_GRID, LEVEL_DV,
+                                      MAX_DH, ORIGIN_X, ORIGIN_Y, REVERSE_SPEED, STEP_UP_BOTH,
+                                      STEP_UP_H, STEP_UP_MARGIN)
 
 
 @jit
@@ -32,10 +34,28 @@ def _usable(x, y, p, usable):
 
 
 @jit
-def _clear(t, r, dv, p):
-    """Both footholds at least the clearance (+ per speed change) from unsafe cells."""
+def _error_sigma(dh, dv, vy, wz, p):
+    """The models' foothold error (m) for a foot that changes level by dh (motion_models.
+    foothold_error: a change beyond MAX_LEVEL_CHANGE_M, or unknown, counts as none)."""
+    if not abs(dh) <= MAX_LEVEL_CHANGE_M:
+        dh = 0.0
+    return (p[ERROR_COEF] + p[ERROR_COEF + 1] * abs(dv) + p[ERROR_COEF + 2] * max(dh, 0.0)
+            + p[ERROR_COEF + 3] * max(-dh, 0.0) + p[ERROR_COEF + 4] * abs(vy)
+            + p[ERROR_COEF + 5] * abs(wz))
+
+
+@jit
+def _clear(t, r, h_a, h_b, dv, vy, wz, p):
+    """Both footholds at least the clearance from unsafe cells, plus clearance_per_speed_change_s
+    per m/s of speed change, plus error_margin_sigmas times the models' foothold error there."""
     needed = p[CLEARANCE] + p[CLEARANCE_PER_MPS] * abs(dv)
-    return t[r, C_USABLE] >= needed and t[r, C_USABLE + 1] >= needed
+    if p[ERROR_SIGMAS] <= 0.0:
+        return t[r, C_USABLE] >= needed and t[r, C_USABLE + 1] >= needed
+    for k, h_old in ((0, h_a), (1, h_b)):
+        margin = p[ERROR_SIGMAS] * _error_sigma(t[r, C_HEIGHT + k] - h_old, dv, vy, wz, p)
+        if not t[r, C_USABLE + k] >= needed + margin:
+            return False
+    return True
 
 
 @jit
@@ -85,11 +105,14 @@ def _command_ok(r, at_rest, v_com_x, command_x, from_rest, p):
 
 
 @jit
-def foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, command_x, from_rest, p, usable):
-    """Every rule, for successor r (row r of its batch's table t; h_a, h_b: where its swing
-    feet were; c, s: the node's heading; at_rest: the node's command is zero)."""
+def foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p, usable):
+    """Every rule, for successor r (row r of its batch's table t, command r of commands;
+    h_a, h_b: where its swing feet were; c, s: the node's heading; at_rest: the node's
+    command is zero)."""
+    command_x = commands[r, 0]
     dv = command_x - v_com_x
-    return (_clear(t, r, dv, p) and _height_change_ok(t, r, h_a, h_b, p)
+    return (_clear(t, r, h_a, h_b, dv, commands[r, 1], commands[r, 2], p)
+            and _height_change_ok(t, r, h_a, h_b, p)
             and _level_change_ok(t, r, h_a, h_b, dv, p)
             and _step_up_ok(t, r, h_a, h_b, c, s, p, usable)
             and _command_ok(r, at_rest, v_com_x, command_x, from_rest, p))

@@ -1,0 +1,86 @@
+"""How far a swing foot lands from the motion models' prediction: a heteroscedastic model.
+
+The flat-ground models predict each footstep's foothold; in closed loop the foot lands
+some centimetres away, more when the command departs from the CoM's speed and where the
+foot changes level (analysis/results/foothold_error.md). The model gives that error's
+size (its mean norm, m) as a non-negative linear function of what the planner knows when
+it predicts the footstep:
+
+    sigma = coef . (1, |command vx - CoM vx| (m/s), step up (m), step down (m),
+                    |command vy| (m/s), |command yaw rate| (rad/s))
+
+with step up / down the positive / negative part of the foot's level change at its
+predicted foothold (a change beyond MAX_LEVEL_CHANGE_M, into a gap, counts as none). The
+planner can require a foothold to be `min_foot_clearance_m + k * sigma` clear of unsafe
+cells (PlannerConfig.foothold_rules.error_margin_sigmas = k). It is fitted by
+analysis/foothold_error.py and stored as ``foothold_error.json`` beside a model set.
+"""
+
+import dataclasses as dc
+import json
+import os
+
+import numpy as np
+
+from quadstep.errors import UsageError
+from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M
+
+FOOTHOLD_ERROR_FILE = "foothold_error.json"
+FEATURES = ("constant", "speed_change_mps", "step_up_m", "step_down_m", "lateral_mps",
+            "yaw_rate_radps")
+
+
+def error_features(speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
+    """(n, 6) features (module docstring) from per-foot arrays (n,)."""
+    dh = np.asarray(level_change, float)
+    dh = np.where(np.abs(dh) <= MAX_LEVEL_CHANGE_M, dh, 0.0)       # also NaN -> 0
+    return np.column_stack([np.ones(len(dh)), np.abs(speed_change), np.maximum(dh, 0.0),
+                            np.maximum(-dh, 0.0), np.abs(lateral), np.abs(yaw_rate)])
+
+
+@dc.dataclass(frozen=True)
+class FootholdErrorModel:
+    coef: np.ndarray            # (6,) m per feature unit, non-negative
+    meta: dict = dc.field(default_factory=dict)
+
+    def __post_init__(self):
+        coef = np.asarray(self.coef, float).reshape(len(FEATURES))
+        if not np.all(np.isfinite(coef)) or np.any(coef < 0):
+            raise UsageError(f"foothold error model: coefficients must be finite and "
+                             f"non-negative, got {coef.tolist()}")
+        coef.setflags(write=False)
+        object.__setattr__(self, "coef", coef)
+
+    def sigma(self, speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
+        """(n,) the error's size (m) per foot."""
+        return error_features(speed_change, level_change, lateral, yaw_rate) @ self.coef
+
+    @classmethod
+    def fit(cls, features, error_norm, meta=None) -> "FootholdErrorModel":
+        """Non-negative least squares of the error's norm (n,) on the features (n, 6)."""
+        from scipy.optimize import nnls
+        coef, _ = nnls(np.asarray(features, float), np.asarray(error_norm, float))
+        return cls(coef, dict(meta or {}))
+
+    def save(self, folder) -> str:
+        """Writes ``foothold_error.json`` into a model-set folder (atomically)."""
+        from quadstep.files import write_json_atomic
+        path = os.path.join(folder, FOOTHOLD_ERROR_FILE)
+        write_json_atomic(path, {"features": list(FEATURES), "coef": self.coef.tolist(),
+                                 "meta": self.meta})
+        return path
+
+    @classmethod
+    def load(cls, folder):
+        """The folder's model, or None when it has none."""
+        path = os.path.join(folder, FOOTHOLD_ERROR_FILE)
+        if not os.path.isfile(path):
+            return None
+        try:
+            with open(path) as f:
+                document = json.load(f)
+        except ValueError as e:
+            raise UsageError(f"{path} is not valid JSON ({e})") from None
+        if document.get("features") != list(FEATURES):
+            raise UsageError(f"{path}: features {document.get('features')} are not {list(FEATURES)}")
+        return cls(document["coef"], document.get("meta", {}))
