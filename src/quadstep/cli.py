@@ -18,6 +18,9 @@ COMMANDS = {
     "simulate": ("quadstep.evaluation.cli:simulate", "one closed-loop traversal; prints a summary"),
     "evaluate": ("quadstep.evaluation.cli:evaluate",
                  "every scenario x horizon x attempt; prints a Table II style summary"),
+    "benchmark": ("quadstep.evaluation.benchmark",
+                  "planners x maps on a suite of random terrains from a distribution file; "
+                  "success tables, failure taxonomy, figures"),
     "collect": ("quadstep.evaluation.collect",
                 "run the data-collection protocol on the controller surrogate; write a dataset"),
     "track": ("quadstep.controller.track", "the blind controller alone, holding one command (default terrain: open ground)"),

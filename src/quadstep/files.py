@@ -21,14 +21,31 @@ def check_writable(path: str) -> None:
         raise UsageError(f"{path}: folder '{folder}' is not writable")
 
 
+def check_writable_folder(path: str) -> None:
+    """Fails early (exit 2) when the folder `path` cannot be written or made (its parent
+    must exist); makes it when it is missing."""
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise UsageError(f"{path}: exists and is not a folder")
+    if not os.path.isdir(path):
+        check_writable(path)
+        os.makedirs(path)
+    elif not os.access(path, os.W_OK):
+        raise UsageError(f"{path}: folder is not writable")
+
+
 def write_text_atomic(path: str, text: str) -> None:
     """Writes `text` to `path` through a temporary file, so nothing half-written is left."""
+    write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_bytes_atomic(path: str, data: bytes) -> None:
+    """Writes `data` to `path` through a temporary file, so nothing half-written is left."""
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.basename(path))
     try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
         os.chmod(tmp, 0o644)  # mkstemp makes files private; outputs are ordinary files
         os.replace(tmp, path)
     except BaseException:

@@ -557,3 +557,20 @@ def OpenGroundScenario(base: typing.Optional[Scenario] = None) -> Scenario:
     scenario.terrain = Terrain(open_ground=True)
     scenario.description = "open ground"
     return scenario
+
+
+def DumpScenario(scenario: Scenario, name: str, comment: str = "") -> str:
+    """A scenario file's text holding `scenario` as `name`; LoadScenario reads it back equal.
+
+    Only the fields that differ from the defaults are written, and every feature carries
+    its tag (`!Gap`, `!Step`, `!Box`). `comment` (any lines) heads the file as # lines.
+    """
+    from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load
+    text = yaml_dump_typed(scenario, schema=Scenario, defaults=Scenario())
+    tree = yaml_load(data=text, private=True) or {}
+    features = tree.get("terrain", {}).get("features", [])
+    for item, feature in zip(features, scenario.terrain.features):
+        # yaml_dump_typed leaves out the tag of the union's first member; a reader wants it.
+        item["_tag"] = f"!{type(feature).__name__}"
+    header = "".join(f"# {line}".rstrip() + "\n" for line in comment.splitlines())
+    return header + yaml_dump({name: tree})

@@ -28,8 +28,13 @@ def _check_run_arguments(args):
 def _models_arg(args, variant: str = "full"):
     if args.planner != "astar":
         return None
+    return load_models(args.models, variant)
+
+
+def load_models(models_dir, variant: str = "full"):
+    """The model set in `models_dir` (default: models/motion/surrogate), or a UsageError."""
     from quadstep.motion_models import MotionModelSet, default_model_set_dir
-    path = args.models or default_model_set_dir()
+    path = models_dir or default_model_set_dir()
     try:
         return MotionModelSet.load(path, variant)
     except UsageError:
@@ -116,10 +121,16 @@ def add_evaluate_arguments(parser):
 
 
 def _evaluate_one(job):
-    from quadstep.evaluation.runs import RunTraversal
     from quadstep.scenario import LoadScenario
     scenario_file, name, planner, horizon, map_source, models_dir, blind_speed, seed = job
-    scenario = LoadScenario(scenario_file, name)
+    return run_record(LoadScenario(scenario_file, name), name, planner, horizon, map_source,
+                      models_dir, blind_speed, seed)
+
+
+def run_record(scenario, name, planner, horizon, map_source, models_dir, blind_speed, seed):
+    """One traversal's run record (`simulate --json`), for a worker process: a run that
+    raises is recorded as failed, with the error as its reason."""
+    from quadstep.evaluation.runs import RunTraversal
     models = None
     if planner == "astar":
         from quadstep.motion_models import MotionModelSet, default_model_set_dir

@@ -146,10 +146,29 @@ def touchdown_footholds_W(records: typing.Sequence[TouchdownRecord]) -> np.ndarr
     return np.array(footholds).reshape(-1, 2, 2)
 
 
-def replan_statistics(log: RunLog):
-    """(planning times in ms, first-step costs) of every replan in the log."""
+def _replan_rows(log: RunLog) -> np.ndarray:
+    """Log rows at which the planner's replan count rose (each replan's first row)."""
     replans = log.field("replans")[:, 0]
     rows = np.flatnonzero(np.diff(replans) > 0) + 1
     if len(replans) and replans[0] > 0:
         rows = np.concatenate([[0], rows])
+    return rows
+
+
+def replan_statistics(log: RunLog):
+    """(planning times in ms, first-step costs) of every replan in the log."""
+    rows = _replan_rows(log)
     return log.field("planning_time_ms")[rows, 0], log.field("first_step_cost")[rows, 0]
+
+
+def replan_status_counts(log: RunLog, since_s: float = -np.inf) -> typing.Dict[str, int]:
+    """How many replans at or after time `since_s` ended with each search status
+    (planning/plan.py's STATUSES; "none" for a code the log does not know)."""
+    from quadstep.planning.plan import NO_PLAN, STATUSES
+    rows = _replan_rows(log)
+    rows = rows[log.times[rows] >= since_s - 1e-9]
+    counts = {}
+    for code in np.round(log.field("status")[rows, 0]).astype(int):
+        name = STATUSES[code - 1] if 1 <= code <= len(STATUSES) else NO_PLAN
+        counts[name] = counts.get(name, 0) + 1
+    return counts

@@ -52,6 +52,19 @@ def count_unsafe_footholds(footholds_W, terrain: Terrain3D) -> int:
     return int(np.sum(terrain.is_unsafe_foothold(footholds_W[:, 0], footholds_W[:, 1])))
 
 
+def progress_over_last(times_s, p_com_W, goal_W, window_s: float):
+    """(final distance to the goal, how much nearer the CoM came over the last `window_s`)
+    in m, from a run's sampled planar CoM positions (k, 2+) at times (k,); the window is
+    the whole run when the run is shorter."""
+    times_s = np.asarray(times_s, dtype=float)
+    p = np.asarray(p_com_W, dtype=float).reshape(len(times_s), -1)[:, :2]
+    if len(times_s) == 0:
+        return float("nan"), float("nan")
+    distance = np.linalg.norm(p - np.asarray(goal_W, dtype=float)[:2], axis=1)
+    first = int(np.searchsorted(times_s, times_s[-1] - window_s - 1e-9))
+    return float(distance[-1]), float(distance[min(first, len(distance) - 1)] - distance[-1])
+
+
 def planning_time_stats(times_ms) -> dict:
     """{"median", "p95", "max"} of planning times in ms (zeros when there were none)."""
     times_ms = np.asarray(times_ms, dtype=float)

@@ -13,6 +13,8 @@ from quadstep.scenario import Pose2, Scenario
 
 # How often the run checks for a fall and for the goal (simulated seconds).
 CHECK_PERIOD_S = 0.01
+# The run record's progress fields look at this last stretch of the run (simulated seconds).
+PROGRESS_WINDOW_S = 10.0
 # Start-pose perturbation of seeds k > 0 (the contract): x, y within +-0.03 m, yaw +-0.03 rad.
 START_PERTURBATION = (0.03, 0.03, 0.03)
 
@@ -51,8 +53,8 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
     from pydrake.systems.analysis import Simulator
 
     from quadstep.diagram import MakeTraversalDiagram
-    from quadstep.evaluation.logging import (RunLog, replan_statistics, touchdown_footholds_W,
-                                             touchdown_records)
+    from quadstep.evaluation.logging import (RunLog, replan_statistics, replan_status_counts,
+                                             touchdown_footholds_W, touchdown_records)
     from quadstep.motion_models.touchdowns import samples_from_touchdowns
 
     if horizon is None:
@@ -121,6 +123,9 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
         replans = int(len(planning_times))
     else:
         planning_times, cumulative_cost, replans = [], None, 0
+    final_distance, progress = metrics.progress_over_last(
+        log.times, log.field("p_com_W"), goal, PROGRESS_WINDOW_S)
+    window_start = float(context.get_time()) - PROGRESS_WINDOW_S
     if unsafe and not fell:
         reason = f"{reason}; {unsafe} unsafe footholds"
     result = {
@@ -136,6 +141,16 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
         "reason": reason,
         "realtime_factor": float(context.get_time() / wall_s) if wall_s > 0 else None,
         "final_com_W": [float(v) for v in p],
+        "final_distance_to_goal_m": final_distance,
+        # The run's last PROGRESS_WINDOW_S: did it still get anywhere? (the benchmark's
+        # failure taxonomy, evaluation/benchmark.py)
+        "last_window": {
+            "duration_s": PROGRESS_WINDOW_S,
+            "progress_m": progress,
+            "footsteps": int(sum(r.time_s >= window_start for r in records)),
+            "plan_statuses": (replan_status_counts(log, window_start)
+                              if planner == "astar" else {}),
+        },
     }
     return RunOutcome(result=result, records=records, log=log, plans=plans, costmaps=costmaps,
                       traversal=traversal)
