@@ -141,6 +141,8 @@ def run(args):
     from quadstep.scenario import DumpScenario
     distribution_file = args.distribution or default_distribution_file()
     distribution = LoadTerrainDistribution(distribution_file)
+    # The packaged file is named as the repository names it, wherever the checkout is.
+    shown_file = args.distribution or os.path.join("scenarios", "random_terrain.yaml")
     _check_arguments(args)
     tag = args.tag or re.sub(r"[^A-Za-z0-9_.-]", "_",
                              os.path.splitext(os.path.basename(distribution_file))[0])
@@ -157,7 +159,7 @@ def run(args):
     texts = {}
     for terrain in terrains:
         texts[terrain.name] = DumpScenario(terrain.scenario, terrain.name, _dump_comment(
-            terrain, distribution_file))
+            terrain, shown_file))
         if args.dump:
             write_text_atomic(os.path.join(args.dump, f"{terrain.name}.yaml"), texts[terrain.name])
     jobs, seed_of = [], {}
@@ -179,7 +181,7 @@ def run(args):
             runs.append(record)
     summary = Summarise(runs, [t.summary() for t in terrains])
     header = {"tag": tag, "command": command,
-              "distribution": {"file": distribution_file,
+              "distribution": {"file": shown_file,
                                "description": distribution.description},
               "seeds": seeds, "planners": planners, "maps": maps,
               "horizon": args.horizon, "blind_speed_mps": args.blind_speed}
@@ -301,7 +303,8 @@ def _binned_table(rows, title, unit_scale=100.0, unit="cm") -> typing.List[str]:
 def FormatMarkdown(header: dict, summary: dict, runs: typing.List[dict]) -> str:
     seeds = header["seeds"]
     lines = [f"# Random-terrain benchmark: {header['tag']}", "",
-             f"`{header['command']}`: {len(seeds)} terrains of `{header['distribution']['file']}`"
+             f"`{header['command']}`: {len(seeds)} terrain{'s' if len(seeds) > 1 else ''} of "
+             f"`{header['distribution']['file']}`"
              f" ({header['distribution']['description'] or 'no description'}), terrain seeds "
              f"{_seed_list(seeds)}, one run each at seed 0.", "",
              "| planner | success | " + " | ".join(FAILURES.values()) + " | failed seeds |",
@@ -319,9 +322,15 @@ def FormatMarkdown(header: dict, summary: dict, runs: typing.List[dict]) -> str:
     failed = [r for r in runs if not r["success"]]
     if failed:
         lines += ["", "Failed runs:", ""]
-        lines += [f"- {r['scenario']} ({_group_label(r['planner'], r['map'], r['horizon'])}): "
-                  f"{r['failure']}: {r['reason']}" for r in failed]
+        lines += [_failed_line(r) for r in failed]
     return "\n".join(lines)
+
+
+def _failed_line(run: dict) -> str:
+    where = (f"; the CoM ended at x = {run['final_com_W'][0]:.2f} m"
+             if "final_com_W" in run else "")
+    return (f"- {run['scenario']} ({_group_label(run['planner'], run['map'], run['horizon'])}): "
+            f"**{run['failure']}**: {run['reason']}{where}")
 
 
 def _save_figure(figure, path):
@@ -336,6 +345,7 @@ def WriteFigures(summary: dict, folder: str, title: str = "") -> typing.List[str
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
     paths = []
     for key, name, xlabel in (
             ("by_widest_gap", "success_vs_gap_width.png", "widest gap of the terrain (cm)"),
@@ -369,6 +379,7 @@ def WriteFigures(summary: dict, folder: str, title: str = "") -> typing.List[str
                  label=f"{row['label']} ({row['runs'] - row['successes']} of {row['runs']} failed)")
     axes.set_xticks(np.arange(len(names)), names, rotation=20, fontsize=8)
     axes.set(ylabel="failed runs", title=f"failure taxonomy: {title}")
+    axes.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     axes.legend(fontsize=8)
     figure.tight_layout()
     paths.append(os.path.join(folder, "failure_taxonomy.png"))
