@@ -71,9 +71,9 @@ def _walk(seed):
 
 
 def design(rows):
-    """(n, len(FEATURES)) features of the error model from the per-footstep rows."""
-    return np.column_stack([np.ones(len(rows)), np.abs(rows[:, 2]), np.maximum(rows[:, 3], 0.0),
-                            np.maximum(-rows[:, 4], 0.0), np.abs(rows[:, 5]), np.abs(rows[:, 6])])
+    """(n, 6) features of the error model (motion_models.foothold_error) from the rows."""
+    from quadstep.motion_models.foothold_error import error_features
+    return error_features(rows[:, 2], rows[:, 3], rows[:, 5], rows[:, 6])
 
 
 def main(argv=None) -> int:
@@ -81,6 +81,8 @@ def main(argv=None) -> int:
     parser.add_argument("--walks", type=int, default=120)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--cache", default=None, help="reuse (or save) the walks' rows (npz)")
+    parser.add_argument("--no-write", action="store_true",
+                        help="report only; do not write models/motion/surrogate/foothold_error.json")
     args = parser.parse_args(argv)
     from scipy.optimize import nnls
 
@@ -139,6 +141,19 @@ def main(argv=None) -> int:
               "model quantiles " + ", ".join(f"{q} %: {v:.2f}" for q, v in
                                              result["held_out"]["ratio_quantiles"].items()) + ".",
               "", "Walk outcomes: " + "; ".join(f"{r}: {n}" for r, n in result["reasons"].items()) + "."]
+    # The model the planner uses: fitted on every walk.
+    from quadstep.motion_models import default_model_set_dir
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    model = FootholdErrorModel.fit(X, norm, {
+        "source": "analysis/foothold_error.py", "walks": len(walks),
+        "seeds": [seeds[0], seeds[-1]], "swing_feet": int(len(rows)),
+        "generator": "analysis/terrain_correction.py training_scenario",
+        "planner": "scenarios/paper.yaml scenario_1's block, N = 5, truth map"})
+    result["model_coef"] = model.coef.tolist()
+    lines += ["", "Written to the model set (fitted on every walk): "
+              + ", ".join(f"{c:.4f} x {f}" for c, f in zip(model.coef, FEATURES)) + "."]
+    if not args.no_write:
+        print("wrote", model.save(default_model_set_dir()))
     os.makedirs(RESULTS, exist_ok=True)
     with open(os.path.join(RESULTS, "foothold_error.json"), "w") as f:
         json.dump(result, f, indent=1)

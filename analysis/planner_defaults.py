@@ -1,0 +1,118 @@
+"""Choosing PlannerConfig's defaults on tuning seeds of the random-terrain benchmark:
+analysis/results/planner_defaults.{md,json}.
+
+    .venv/bin/python analysis/planner_defaults.py [--terrains 30] [--first-seed 0]
+
+Each candidate is a `planner:` block. For each, `quadstep benchmark` runs the A* planner on
+the packaged distribution (scenarios/random_terrain.yaml) with that block in its base
+scenario, on the tuning seeds (--first-seed .. + --terrains - 1), on the ground-truth and
+the camera map. The report on disjoint test seeds is a separate run of `quadstep benchmark`
+with the chosen defaults (analysis/README.md), never this one.
+"""
+
+import argparse
+import datetime
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+RESULTS = os.path.join(HERE, "results")
+DISTRIBUTION = os.path.join(ROOT, "scenarios", "random_terrain.yaml")
+TURN_AND_BACK = "yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2"
+CANDIDATES = {
+    "the paper's action set (forward speeds 0-1 m/s)": "{forward_speed_min_mps: 0.0, yaw_rates_radps: []}",
+    "yaw rates and backward speeds near rest": "{" + TURN_AND_BACK + "}",
+    "the same, step-up margin and speed-change limit (Table II's block)":
+        "{" + TURN_AND_BACK + ", foothold_rules: {step_up_margin_m: 0.05, "
+        "level_change_max_speed_change_mps: 0.7}}",
+    "yaw rates and backward speeds, error margin k = 0.5":
+        "{" + TURN_AND_BACK + ", foothold_rules: {error_margin_sigmas: 0.5}}",
+    "yaw rates and backward speeds, error margin k = 1":
+        "{" + TURN_AND_BACK + ", foothold_rules: {error_margin_sigmas: 1.0}}",
+    "yaw rates and backward speeds, clearance 0.03 m, error margin k = 1":
+        "{" + TURN_AND_BACK + ", min_foot_clearance_m: 0.03, "
+        "foothold_rules: {error_margin_sigmas: 1.0}}",
+}
+
+
+def run_candidate(block, terrains, first_seed, maps, workers, folder):
+    """`quadstep benchmark` with `block` as the base scenario's planner; its summary rows."""
+    base = os.path.join(folder, "base.yaml")
+    with open(base, "w") as f:
+        f.write(f"tune:\n  planner: {block}\n")
+    distribution = os.path.join(folder, "distribution.yaml")
+    with open(DISTRIBUTION) as f:
+        text = f.read()
+    with open(distribution, "w") as f:
+        f.write(text + "\nbase: {file: base.yaml, name: tune}\n")
+    out = os.path.join(folder, "benchmark.json")
+    command = [sys.executable, "-m", "quadstep", "benchmark", "--distribution", distribution,
+               "--terrains", str(terrains), "--first-seed", str(first_seed), "--maps", *maps,
+               "--planner", "astar", "--workers", str(workers), "--json", out,
+               "--tag", "tuning"]
+    subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    with open(out) as f:
+        return json.load(f)["summary"]["by_planner_map"]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--terrains", type=int, default=30)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--maps", nargs="+", default=["truth", "camera"])
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--only", nargs="+", default=None, help="candidate labels to run")
+    args = parser.parse_args(argv)
+    path = os.path.join(RESULTS, "planner_defaults.json")
+    results = {}
+    if os.path.isfile(path):
+        with open(path) as f:
+            previous = json.load(f)
+        if (previous.get("terrains"), previous.get("first_seed")) == (args.terrains, args.first_seed):
+            results = previous["candidates"]
+    for label, block in CANDIDATES.items():
+        if args.only and label not in args.only:
+            continue
+        with tempfile.TemporaryDirectory() as folder:
+            rows = run_candidate(block, args.terrains, args.first_seed, args.maps, args.workers,
+                                 folder)
+        results[label] = {"planner": block, "by_map": {
+            row["map"]: {"successes": row["successes"], "runs": row["runs"],
+                         "failures": row["failures"]} for row in rows}}
+        print(label, {m: f"{v['successes']}/{v['runs']}" for m, v in results[label]["by_map"].items()},
+              flush=True)
+    seeds = f"{args.first_seed}-{args.first_seed + args.terrains - 1}"
+    document = {"terrains": args.terrains, "first_seed": args.first_seed, "seeds": seeds,
+                "distribution": "scenarios/random_terrain.yaml", "candidates": results,
+                "date": datetime.date.today().isoformat()}
+    lines = ["# PlannerConfig's defaults, chosen on tuning seeds of the random-terrain benchmark",
+             "", f"Produced by `.venv/bin/python analysis/planner_defaults.py --terrains "
+             f"{args.terrains} --first-seed {args.first_seed}` on {document['date']}: A* at N = 5 "
+             f"on scenarios/random_terrain.yaml's terrains of **tuning seeds {seeds}** (one run "
+             "each, the terrain's own start). The test seeds are reported elsewhere.", "",
+             "| planner block | truth map | camera map | failures (truth; camera) |",
+             "| --- | --- | --- | --- |"]
+    for label, result in results.items():
+        cells = []
+        for m in ("truth", "camera"):
+            v = result["by_map"].get(m)
+            cells.append("-" if v is None else f"{v['successes']}/{v['runs']}")
+        failures = "; ".join(
+            ", ".join(f"{k} {n}" for k, n in result["by_map"][m]["failures"].items() if n)
+            or "none" for m in ("truth", "camera") if m in result["by_map"])
+        lines.append(f"| {label}: `{result['planner']}` | {cells[0]} | {cells[1]} | {failures} |")
+    os.makedirs(RESULTS, exist_ok=True)
+    with open(path, "w") as f:
+        json.dump(document, f, indent=1)
+    with open(os.path.join(RESULTS, "planner_defaults.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
