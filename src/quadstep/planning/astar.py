@@ -143,12 +143,11 @@ def _predict(nodes, n, bias, weights, quad, action_terms, commands, y):
 
 
 @jit
-def _place(nodes, n, y, r, p, usable, height, t):
+def _place(nodes, n, a, b, c, s, y, r, p, usable, height, t):
     """Writes successor r's row of table t from its prediction y[r]: eqs. (3), (4), the
-    predicted displacements rotated into the world, and the footholds' cells."""
+    predicted displacements rotated into the world (c, s: cos and sin of node n's yaw; a,
+    b: its swing feet), and the footholds' cells."""
     px, py, yaw = nodes[n, N_POSE], nodes[n, N_POSE + 1], nodes[n, N_POSE + 2]
-    c, s = math.cos(yaw), math.sin(yaw)
-    a, b = FEET_OF_DIAGONAL[int(nodes[n, N_SWING])]
     dxw, dyw = c * y[r, 0] - s * y[r, 1], s * y[r, 0] + c * y[r, 1]
     fxw, fyw = c * y[r, 3] - s * y[r, 4], s * y[r, 3] + c * y[r, 4]
     t[r, C_POSE], t[r, C_POSE + 1], t[r, C_POSE + 2] = px + dxw, py + dyw, yaw + y[r, 2]
@@ -178,7 +177,7 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
     foot_cost_zero = p[STEP_COST] + 2.0 * p[W_FOOT] * p[D_MAX]
     base = np.zeros(5)
     for r in range(commands.shape[0]):
-        _place(nodes, n, y, r, p, usable, height, t)
+        _place(nodes, n, a, b, c, s, y, r, p, usable, height, t)
         if p[TERRAIN] > 0.0:
             # The terrain correction: the prediction bent by the level changes under the
             # predicted footholds, then the footholds placed again.
@@ -186,7 +185,7 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
                               nodes[n, N_HEIGHTS + c_] - nodes[n, N_HEIGHTS + d_], base)
             if np.any(base != 0.0):
                 y[r] += base @ terrain[swing, 0] + (base * commands[r, 0]) @ terrain[swing, 1]
-                _place(nodes, n, y, r, p, usable, height, t)
+                _place(nodes, n, a, b, c, s, y, r, p, usable, height, t)
         safe[r] = foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p,
                               usable)
         # f = g + step cost + h (module docstring).
@@ -251,17 +250,18 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
             for i in range(3):
                 for j in range(3):
                     action_terms[r, o] += commands[r, i] * quad[o, 6 + i, 6 + j] * commands[r, j]
-    nodes = np.zeros((64, N_NODE))
+    # Every record below is written before it is read: no need to zero them.
+    nodes = np.empty((64, N_NODE))
     nodes[0] = start
     for i in range(4):
         ix, iy, inside = cell(start[N_FEET + 2 * i], start[N_FEET + 2 * i + 1], p, height)
         nodes[0, N_HEIGHTS + i] = height[ix, iy] if inside else math.nan
-    tables = np.zeros((16, m, N_COLUMNS))
-    keys = np.zeros((16, m), np.int64)
-    orders = np.zeros((16, m), np.int64)             # each batch's safe rows in f order
-    batch_info = np.zeros((16, N_BATCH_INFO), np.int64)
-    y = np.zeros((m, 8))
-    safe = np.zeros(m, np.bool_)
+    tables = np.empty((16, m, N_COLUMNS))
+    keys = np.empty((16, m), np.int64)
+    orders = np.empty((16, m), np.int64)             # each batch's safe rows in f order
+    batch_info = np.empty((16, N_BATCH_INFO), np.int64)
+    y = np.empty((m, 8))
+    safe = np.empty(m, np.bool_)
     # The start's key, with its command's index if it is an action (else any: the key only
     # has to differ in position or yaw).
     start_action = 0
@@ -340,8 +340,7 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
 @jit
 def _walk_back(batch, r, tables, batch_info, nodes, commands, turning, p):
     """The plan's footsteps, from the start to the successor (batch, r)."""
-    plan = np.zeros((batch_info[batch, B_DEPTH], N_PLAN))
-    plan[-1, P_F] = tables[batch, r, C_F]
+    plan = np.empty((batch_info[batch, B_DEPTH], N_PLAN))
     for k in range(plan.shape[0] - 1, -1, -1):
         row = tables[batch, r]
         plan[k, P_POSE:P_POSE + 3] = row[C_POSE:C_POSE + 3]
@@ -351,7 +350,7 @@ def _walk_back(batch, r, tables, batch_info, nodes, commands, turning, p):
         plan[k, P_STEP] = ((p[STEP_COST] + (p[STEER] if turning[r] else 0.0)) + p[W_FOOT]
                            * (max(0.0, p[D_MAX] - row[C_USABLE])
                               + max(0.0, p[D_MAX] - row[C_USABLE + 1])))
-        plan[k, P_SWING] = batch_info[batch, B_SWING]
+        plan[k, P_SWING], plan[k, P_F] = batch_info[batch, B_SWING], row[C_F]
         parent = nodes[batch_info[batch, B_PARENT]]
         batch, r = int(parent[N_BATCH]), int(parent[N_ROW])
     return plan
