@@ -103,8 +103,9 @@ def main(argv=None) -> int:
                              (0.0, 0.3, 0.6, 0.9), 0.05)
     settings = {"defaults (11 actions)": PlannerConfig(),
                 "paper.yaml (39 actions)": LoadScenario(None, "scenario_1").planner}
-    # Untimed: both cores' first calls (compilation, memo tables).
-    time_both(old, problems[:20], models, old_models, PlannerConfig(horizon=3), 1)
+    # Untimed, as in `quadstep bench planner`: one pass over every problem (compilation,
+    # memo tables, each costmap's first look-up).
+    time_both(old, problems, models, old_models, PlannerConfig(horizon=3), 1)
     result = {"old_commit": args.old_commit, "problems": len(problems), "repeats": args.repeats,
               "load_average": round(os.getloadavg()[0], 2), "date": datetime.date.today().isoformat(),
               "settings": {}}

@@ -84,6 +84,13 @@ def test_costmap_of_gap_step_and_unknown_patch():
     assert_allclose(costmap.distance_m[20, 0], RES)
 
 
+def test_usable_distance_is_positive_exactly_on_known_safe_cells():
+    # The planner reads usable_distance_m alone: > 0 must mean known and safe.
+    costmap = build_costmap(synthetic_grid(), CostmapConfig())
+    assert_array_equal(costmap.usable_distance_m > 0, costmap.known & ~costmap.unsafe)
+    assert costmap.usable_distance_m.flags.c_contiguous
+
+
 def test_costmap_sees_edges_along_y_as_well():
     # The original implementation only saw edges across x; a step whose edge runs along
     # x (heights change with y) must be unsafe too.

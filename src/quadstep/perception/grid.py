@@ -217,9 +217,10 @@ class FootCostmap:
 
     @functools.cached_property
     def usable_distance_m(self) -> np.ndarray:
-        """(nx, ny) what a foot may use: distance_m on known safe cells, 0 elsewhere."""
-        return np.ascontiguousarray(np.where(self.known & ~self.unsafe, self.distance_m, 0.0),
-                                    dtype=float)
+        """(nx, ny) what a foot may use: the distance to the nearest unsafe cell on known safe
+        cells, 0 elsewhere. That is distance_m itself, 0 on unsafe cells, unknown cells
+        being unsafe (build_costmap's invariant, tested), as a C-contiguous float array."""
+        return np.ascontiguousarray(self.distance_m, dtype=float)
 
     def height_at(self, x: float, y: float) -> float:
         """One point's height (NaN outside the window or on an unknown cell)."""
