@@ -8,8 +8,10 @@ affine fast path) is read from git and imported beside the current one. Every pr
 `quadstep bench planner` (bench.make_problems) is planned by both, alternately, `--repeats`
 times each, with PlannerConfig's defaults (the paper's 11 forward speeds) and with
 scenarios/paper.yaml's planner block (39 actions and the optional foothold rules), at
-N = 3, 5 and 7. Reported per core: median and p99 of the wall time per plan and of the time
-per expansion (a plan's time over its expansions), and how many first commands differ.
+N = 3, 5 and 7, each as PlannerSystem calls it (the old core: astar_plan per replan; the
+new one: an AStarPlanner set up once, then plan per replan). Reported per core: median and
+p99 of the wall time per plan and of the time per expansion (a plan's time over its
+expansions), and how many first commands differ.
 """
 
 import argparse
@@ -73,14 +75,21 @@ def time_both(old, problems, models, old_models, config, repeats):
     old_config = flat_config(config)
     times = {"old": ([], []), "new": ([], [])}
     differ = 0
+    planners = {}       # the new core set up once per tolerances, as PlannerSystem does
     for problem in problems:
         kwargs = dict(goal_tolerance_m=problem.goal_tolerance_m, d_max_m=problem.d_max_m)
+        key = tuple(kwargs.values())
+        if key not in planners:
+            planners[key] = astar.AStarPlanner(models, config, **kwargs)
+        new_plan = planners[key].plan
         for _ in range(repeats):
             firsts = []
-            for label, plan_fn, m, c in (("old", old.astar_plan, old_models, old_config),
-                                         ("new", astar.astar_plan, models, config)):
+            for label, plan_fn in (
+                    ("old", lambda: old.astar_plan(problem.start, problem.goal_xy, old_models,
+                                                   problem.costmap, old_config, **kwargs)),
+                    ("new", lambda: new_plan(problem.start, problem.goal_xy, problem.costmap))):
                 t0 = time.perf_counter()
-                plan = plan_fn(problem.start, problem.goal_xy, m, problem.costmap, c, **kwargs)
+                plan = plan_fn()
                 elapsed = time.perf_counter() - t0
                 times[label][0].append(elapsed * 1e3)
                 times[label][1].append(elapsed * 1e6 / max(plan.expansions, 1))

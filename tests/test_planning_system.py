@@ -93,11 +93,7 @@ def test_waits_for_a_robot_state_before_planning():
 def test_warns_when_the_models_cannot_tell_lateral_commands_apart():
     import pytest
 
-    class ForwardOnly:   # what MotionModelSet reports for the real-robot models
-        untrained_inputs = ["v_ref_vy_mps", "v_ref_yaw_rate_radps"]
-
-        def predict(self, *args):
-            return linear_models().predict(*args)
-
+    forward_only = linear_models()   # what MotionModelSet reports for the real-robot models
+    forward_only.untrained_inputs = ["v_ref_vy_mps", "v_ref_yaw_rate_radps"]
     with pytest.warns(UserWarning, match="never fitted"):
-        PlannerSystem(ForwardOnly(), PlannerConfig(lateral_speeds_mps=[0.1]))
+        PlannerSystem(forward_only, PlannerConfig(lateral_speeds_mps=[0.1]))

@@ -108,8 +108,9 @@ def test_the_planner_system_applies_the_model_sets_correction_only_when_turned_o
     models.terrain = rear_foot_step_up_correction()
     config = Config(horizon=1)
     assert not config.terrain_correction      # off by default (terrain_correction.md)
-    assert PlannerSystem(models, config)._terrain is None
-    assert PlannerSystem(models, dc.replace(config, terrain_correction=True))._terrain is models.terrain
+    assert PlannerSystem(models, config).planner.terrain is None
+    assert (PlannerSystem(models, dc.replace(config, terrain_correction=True)).planner.terrain
+            is models.terrain)
 
 
 def test_the_committed_surrogate_correction_loads_with_the_model_set():

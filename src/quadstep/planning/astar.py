@@ -33,8 +33,9 @@ The search ends with status
         to the deepest node generated, ties broken by the lowest f;
     "no_safe_step": the start has no safe successor: an empty plan, a zero command.
 
-The search itself is one compiled function (numba, cached on disk); `astar_plan` packs
-the problem into arrays for it and unpacks the Plan.
+The search itself is one compiled function (numba, cached on disk). `AStarPlanner` packs a
+model set's and a config's settings once and each `plan(start, goal, costmap)` runs one
+search; `astar_plan` is the one-call form.
 """
 
 import functools
@@ -52,12 +53,13 @@ from quadstep.planning.footholds import cell, foothold_ok
 from quadstep.planning.layout import (B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
                                       C_GOAL, C_HEIGHT, C_POSE, C_USABLE, C_V, DEADLINE, D_MAX,
                                       FEET_OF_DIAGONAL, GOAL_TOL, GOAL_X, GOAL_Y, HEADING_RAMP,
-                                      HORIZON, INV_COM, INV_YAW, LATERAL_TOL, N_BATCH,
-                                      N_BATCH_INFO, N_COLUMNS, N_DEPTH, N_FEET, N_G, N_HEIGHTS,
-                                      N_NODE, N_PARAMS, N_PLAN, N_POSE, N_ROW, N_SWING, N_V,
-                                      N_VPREV, N_VREF, P_COMMAND, P_F, P_FEET, P_POSE, P_STEP,
-                                      P_SWING, P_V, STEER, STEP_COST, TERRAIN, W_FOOT, W_GOAL,
-                                      W_HEADING, XY_OFFSET, YAW_OFFSET)
+                                      HORIZON, INV_COM, INV_GRID, INV_YAW, LATERAL_TOL,
+                                      N_BATCH, N_BATCH_INFO, N_COLUMNS, N_DEPTH, N_FEET, N_G,
+                                      N_HEIGHTS, N_NODE, N_PARAMS, N_PLAN, N_POSE, N_ROW,
+                                      N_SWING, N_V, N_VPREV, N_VREF, ORIGIN_X, ORIGIN_Y,
+                                      P_COMMAND, P_F, P_FEET, P_POSE, P_STEP, P_SWING, P_V,
+                                      STEER, STEP_COST, TERRAIN, W_FOOT, W_GOAL, W_HEADING,
+                                      XY_OFFSET, YAW_OFFSET)
 from quadstep.planning.plan import STATUSES, Plan
 from quadstep.planning.state import PlannerState
 
@@ -356,67 +358,87 @@ def _walk_back(batch, r, tables, batch_info, nodes, commands, turning, p):
     return plan
 
 
-def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
-               goal_tolerance_m: float = 0.05, d_max_m: float = 0.12,
-               actions: typing.Optional[ActionSet] = None, terrain=None) -> Plan:
-    """Plans up to `config.horizon` footsteps of velocity commands from `start` to `goal_xy`.
+class AStarPlanner:
+    """The search set up for one model set and PlannerConfig: what PlannerSystem holds. The
+    settings that do not change between replans are packed once (a later change to the
+    config is not seen: make a new planner).
 
     Args:
-        start: the robot's state at this full-stance touchdown.
-        goal_xy: (2,) CoM goal in the world frame.
         models: a MotionModelSet (its `polynomial` form is what the search evaluates).
-        costmap: a FootCostmap.
         config: a PlannerConfig (horizon, weights, foothold rules, time budget, actions).
         goal_tolerance_m: a CoM this close to the goal has reached it (the scenario's).
         d_max_m: the foot term's margin (the costmap config's d_max).
         actions: the action set; default `action_set_from_config(config)`.
         terrain: a motion_models.terrain.TerrainCorrection to apply to each predicted
             footstep from the costmap's heights (None: the flat-ground models alone).
-
-    Returns:
-        A Plan; see the module docstring for its status and what "best" means.
     """
-    _compiled()
-    t0 = time.perf_counter()
-    actions = action_set_from_config(config) if actions is None else actions
-    if len(actions) > MAX_ACTIONS:
-        raise ValueError(f"at most {MAX_ACTIONS} actions, got {len(actions)}")
-    p = _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, terrain,
-                    models.foothold_error)
-    p[DEADLINE] = t0 + config.time_budget_s
-    form = models.polynomial
-    status, expansions, rows = _search(
-        _start_node(start), p, form.bias, form.weights, form.quad, actions.commands,
-        actions.from_rest, actions.turning, costmap.usable_distance_m,
-        np.ascontiguousarray(costmap.height_m, float), _terrain_maps(terrain))
-    elapsed_ms = (time.perf_counter() - t0) * 1e3
-    if len(rows) == 0:
-        return Plan.empty(STATUSES[status], expansions, elapsed_ms)
-    rows.setflags(write=False)     # and so every view of it in the Plan
-    swings = rows[:, P_SWING].astype(np.int64)
-    swings.setflags(write=False)
-    return Plan(commands=rows[:, P_COMMAND:P_COMMAND + 3], com_poses_W=rows[:, P_POSE:P_POSE + 3],
-                footholds_W=rows[:, P_FEET:P_FEET + 4].reshape(-1, 2, 2),
-                swing_diagonals=swings,
-                com_velocities_B=rows[:, P_V:P_V + 3], step_costs=rows[:, P_STEP],
-                first_step_cost=float(rows[0, P_STEP]), cost=float(rows[-1, P_F]),
-                expansions=int(expansions), planning_time_ms=elapsed_ms, status=STATUSES[status])
+
+    def __init__(self, models, config, *, goal_tolerance_m: float = 0.05,
+                 d_max_m: float = 0.12, actions: typing.Optional[ActionSet] = None,
+                 terrain=None):
+        _compiled()
+        self.actions = action_set_from_config(config) if actions is None else actions
+        if len(self.actions) > MAX_ACTIONS:
+            raise ValueError(f"at most {MAX_ACTIONS} actions, got {len(self.actions)}")
+        self._form = models.polynomial
+        self._settings = _parameters(config, self.actions, goal_tolerance_m, d_max_m, terrain,
+                                     models.foothold_error)
+        self._budget_s = float(config.time_budget_s)
+        self.terrain = terrain
+        self._terrain = _terrain_maps(terrain)
+
+    def plan(self, start: PlannerState, goal_xy, costmap) -> Plan:
+        """Up to `config.horizon` footsteps from `start` towards `goal_xy` (2,) on a
+        FootCostmap; see the module docstring for the Plan's status and what "best" means."""
+        t0 = time.perf_counter()
+        p = self._settings.copy()
+        p[GOAL_X], p[GOAL_Y] = goal_xy[0], goal_xy[1]
+        p[ORIGIN_X], p[ORIGIN_Y] = costmap.geometry.origin_xy
+        p[INV_GRID] = 1.0 / costmap.geometry.resolution
+        p[DEADLINE] = t0 + self._budget_s
+        form, actions = self._form, self.actions
+        status, expansions, rows = _search(
+            _start_node(start), p, form.bias, form.weights, form.quad, actions.commands,
+            actions.from_rest, actions.turning, costmap.usable_distance_m,
+            np.ascontiguousarray(costmap.height_m, float), self._terrain)
+        elapsed_ms = (time.perf_counter() - t0) * 1e3
+        if len(rows) == 0:
+            return Plan.empty(STATUSES[status], expansions, elapsed_ms)
+        rows.setflags(write=False)     # and so every view of it in the Plan
+        swings = rows[:, P_SWING].astype(np.int64)
+        swings.setflags(write=False)
+        return Plan(commands=rows[:, P_COMMAND:P_COMMAND + 3],
+                    com_poses_W=rows[:, P_POSE:P_POSE + 3],
+                    footholds_W=rows[:, P_FEET:P_FEET + 4].reshape(-1, 2, 2),
+                    swing_diagonals=swings, com_velocities_B=rows[:, P_V:P_V + 3],
+                    step_costs=rows[:, P_STEP], first_step_cost=float(rows[0, P_STEP]),
+                    cost=float(rows[-1, P_F]), expansions=int(expansions),
+                    planning_time_ms=elapsed_ms, status=STATUSES[status])
 
 
-def _parameters(config, actions, goal_xy, goal_tolerance_m, d_max_m, costmap, terrain,
-                foothold_error):
-    """The search's scalar settings as one float array, in layout.py's order."""
+def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
+               goal_tolerance_m: float = 0.05, d_max_m: float = 0.12,
+               actions: typing.Optional[ActionSet] = None, terrain=None) -> Plan:
+    """One search: `AStarPlanner(models, config, ...).plan(start, goal_xy, costmap)` (see
+    AStarPlanner for the arguments)."""
+    return AStarPlanner(models, config, goal_tolerance_m=goal_tolerance_m, d_max_m=d_max_m,
+                        actions=actions, terrain=terrain).plan(start, goal_xy, costmap)
+
+
+def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_error):
+    """The search's scalar settings as one float array, in layout.py's order (the goal, the
+    costmap's geometry and the deadline are set per search)."""
     lateral = config.goal_lateral_tolerance_m
     if lateral is None or lateral < 0:
         # Automatic: a forward-only action set cannot undo a sideways offset, so only the
         # distance along the heading counts (the original implementation's x-only test).
         lateral = math.inf if actions.forward_only else 0.0
-    geometry, rules = costmap.geometry, config.foothold_rules
+    rules = config.foothold_rules
     return np.array((
-        goal_xy[0], goal_xy[1], config.horizon, goal_tolerance_m, lateral,
+        math.nan, math.nan, config.horizon, goal_tolerance_m, lateral,
         1.0 / config.com_resolution_m,
         1.0 / config.yaw_resolution_rad if config.yaw_resolution_rad > 0 else 0.0,
-        geometry.origin_xy[0], geometry.origin_xy[1], 1.0 / geometry.resolution,
+        math.nan, math.nan, math.nan,
         config.step_cost, config.goal_weight_per_m, config.foot_weight_per_m, d_max_m,
         # The heading term steers only an action set that can turn.
         config.heading_weight_per_rad if actions.yaw_rates else 0.0,

@@ -8,7 +8,7 @@ window that the robot would have there (quadstep.perception: truth_elevation_gri
 build_costmap, the scenario's map and costmap configs). States whose own feet stand on
 unsafe or unknown cells are left out (the robot never stands there). Each problem is
 planned `--repeats` times; the figures are over all timed calls (wall clock around
-`astar_plan`, with the model set and costmaps as PlannerSystem passes them).
+`AStarPlanner.plan`, the planner set up once per configuration as PlannerSystem does).
 
 `quadstep bench planner [--horizons 3 5 7] [--json OUT.json]` writes {"problems": ...,
 "horizons": {"3": {"median_ms", "p99_ms", "max_ms", "us_per_expansion_median"}, ...}}
@@ -117,21 +117,26 @@ def time_problems(problems, models, config, repeats: int, actions=None) -> dict:
     statistics. Without the untimed pass a process's first plans run up to 1.5 times slower
     (scenario_1's median at N = 3, timed first: 0.154-0.166 ms cold, 0.110 ms warm; 20 untimed
     plans were not enough: 0.111-0.127 ms)."""
-    from quadstep.planning.astar import astar_plan
+    from quadstep.planning.astar import AStarPlanner
 
+    # One planner per scenario's tolerances, set up once, as PlannerSystem does.
+    planners = {}
     for problem in problems:
-        astar_plan(problem.start, problem.goal_xy, models, problem.costmap, config,
-                   goal_tolerance_m=problem.goal_tolerance_m, d_max_m=problem.d_max_m,
-                   actions=actions)
+        key = (problem.goal_tolerance_m, problem.d_max_m)
+        if key not in planners:
+            planners[key] = AStarPlanner(models, config, goal_tolerance_m=key[0],
+                                         d_max_m=key[1], actions=actions)
+    for problem in problems:
+        planners[problem.goal_tolerance_m, problem.d_max_m].plan(problem.start, problem.goal_xy,
+                                                                  problem.costmap)
     times_ms, cpu_ms, per_scenario, statuses, expansions, depths = [], [], {}, {}, [], []
     per_expansion_us = []
     for problem in problems:
         for _ in range(repeats):
             c0 = time.thread_time()
             t0 = time.perf_counter()
-            plan = astar_plan(problem.start, problem.goal_xy, models, problem.costmap, config,
-                              goal_tolerance_m=problem.goal_tolerance_m,
-                              d_max_m=problem.d_max_m, actions=actions)
+            plan = planners[problem.goal_tolerance_m, problem.d_max_m].plan(
+                problem.start, problem.goal_xy, problem.costmap)
             elapsed_ms = (time.perf_counter() - t0) * 1e3
             cpu_ms.append((time.thread_time() - c0) * 1e3)
             times_ms.append(elapsed_ms)

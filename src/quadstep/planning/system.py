@@ -12,7 +12,7 @@ from quadstep.drake_util import DeclareTouchdownTrigger
 from quadstep.interfaces import HighLevelState
 from quadstep.perception.grid import FootCostmap, GridGeometry
 from quadstep.planning.actions import action_set_from_config
-from quadstep.planning.astar import Plan, astar_plan
+from quadstep.planning.astar import AStarPlanner, Plan
 from quadstep.planning.state import PlannerState
 
 
@@ -51,7 +51,7 @@ class PlannerSystem(LeafSystem):
     first command (zero before the first plan, when no safe step exists, and at the goal).
 
     Args:
-        models: a MotionModelSet (linearised once here when it is affine).
+        models: a MotionModelSet.
         config: a PlannerConfig.
         goal_tolerance_m: the goal's radius (the scenario's goal_tolerance).
         d_max_m: the foot term's margin (the scenario's costmap.d_max).
@@ -62,18 +62,18 @@ class PlannerSystem(LeafSystem):
     def __init__(self, models, config, goal_tolerance_m: float = 0.05, d_max_m: float = 0.12,
                  state_type=None, costmap_type=None):
         super().__init__()
-        self._models = models
-        self._config = config
-        # The model set's terrain correction, unless the config turns it off.
-        self._terrain = getattr(models, "terrain", None) if config.terrain_correction else None
-        self._actions = action_set_from_config(config)
+        actions = action_set_from_config(config)
         untrained = set(getattr(models, "untrained_inputs", ()))
-        if not self._actions.forward_only and untrained & {"v_ref_vy_mps", "v_ref_yaw_rate_radps"}:
+        if not actions.forward_only and untrained & {"v_ref_vy_mps", "v_ref_yaw_rate_radps"}:
             warnings.warn("PlannerSystem: the action set has lateral or yaw-rate commands that "
                           f"the motion models were never fitted on ({sorted(untrained)}): they "
                           "are predicted as if they were 0", stacklevel=2)
-        self._goal_tolerance_m = float(goal_tolerance_m)
-        self._d_max_m = float(d_max_m)
+        # The search, set up once (the model set's terrain correction unless the config
+        # turns it off). It holds no changing state: that is all in the Context.
+        self._planner = AStarPlanner(
+            models, config, goal_tolerance_m=float(goal_tolerance_m), d_max_m=float(d_max_m),
+            actions=actions,
+            terrain=getattr(models, "terrain", None) if config.terrain_correction else None)
         self._state_port = self.DeclareAbstractInputPort(
             "high_level_state", AbstractValue.Make(
                 state_type if state_type is not None else HighLevelState()))
@@ -101,6 +101,11 @@ class PlannerSystem(LeafSystem):
         state.get_mutable_abstract_state(int(self._plan_index)).set_value(plan)
         return True
 
+    @property
+    def planner(self) -> AStarPlanner:
+        """The search this system runs (its settings, action set and terrain correction)."""
+        return self._planner
+
     def plan(self, context) -> Plan:
         """One search from the inputs in `context` (what a replan computes)."""
         start = PlannerState.from_high_level_state(self._state_port.Eval(context))
@@ -110,10 +115,8 @@ class PlannerSystem(LeafSystem):
         gc_was_enabled = gc.isenabled()
         gc.disable()
         try:
-            return astar_plan(start, self._goal_port.Eval(context), self._models,
-                              self._costmap_port.Eval(context), self._config,
-                              goal_tolerance_m=self._goal_tolerance_m, d_max_m=self._d_max_m,
-                              actions=self._actions, terrain=self._terrain)
+            return self._planner.plan(start, self._goal_port.Eval(context),
+                                      self._costmap_port.Eval(context))
         finally:
             if gc_was_enabled:
                 gc.enable()
