@@ -39,11 +39,14 @@ CANDIDATES = {
 }
 
 
-def run_candidate(block, terrains, first_seed, maps, workers, folder):
-    """`quadstep benchmark` with `block` as the base scenario's planner; its summary rows."""
+def run_candidate(block, terrains, first_seed, maps, workers, folder, controller=None):
+    """`quadstep benchmark` with `block` as the base scenario's planner (and `controller`
+    as its controller section, if given); its summary rows."""
     base = os.path.join(folder, "base.yaml")
     with open(base, "w") as f:
         f.write(f"tune:\n  planner: {block}\n")
+        if controller:
+            f.write(f"  controller: {controller}\n")
     distribution = os.path.join(folder, "distribution.yaml")
     with open(DISTRIBUTION) as f:
         text = f.read()
@@ -66,8 +69,13 @@ def main(argv=None) -> int:
     parser.add_argument("--maps", nargs="+", default=["truth", "camera"])
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--only", nargs="+", default=None, help="candidate labels to run")
+    parser.add_argument("--controller", default=None, metavar="YAML",
+                        help="the base scenario's controller section, e.g. "
+                        "\"{force_distribution_bounded: true}\" (default: the defaults)")
+    parser.add_argument("--name", default="planner_defaults",
+                        help="results file name under analysis/results (default: planner_defaults)")
     args = parser.parse_args(argv)
-    path = os.path.join(RESULTS, "planner_defaults.json")
+    path = os.path.join(RESULTS, f"{args.name}.json")
     results = {}
     if os.path.isfile(path):
         with open(path) as f:
@@ -79,7 +87,7 @@ def main(argv=None) -> int:
             continue
         with tempfile.TemporaryDirectory() as folder:
             rows = run_candidate(block, args.terrains, args.first_seed, args.maps, args.workers,
-                                 folder)
+                                 folder, args.controller)
         results[label] = {"planner": block, "by_map": {
             row["map"]: {"successes": row["successes"], "runs": row["runs"],
                          "failures": row["failures"]} for row in rows}}
@@ -87,11 +95,14 @@ def main(argv=None) -> int:
               flush=True)
     seeds = f"{args.first_seed}-{args.first_seed + args.terrains - 1}"
     document = {"terrains": args.terrains, "first_seed": args.first_seed, "seeds": seeds,
+                "controller": args.controller,
                 "distribution": "scenarios/random_terrain.yaml", "candidates": results,
                 "date": datetime.date.today().isoformat()}
     lines = ["# PlannerConfig's defaults, chosen on tuning seeds of the random-terrain benchmark",
              "", f"Produced by `.venv/bin/python analysis/planner_defaults.py --terrains "
-             f"{args.terrains} --first-seed {args.first_seed}` on {document['date']}: A* at N = 5 "
+             f"{args.terrains} --first-seed {args.first_seed}"
+             + (f" --controller \"{args.controller}\" --name {args.name}" if args.controller else "")
+             + f"` on {document['date']}: A* at N = 5 "
              f"on scenarios/random_terrain.yaml's terrains of **tuning seeds {seeds}** (one run "
              "each, the terrain's own start). The test seeds are reported elsewhere.", "",
              "| planner block | truth map | camera map | failures (truth; camera) |",
@@ -108,7 +119,7 @@ def main(argv=None) -> int:
     os.makedirs(RESULTS, exist_ok=True)
     with open(path, "w") as f:
         json.dump(document, f, indent=1)
-    with open(os.path.join(RESULTS, "planner_defaults.md"), "w") as f:
+    with open(os.path.join(RESULTS, f"{args.name}.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
