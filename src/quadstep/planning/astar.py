@@ -4,9 +4,9 @@ A node is the robot's state at a touchdown (eq. (1), `PlannerState`) and its dep
 footsteps from the start. Expanding a node predicts its M successors, one per action,
 with the motion models (eqs. (3)-(5)): the CoM and the swinging diagonal's feet move by
 the predicted base-frame displacements rotated into the world, the stance feet stay, and
-the CoM velocity at the next touchdown comes from the CVM. A successor is kept only if
-the foothold rules (one small function each, below) accept both predicted swing footholds; nothing
-unsafe is ever returned. The CoM itself is not checked: only footholds touch the terrain.
+the CoM velocity at the next touchdown comes from the CVM. A successor is kept only if the
+foothold rules (footholds.py) accept both predicted swing footholds; nothing unsafe is ever
+returned. The CoM itself is not checked: only footholds touch the terrain.
 
 Cost, per footstep and in total (the weights are PlannerConfig's fields):
 
@@ -33,9 +33,8 @@ The search ends with status
         to the deepest node generated, ties broken by the lowest f;
     "no_safe_step": the start has no safe successor: an empty plan, a zero command.
 
-The search itself is one compiled function (numba, cached on disk). `AStarPlanner` packs a
-model set's and a config's settings once and each `plan(start, goal, costmap)` runs one
-search; `astar_plan` is the one-call form.
+The search is one compiled function (numba, cached on disk; docs/planner.md). AStarPlanner
+packs the settings once, `plan(start, goal, costmap)` searches; astar_plan is both in one.
 """
 
 import functools
@@ -454,14 +453,11 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
 def _error_coefficients(sigmas, foothold_error):
     """The foothold error model's coefficients (zeros where the margin is off)."""
     if sigmas <= 0:
-        return _NO_ERROR_MODEL
+        return (0.0,) * 6
     if foothold_error is None:
         raise ValueError("planner.foothold_rules.error_margin_sigmas > 0 needs a model set "
                          "with a foothold error model (foothold_error.json)")
     return foothold_error.coef
-
-
-_NO_ERROR_MODEL = (0.0,) * 6
 
 
 def _start_node(start: PlannerState) -> np.ndarray:
@@ -471,8 +467,7 @@ def _start_node(start: PlannerState) -> np.ndarray:
                            (start.next_swing_diagonal, 0.0, 0.0, 0.0, 0.0)))
 
 
-_NO_HEIGHTS = np.full(4, math.nan)
-_NO_TERRAIN = np.zeros((2, 2, 5, 8))
+_NO_HEIGHTS, _NO_TERRAIN = np.full(4, math.nan), np.zeros((2, 2, 5, 8))
 _NO_TERRAIN.setflags(write=False)
 
 
