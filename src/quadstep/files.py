@@ -12,6 +12,18 @@ import tempfile
 from quadstep.errors import UsageError
 
 
+def read_json_if_present(path: str):
+    """The JSON document at `path`, or None when there is no such file; UsageError naming
+    the file when it is not valid JSON."""
+    if not os.path.isfile(path):
+        return None
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except ValueError as e:
+        raise UsageError(f"{path}: not valid JSON ({e})") from None
+
+
 def check_writable(path: str) -> None:
     """Fails early (exit 2), before a long run, when `path` cannot be written."""
     folder = os.path.dirname(os.path.abspath(path))

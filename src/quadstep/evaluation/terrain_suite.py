@@ -171,34 +171,29 @@ def LoadTerrainDistribution(filename: typing.Optional[str] = None) -> TerrainDis
         UsageError: a missing file, an unknown field, a value of the wrong type or out of
             range; the message names the file and the field.
     """
-    from pydrake.common.yaml import yaml_load_typed
     filename = filename or default_distribution_file()
     if not os.path.isfile(filename):
         raise UsageError(f"{filename}: distribution file not found")
-    try:
-        distribution = yaml_load_typed(schema=TerrainDistribution, filename=filename,
-                                       defaults=TerrainDistribution(),
-                                       allow_yaml_with_no_schema=False)
-    except Exception as e:
-        raise UsageError(f"{filename}: {_describe_yaml_error(e)}") from None
-    problems = ValidateTerrainDistribution(distribution)
-    if problems:
-        raise UsageError(f"{filename}: {problems[0]}")
-    return distribution
+    return _load_distribution(filename, filename=filename)
 
 
 def LoadTerrainDistributionFromString(text: str) -> TerrainDistribution:
     """Like LoadTerrainDistribution, from YAML text (for tests)."""
+    return _load_distribution("<string>", data=text)
+
+
+def _load_distribution(label: str, **source) -> TerrainDistribution:
+    """Loads (strictly) and validates a distribution from `source` (yaml_load_typed's
+    filename= or data=); errors name `label` and the field."""
     from pydrake.common.yaml import yaml_load_typed
     try:
-        distribution = yaml_load_typed(schema=TerrainDistribution, data=text,
-                                       defaults=TerrainDistribution(),
-                                       allow_yaml_with_no_schema=False)
+        distribution = yaml_load_typed(schema=TerrainDistribution, defaults=TerrainDistribution(),
+                                       allow_yaml_with_no_schema=False, **source)
     except Exception as e:
-        raise UsageError(f"<string>: {_describe_yaml_error(e)}") from None
+        raise UsageError(f"{label}: {_describe_yaml_error(e)}") from None
     problems = ValidateTerrainDistribution(distribution)
     if problems:
-        raise UsageError(f"<string>: {problems[0]}")
+        raise UsageError(f"{label}: {problems[0]}")
     return distribution
 
 

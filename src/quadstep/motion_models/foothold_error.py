@@ -17,7 +17,6 @@ analysis/foothold_error.py and stored as ``foothold_error.json`` beside a model 
 """
 
 import dataclasses as dc
-import json
 import os
 
 import numpy as np
@@ -73,14 +72,11 @@ class FootholdErrorModel:
     @classmethod
     def load(cls, folder):
         """The folder's model, or None when it has none."""
+        from quadstep.files import read_json_if_present
         path = os.path.join(folder, FOOTHOLD_ERROR_FILE)
-        if not os.path.isfile(path):
+        document = read_json_if_present(path)
+        if document is None:
             return None
-        try:
-            with open(path) as f:
-                document = json.load(f)
-        except ValueError as e:
-            raise UsageError(f"{path} is not valid JSON ({e})") from None
         if document.get("features") != list(FEATURES):
             raise UsageError(f"{path}: features {document.get('features')} are not {list(FEATURES)}")
         return cls(document["coef"], document.get("meta", {}))

@@ -122,14 +122,11 @@ class TerrainCorrection:
     @classmethod
     def load(cls, folder):
         """The folder's correction, or None when it has no ``terrain.json``."""
+        from quadstep.files import read_json_if_present
         path = os.path.join(folder, TERRAIN_FILE)
-        if not os.path.isfile(path):
+        document = read_json_if_present(path)
+        if document is None:
             return None
-        try:
-            with open(path) as f:
-                document = json.load(f)
-        except ValueError as e:
-            raise UsageError(f"{path}: not valid JSON ({e})") from None
         if (document.get("features") != list(FEATURE_NAMES)
                 or document.get("outputs") != list(OUTPUTS)
                 or document.get("height_scale_m") != HEIGHT_SCALE_M):
