@@ -229,9 +229,12 @@ def test_the_failure_taxonomy(record, expected):
 
 
 def test_the_summary_counts_by_group_and_by_feature_bin():
-    terrains = [{"name": "a", "widest_gap_m": 0.07, "highest_step_m": None},
-                {"name": "b", "widest_gap_m": 0.14, "highest_step_m": 0.04},
-                {"name": "c", "widest_gap_m": None, "highest_step_m": 0.045}]
+    terrains = [{"name": "a", "widest_gap_m": 0.07, "highest_step_m": None,
+                 "features": [{"kind": "gap"}]},
+                {"name": "b", "widest_gap_m": 0.14, "highest_step_m": 0.04,
+                 "features": [{"kind": "gap"}, {"kind": "stairs"}]},
+                {"name": "c", "widest_gap_m": None, "highest_step_m": 0.045,
+                 "features": [{"kind": "platform"}]}]
     runs = []
     for name, seed, ok, failure in (("a", 0, True, None), ("b", 1, False, "fell"),
                                     ("c", 2, False, "time limit")):
@@ -246,6 +249,9 @@ def test_the_summary_counts_by_group_and_by_feature_bin():
     assert gaps == [([0.06, 0.09], 1, 1), ([0.12, 0.15], 1, 0)]
     steps = [(r["bin_m"], r["terrains"]) for r in summary["by_highest_step"]]
     assert steps == [([0.04, 0.05], 2)]
+    kinds = {r["kind"]: (r["with"]["successes"], r["with"]["terrains"], r["without"]["successes"],
+                         r["without"]["terrains"]) for r in summary["by_feature_kind"]}
+    assert kinds == {"gap": (1, 2, 0, 1), "platform": (0, 1, 1, 2), "stairs": (0, 1, 1, 2)}
 
 
 SMOKE_DISTRIBUTION = """\

@@ -236,14 +236,18 @@ def _bin_of(value, width) -> typing.Optional[typing.Tuple[float, float]]:
     return (round(low, 6), round(low + width, 6))
 
 
+FEATURE_KINDS = ("gap", "platform", "stairs")
+
+
 def Summarise(runs: typing.List[dict], terrains: typing.List[dict]) -> dict:
-    """Success by planner and map, with the failure taxonomy and the failed seeds; and
-    success by the terrain's widest gap and highest step (bins of GAP_BIN_M, STEP_BIN_M)."""
+    """Success by planner and map, with the failure taxonomy and the failed seeds; success
+    by the terrain's widest gap and highest step (bins of GAP_BIN_M, STEP_BIN_M); and on the
+    terrains with and without each feature kind."""
     by_name = {t["name"]: t for t in terrains}
     groups = {}
     for r in runs:
         groups.setdefault((r["planner"], r["map"], r["horizon"]), []).append(r)
-    rows, gap_rows, step_rows = [], [], []
+    rows, gap_rows, step_rows, kind_rows = [], [], [], []
     for (planner, map_source, horizon), group in groups.items():
         label = _group_label(planner, map_source, horizon)
         failures = {name: 0 for name in FAILURES.values()}
@@ -266,7 +270,15 @@ def Summarise(runs: typing.List[dict], terrains: typing.List[dict]) -> dict:
                 out.append({"label": label, "planner": planner, "map": map_source,
                             "bin_m": list(b), "terrains": len(bins[b]),
                             "successes": int(sum(bins[b]))})
-    return {"by_planner_map": rows, "by_widest_gap": gap_rows, "by_highest_step": step_rows}
+        for kind in FEATURE_KINDS:
+            has = [kind in {f["kind"] for f in by_name[r["scenario"]]["features"]} for r in group]
+            row = {"label": label, "planner": planner, "map": map_source, "kind": kind}
+            for key, wanted in (("with", True), ("without", False)):
+                chosen = [r["success"] for r, h in zip(group, has) if h == wanted]
+                row[key] = {"terrains": len(chosen), "successes": int(sum(chosen))}
+            kind_rows.append(row)
+    return {"by_planner_map": rows, "by_widest_gap": gap_rows, "by_highest_step": step_rows,
+            "by_feature_kind": kind_rows}
 
 
 def _seed_list(seeds) -> str:
@@ -300,6 +312,21 @@ def _binned_table(rows, title, unit_scale=100.0, unit="cm") -> typing.List[str]:
     return lines
 
 
+def _kind_table(rows) -> typing.List[str]:
+    """Success on the terrains with and without each feature kind, per planner and map."""
+    labels = list(dict.fromkeys(r["label"] for r in rows))
+    if not labels:
+        return []
+    cell = {(r["label"], r["kind"]): r for r in rows}
+    lines = ["", "Success on the terrains with / without each kind of feature:", "",
+             "| feature | " + " | ".join(labels) + " |", "| --- |" + " --- |" * len(labels)]
+    for kind in FEATURE_KINDS:
+        entries = [" / ".join(f"{r[k]['successes']}/{r[k]['terrains']}" for k in ("with", "without"))
+                   for r in (cell[label, kind] for label in labels)]
+        lines.append(f"| {kind} | " + " | ".join(entries) + " |")
+    return lines
+
+
 def FormatMarkdown(header: dict, summary: dict, runs: typing.List[dict]) -> str:
     seeds = header["seeds"]
     lines = [f"# Random-terrain benchmark: {header['tag']}", "",
@@ -319,6 +346,7 @@ def FormatMarkdown(header: dict, summary: dict, runs: typing.List[dict]) -> str:
     lines += _binned_table(summary["by_highest_step"],
                            "Success by the terrain's highest step, a platform's height or a "
                            "stair's riser (terrains with one):")
+    lines += _kind_table(summary.get("by_feature_kind", []))
     failed = [r for r in runs if not r["success"]]
     if failed:
         lines += ["", "Failed runs:", ""]
