@@ -85,12 +85,6 @@ class _Model:
         elif self.kind not in ("linear", "poly2"):
             raise UsageError(f"{name} model: unknown kind {self.kind!r}")
 
-    def full_weights(self):
-        """(20, n_out) weights on the full input (linear kinds)."""
-        W = np.zeros((len(INPUT_NAMES), self.coef.shape[0]))
-        W[self.index] = self.coef.T
-        return W
-
     def polynomial(self):
         """(weights (20, n_out), quad (n_out, 20, 20)) of this model on the full input."""
         weights = np.zeros((len(INPUT_NAMES), self.coef.shape[0]))
@@ -128,9 +122,6 @@ class MotionModelSet:
         self.meta = meta or {}
         self.models = {name: _Model(name, specs[name]) for name in MODELS}
         self._linear = all(m.kind in LINEAR_KINDS for m in self.models.values())
-        if self._linear:
-            self._W = np.concatenate([self.models[n].full_weights() for n in MODELS], axis=1)   # (20, 8)
-            self._b = np.concatenate([self.models[n].intercept for n in MODELS])
         parts = [self.models[n].polynomial() for n in MODELS]
         quad = np.concatenate([q for _, q in parts], axis=0)
         self.polynomial = PolynomialForm(
@@ -198,7 +189,7 @@ class MotionModelSet:
         """Predictions from (n,20) inputs in `features.INPUT_NAMES` order -> (n, 8): cdm 3, fdm 2, cvm 3."""
         X = np.asarray(X, float)
         if self._linear:
-            Y = X @ self._W + self._b
+            Y = X @ self.polynomial.weights + self.polynomial.bias
         else:
             Y = np.concatenate([self.models[n].predict(X) for n in MODELS], axis=1)
         if not return_std:

@@ -49,7 +49,7 @@ class Problem:
 def make_problems(scenario_file, names, speeds, step_m) -> typing.List[Problem]:
     """The planning problems of the module docstring."""
     from quadstep.perception import build_costmap, truth_elevation_grid
-    from quadstep.planning.state import PlannerState, rotation_2d
+    from quadstep.planning.state import DIAGONAL_FEET, PlannerState, rotation_2d
     from quadstep.scenario import LoadScenario
     from quadstep.terrain import Terrain3D
 
@@ -74,8 +74,7 @@ def make_problems(scenario_file, names, speeds, step_m) -> typing.List[Problem]:
                 # At a touchdown the pair that just landed is a quarter stride ahead.
                 shift = 0.5 * speed * STEP_PERIOD_S
                 feet_B = MEAN_FEET_B.copy()
-                swung = [0, 3] if last_swing == 0 else [1, 2]
-                stance = [1, 2] if last_swing == 0 else [0, 3]
+                swung, stance = DIAGONAL_FEET[last_swing], DIAGONAL_FEET[1 - last_swing]
                 feet_B[swung, 0] += shift
                 feet_B[stance, 0] -= shift
                 feet_W = p + feet_B @ R.T

@@ -3,6 +3,8 @@
 `astar.py` is the search and `footholds.py` its foothold rules; both read these layouts.
 """
 
+from quadstep.interfaces import DIAGONAL_FEET
+
 # the scalar settings (one array, from `_parameters`),
 (GOAL_X, GOAL_Y, HORIZON, GOAL_TOL, LATERAL_TOL, INV_COM, INV_YAW, ORIGIN_X, ORIGIN_Y,
  INV_GRID, STEP_COST, W_GOAL, W_FOOT, D_MAX, W_HEADING, HEADING_RAMP, CLEARANCE,
@@ -22,4 +24,5 @@ B_SAFE, B_PARENT, B_DEPTH, B_SWING, B_KEY, N_BATCH_INFO = range(6)
 P_POSE, P_FEET, P_V, P_COMMAND, P_STEP, P_SWING, P_F, N_PLAN = 0, 3, 7, 10, 13, 14, 15, 16
 # Duplicate keys: CoM x cell 20 bits, y cell 20 bits, yaw cell 14 bits, action 9 bits.
 XY_OFFSET, YAW_OFFSET = float(1 << 19), float(1 << 13)
-FEET_OF_DIAGONAL = ((0, 3), (1, 2))    # DIAGONAL_FEET as a constant of the compiled code
+# interfaces.DIAGONAL_FEET as a constant of the compiled code.
+FEET_OF_DIAGONAL = tuple(tuple(int(foot) for foot in pair) for pair in DIAGONAL_FEET)
