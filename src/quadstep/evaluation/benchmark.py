@@ -132,10 +132,7 @@ def _check_arguments(args):
 
 
 def run(args):
-    import multiprocessing
-
-    from tqdm import tqdm
-
+    from quadstep.evaluation.cli import RunSweep
     from quadstep.evaluation.terrain_suite import (LoadTerrainDistribution, TerrainSuite,
                                                    default_distribution_file)
     from quadstep.scenario import DumpScenario
@@ -169,16 +166,12 @@ def run(args):
             for map_source in (maps if planner == "astar" else ["truth"]):
                 jobs.append((terrain.name, texts[terrain.name], planner, args.horizon,
                              map_source, args.models, args.blind_speed, 0))
-    workers = min(args.workers or os.cpu_count() or 1, len(jobs))
     runs = []
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(processes=workers) as pool:
-        for record in tqdm(pool.imap(_benchmark_one, jobs), total=len(jobs), desc="runs",
-                           unit="run"):
-            failure = ClassifyFailure(record)
-            record.update(terrain_seed=seed_of[record["scenario"]],
-                          failure=None if failure is None else FAILURES[failure])
-            runs.append(record)
+    for record in RunSweep(_benchmark_one, jobs, args.workers):
+        failure = ClassifyFailure(record)
+        record.update(terrain_seed=seed_of[record["scenario"]],
+                      failure=None if failure is None else FAILURES[failure])
+        runs.append(record)
     summary = Summarise(runs, [t.summary() for t in terrains])
     header = {"tag": tag, "command": command,
               "distribution": {"file": shown_file,

@@ -150,11 +150,20 @@ def run_record(scenario, name, planner, horizon, map_source, models_dir, blind_s
                 "reason": f"error: {type(e).__name__}: {e}"}
 
 
-def run_evaluate(args):
+def RunSweep(function, jobs, workers=None):
+    """Yields function(job) for every job, in order, computed on a pool of `workers`
+    processes (default: one per core; spawned, so no Drake state is shared), with a
+    progress bar over completed runs."""
     import multiprocessing
 
     from tqdm import tqdm
 
+    workers = min(workers or os.cpu_count() or 1, len(jobs))
+    with multiprocessing.get_context("spawn").Pool(processes=workers) as pool:
+        yield from tqdm(pool.imap(function, jobs), total=len(jobs), desc="runs", unit="run")
+
+
+def run_evaluate(args):
     from quadstep.evaluation.metrics import summarise_runs
     from quadstep.scenario import LoadScenario
     _check_run_arguments(args)
@@ -175,13 +184,7 @@ def run_evaluate(args):
     jobs = [(args.scenario_file, name, args.planner, horizon, args.map, args.models,
              args.blind_speed, seed)
             for name in args.scenario for horizon in horizons for seed in range(args.attempts)]
-    workers = args.workers or os.cpu_count() or 1
-    runs = []
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(processes=min(workers, len(jobs))) as pool:
-        for result in tqdm(pool.imap(_evaluate_one, jobs), total=len(jobs), desc="runs",
-                           unit="run"):
-            runs.append(result)
+    runs = list(RunSweep(_evaluate_one, jobs, args.workers))
     summary = summarise_runs(runs)
     print(format_summary_table(summary))
     if args.json:
