@@ -100,13 +100,14 @@ def main(argv=None):
         leg_m = np.linalg.norm(p_BF - aliengo.HIP_OFFSETS_B, axis=1)
         now = dict(mode=int(m.gait_mode), diagonal=int(m.gait_diagonal),
                    down=m.foot_down > 0.5, landed=m.landed > 0.5)
-        row = (f"{t:6.3f} x {p[0]:.3f} z {p[2]:.3f} (above ground {p[2] - ground_trunk:.3f}, "
+        row = (f"{t:6.3f} x {p[0]:.3f} y {p[1]:+.3f} z {p[2]:.3f} (above ground {p[2] - ground_trunk:.3f}, "
                f"est {p[2] - m.ground_z:.3f}) roll {roll:+5.1f} pitch {pitch:+5.1f} | "
                f"mode {'SW' if now['mode'] else 'FS'}{now['diagonal']} s {m.swing_phase:.2f} "
                f"ground_z {m.ground_z:+.3f} | down {''.join('1' if d else '.' for d in now['down'])} "
                f"F {np.round(forces).astype(int).tolist()} foot gap (mm) "
                f"{np.round(1000 * foot_clear).astype(int).tolist()} "
                f"foot x {np.round(p_WF[:, 0], 2).tolist()} "
+               f"foot y {np.round(p_WF[:, 1], 2).tolist()} "
                f"asked fz {np.round(f_z_asked).astype(int).tolist()} "
                f"leg (mm) {np.round(1000 * leg_m).astype(int).tolist()}")
         if args.t_from is not None and args.t_from <= t <= (args.t_to or 1e9):

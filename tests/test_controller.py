@@ -49,7 +49,7 @@ def test_swing_trajectory_lift_travel_descend_with_clearance():
     p0 = np.array([[0.0, 0.0, 0.02], [0.1, -0.2, 0.02]])
     p1 = np.array([[0.3, 0.05, -0.01], [0.35, -0.2, 0.04]])
     s = np.linspace(0.0, 1.0, 201)
-    p = np.array([swing_trajectory(si, 0.28, p0, p1, 0.08)[0] for si in s])  # (201, 2, 3)
+    p = np.array([swing_trajectory(si, 0.28, p0, p1, 0.08, 0.9)[0] for si in s])  # (201, 2, 3)
     apex = np.maximum(p0[:, 2], p1[:, 2]) + 0.08
     np.testing.assert_allclose(p[:, :, 2].max(axis=0), apex, atol=1e-12)
     hold = (s >= LIFT_END) & (s <= DESCEND_START)
@@ -60,13 +60,14 @@ def test_swing_trajectory_lift_travel_descend_with_clearance():
     np.testing.assert_allclose(p[s <= TRAVEL_START][:, :, :2],
                                np.broadcast_to(p0[:, :2], ((s <= TRAVEL_START).sum(), 2, 2)))
     # Velocities are the derivative of the positions, and zero at both ends.
-    p_a, v_a = swing_trajectory(0.3, 0.28, p0, p1, 0.08)
-    p_b, _ = swing_trajectory(0.3 + 1e-6, 0.28, p0, p1, 0.08)
+    p_a, v_a = swing_trajectory(0.3, 0.28, p0, p1, 0.08, 0.9)
+    p_b, _ = swing_trajectory(0.3 + 1e-6, 0.28, p0, p1, 0.08, 0.9)
     np.testing.assert_allclose(v_a, (p_b - p_a) / (1e-6 * 0.28), rtol=1e-4, atol=1e-6)
-    np.testing.assert_allclose(swing_trajectory(0.0, 0.28, p0, p1, 0.08)[1], 0.0, atol=1e-12)
+    np.testing.assert_allclose(swing_trajectory(0.0, 0.28, p0, p1, 0.08, 0.9)[1], 0.0, atol=1e-12)
     # A late touchdown keeps descending below the target.
-    late_p, late_v = swing_trajectory(1.2, 0.28, p0, p1, 0.08)
-    assert np.all(late_p[:, 2] < p1[:, 2]) and np.all(late_v[:, 2] < 0)
+    late_p, late_v = swing_trajectory(1.2, 0.28, p0, p1, 0.08, 0.9)
+    np.testing.assert_allclose(late_p[:, 2], p1[:, 2] - 0.9 * 0.2 * 0.28)
+    np.testing.assert_allclose(late_v[:, 2], -0.9)
 
 
 def test_raibert_footholds():

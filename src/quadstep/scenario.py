@@ -124,6 +124,10 @@ class ControllerConfig:
     full_stance_duration_s: float = 0.04
     # Longest that a swing not yet touched down keeps descending past its end (s).
     max_swing_extension_s: float = 0.10
+    # Late-contact handling: a swing foot not down at its planned touchdown keeps reaching down
+    # at this speed (m/s); 0.9 is the nominal swing's mean descent speed (its 10 cm clearance
+    # over the last 40 % of a 0.28 s swing), so the foot does not slow down to search.
+    late_descent_speed_mps: float = 0.9
     # Swing apex above the higher of lift-off and expected ground (m).
     swing_clearance_m: float = 0.10
     # The swing aims this far below the expected ground, so early or late touchdowns hold (m).
@@ -171,7 +175,7 @@ class ControllerConfig:
     min_normal_force_n: float = 25.0
     # Stance forces by least squares bounded by that normal force, as a QP force distribution
     # solves them, instead of solved and then clipped (which pushes the trunk up) (-).
-    force_distribution_bounded: bool = False
+    force_distribution_bounded: bool = True
 
 
 @dc.dataclass

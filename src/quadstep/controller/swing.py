@@ -4,7 +4,9 @@ The swing profile in the swing phase s in [0, 1]:
   - height: rises from the lift-off height to the apex over s in [0, LIFT_END]
     (smooth, zero vertical velocity at both ends), holds the apex until DESCEND_START, and
     descends to the target height (a few cm below the expected ground) by s = 1; after
-    s = 1 (late touchdown) it keeps descending at the final speed;
+    s = 1 (a late touchdown: no ground where it was expected) it keeps reaching down at
+    ControllerConfig.late_descent_speed_mps until it finds ground or the swing's extension
+    runs out, as real blind trot controllers handle late contact;
   - horizontal: moves from the lift-off point to the foothold over s in
     [TRAVEL_START, TRAVEL_END] with a minimum-jerk profile, so that the foot leaves and
     reaches the ground nearly vertically.
@@ -34,11 +36,8 @@ def swing_apex_z(liftoff_z, target_z, clearance_m):
     return np.maximum(liftoff_z, target_z) + clearance_m
 
 
-# Speed at which a late swing foot keeps descending below its target (m/s).
-LATE_DESCENT_SPEED = 0.3
-
-
-def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m):
+def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m,
+                     late_descent_speed):
     """Swing-foot positions and velocities (world frame) at the swing phase s.
 
     Args:
@@ -48,6 +47,7 @@ def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m):
         p_liftoff: (n, 3) lift-off positions.
         p_target: (n, 3) touchdown targets (xy the foothold, z below the expected ground).
         clearance_m: apex height above max(lift-off z, target z).
+        late_descent_speed: how fast the feet keep descending after s = 1 (m/s).
 
     Returns:
         (p (n, 3), v (n, 3)).
@@ -66,8 +66,8 @@ def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m):
     # Height: lift, hold, descend (then continue down below the target).
     apex = swing_apex_z(p0[:, 2], p1[:, 2], clearance_m)
     if s > 1.0:
-        p[:, 2] = p1[:, 2] - LATE_DESCENT_SPEED * (s - 1.0) * duration_s
-        v[:, 2] = -LATE_DESCENT_SPEED
+        p[:, 2] = p1[:, 2] - late_descent_speed * (s - 1.0) * duration_s
+        v[:, 2] = -late_descent_speed
     elif s < DESCEND_START:
         up, dup = _min_jerk(s / LIFT_END)
         p[:, 2] = p0[:, 2] + up * (apex - p0[:, 2])

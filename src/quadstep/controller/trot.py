@@ -131,8 +131,8 @@ def ValidateControllerConfig(config: ControllerConfig):
         value = getattr(config, name)
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             problems.append(f"field 'controller.{name}' must be a positive number, got {value}")
-    for name in ("full_stance_duration_s", "max_swing_extension_s", "min_normal_force_n",
-                 "touchdown_force_n"):
+    for name in ("full_stance_duration_s", "max_swing_extension_s", "late_descent_speed_mps",
+                 "min_normal_force_n", "touchdown_force_n"):
         value = getattr(config, name)
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             problems.append(f"field 'controller.{name}' must be a number >= 0, got {value}")
@@ -293,7 +293,7 @@ class TrotController:
             target[:, 2] = ground_z + aliengo.FOOT_RADIUS_M - c.swing_target_below_ground_m
             liftoff = m.liftoff_W.reshape(4, 3)[legs]
             p_sw, v_sw = swing_trajectory(s, c.swing_duration_s, liftoff, target,
-                                          c.swing_clearance_m)
+                                          c.swing_clearance_m, c.late_descent_speed_mps)
             p_des_B = (p_sw - p_WB) @ R_WB
             w_B = R_WB.T @ w_WB
             v_des_B = (v_sw - v_WB) @ R_WB - _cross(w_B, p_des_B)
