@@ -18,8 +18,8 @@ def high_level_state(x=0.0, speed=0.5):
                           last_swing_diagonal=1)
 
 
-def make_dut(x=0.0):
-    dut = PlannerSystem(linear_models(), PlannerConfig(horizon=3, time_budget_s=1.0),
+def make_dut(x=0.0, **config):
+    dut = PlannerSystem(linear_models(), PlannerConfig(horizon=3, time_budget_s=1.0, **config),
                         goal_tolerance_m=0.05)
     simulator = Simulator(dut)
     context = simulator.get_mutable_context()
@@ -97,3 +97,40 @@ def test_warns_when_the_models_cannot_tell_lateral_commands_apart():
     forward_only.untrained_inputs = ["v_ref_vy_mps", "v_ref_yaw_rate_radps"]
     with pytest.warns(UserWarning, match="never fitted"):
         PlannerSystem(forward_only, PlannerConfig(lateral_speeds_mps=[0.1]))
+
+
+def test_progress_step_known_answers():
+    from quadstep.planning.system import progress_step
+    # The first replan sets the best distance and starts the clock.
+    assert progress_step(np.inf, 0.0, 2.0, 1.0, 0.15, 10.0) == (2.0, 1.0, False)
+    # Less than 0.15 m nearer: the clock runs on; past 10 s it is stuck.
+    assert progress_step(2.0, 1.0, 1.9, 5.0, 0.15, 10.0) == (2.0, 1.0, False)
+    assert progress_step(2.0, 1.0, 1.9, 11.5, 0.15, 10.0) == (2.0, 1.0, True)
+    # 0.15 m nearer restarts it.
+    assert progress_step(2.0, 1.0, 1.85, 11.5, 0.15, 10.0) == (1.85, 11.5, False)
+    # Near the goal, half the best distance is progress enough.
+    assert progress_step(0.1, 1.0, 0.05, 11.5, 0.15, 10.0) == (0.05, 11.5, False)
+    # 0: never stuck.
+    assert progress_step(2.0, 1.0, 2.0, 100.0, 0.15, 0.0)[2] is False
+
+
+def test_a_robot_that_makes_no_progress_is_stopped_with_its_reason():
+    # The robot stays where it is (its state input is fixed) while the planner asks it to
+    # walk on: after no_progress_timeout_s of touchdowns the planner stops it, for good.
+    dut, simulator, context = make_dut(no_progress_timeout_s=2.0)
+    touchdowns = dut.GetInputPort("touchdown_count")
+    statuses = []
+    for k in range(10):   # a touchdown every 0.35 s
+        touchdowns.FixValue(context, [k])
+        simulator.AdvanceTo(0.35 * (k + 1))
+        statuses.append(dut.GetOutputPort("plan").Eval(context).status)
+    assert statuses[:6] == ["horizon"] * 6            # replans at 0 .. 1.75 s
+    assert statuses[6:] == ["no_progress"] * 4        # from 2.1 s: stopped
+    assert_allclose(dut.GetOutputPort("velocity_command").Eval(context), np.zeros(3))
+    # A robot that moves on is not stopped.
+    dut2, simulator2, context2 = make_dut(no_progress_timeout_s=2.0)
+    for k in range(10):
+        dut2.GetInputPort("high_level_state").FixValue(context2, high_level_state(0.2 * k))
+        dut2.GetInputPort("touchdown_count").FixValue(context2, [k])
+        simulator2.AdvanceTo(0.35 * (k + 1))
+        assert dut2.GetOutputPort("plan").Eval(context2).status == "horizon"

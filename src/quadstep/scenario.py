@@ -359,6 +359,11 @@ class PlannerConfig:
     goal_lateral_tolerance_m: typing.Optional[float] = None
     # Period at which the planner system checks the touchdown count for a new touchdown (s).
     poll_period_s: float = 0.005
+    # Progress check: when the CoM has come no_progress_distance_m nearer the goal than it
+    # ever was for this long, the planner stops and reports "no_progress" (s); 0: off.
+    no_progress_timeout_s: float = 10.0
+    # The progress that resets that clock (m).
+    no_progress_distance_m: float = 0.15
 
 
 @dc.dataclass

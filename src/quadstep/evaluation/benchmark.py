@@ -76,9 +76,9 @@ def ClassifyFailure(run: dict) -> typing.Optional[str]:
     """The failure taxonomy's key (FAILURES) of a run record, or None for a success.
 
     In this order: a run that raised is an "error"; one that fell "fell"; one with any
-    unsafe foothold (reached or not) an "unsafe_foothold". What is left ran out of time.
-    If over its last window (10 s) it came less than NO_PROGRESS_M nearer the goal, it made
-    no progress: "no_safe_step" when most of that window's replans found no safe first
+    unsafe foothold (reached or not) an "unsafe_foothold". What is left was stopped by the
+    planner's progress check or ran out of time. If the planner stopped it, or over its last
+    window (10 s) it came less than NO_PROGRESS_M nearer the goal, it made no progress: "no_safe_step" when most of that window's replans found no safe first
     footstep, else "dead_end". A run that was still getting nearer is a "time_limit".
     """
     if run["success"]:
@@ -90,7 +90,8 @@ def ClassifyFailure(run: dict) -> typing.Optional[str]:
     if run["unsafe_footholds"] > 0:
         return "unsafe_foothold"
     window = run.get("last_window")
-    if window is not None and window["progress_m"] < NO_PROGRESS_M:
+    stopped = str(run.get("reason", "")).startswith("no progress")
+    if window is not None and (stopped or window["progress_m"] < NO_PROGRESS_M):
         statuses = window.get("plan_statuses", {})
         replans = sum(statuses.values())
         if replans and 2 * statuses.get("no_safe_step", 0) > replans:

@@ -69,6 +69,7 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyContextFromRoot(context)
     planner_context = traversal.planner.GetMyContextFromRoot(context)
+    plan_port = traversal.planner.GetOutputPort("plan") if planner == "astar" else None
     trunk = plant.GetBodyByName("trunk", robot_model)
     goal = np.array([scenario.goal.x, scenario.goal.y])
     plans, costmaps, last_replan = [], [], 0
@@ -98,6 +99,10 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
             break
         if np.linalg.norm(p[:2] - goal) <= scenario.goal_tolerance:
             reason, reached = "reached the goal", True
+            break
+        if plan_port is not None and plan_port.Eval(planner_context).status == "no_progress":
+            reason = (f"no progress: {scenario.planner.no_progress_distance_m:g} m nearer the "
+                      f"goal in {scenario.planner.no_progress_timeout_s:g} s; the planner stopped")
             break
     wall_s = time.perf_counter() - wall_start
     if traversal.world.visualizer is not None:

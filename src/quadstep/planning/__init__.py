@@ -9,7 +9,8 @@
     plan.commands (k, 3), plan.com_poses_W (k, 3), plan.footholds_W (k, 2, 2),
     plan.swing_diagonals (k,), plan.com_velocities_B (k, 3), plan.step_costs (k,),
     plan.first_step_cost, plan.cost, plan.expansions, plan.planning_time_ms,
-    plan.status in STATUSES ("goal", "horizon", "time_budget", "exhausted", "no_safe_step")
+    plan.status in STATUSES ("goal", "horizon", "time_budget", "exhausted", "no_safe_step",
+    "no_progress": PlannerSystem's progress check)
 
 `PlannerSystem(models, planner_config, goal_tolerance_m, d_max_m)` (system.py) wraps it in a
 Drake LeafSystem: inputs "high_level_state", "foot_costmap" (AbstractValue), "goal" (2),

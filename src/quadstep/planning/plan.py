@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-STATUSES = ("goal", "horizon", "time_budget", "exhausted", "no_safe_step")
+STATUSES = ("goal", "horizon", "time_budget", "exhausted", "no_safe_step", "no_progress")
 # Plan.status_code: 0 for "none" (no plan yet: PlannerSystem's initial value), else 1 + index.
 NO_PLAN = "none"
 

@@ -16,6 +16,19 @@ from quadstep.planning.astar import AStarPlanner, Plan
 from quadstep.planning.state import PlannerState
 
 
+def progress_step(best_m, since_s, distance_m, time_s, distance_step_m, timeout_s):
+    """The progress check at one replan: (best distance, time it was set, stuck?).
+
+    The best distance to the goal is replaced (and its clock restarted) by one at least
+    `distance_step_m` nearer (or half the best, near the goal), or by the first one;
+    `stuck` when the clock has run longer than `timeout_s` (0: never).
+    """
+    if not np.isfinite(best_m) or distance_m <= best_m - min(distance_step_m, 0.5 * best_m):
+        best_m, since_s = distance_m, time_s
+    stuck = timeout_s > 0 and time_s - since_s > timeout_s
+    return best_m, since_s, stuck
+
+
 def _default_costmap_value():
     return FootCostmap(GridGeometry((0.0, 0.0), 0.02, (1, 1)), np.full((1, 1), np.nan),
                        np.zeros((1, 1), bool), np.ones((1, 1), bool), np.zeros((1, 1)))
@@ -82,6 +95,10 @@ class PlannerSystem(LeafSystem):
                 costmap_type if costmap_type is not None else _default_costmap_value()))
         self._goal_port = self.DeclareVectorInputPort("goal", 2)
         self._plan_index = self.DeclareAbstractState(AbstractValue.Make(Plan.empty()))
+        # Progress: [best distance to the goal (inf: none yet), time it was set (s)].
+        self._no_progress_timeout_s = float(config.no_progress_timeout_s)
+        self._no_progress_distance_m = float(config.no_progress_distance_m)
+        self._progress_index = self.DeclareDiscreteState(np.array([np.inf, 0.0]))
         DeclareTouchdownTrigger(self, float(config.poll_period_s), self._replan,
                                 unrestricted=True)
         self.DeclareVectorOutputPort(
@@ -96,8 +113,16 @@ class PlannerSystem(LeafSystem):
             # keep the stop and look again at the next update.
             return False
         previous = context.get_abstract_state(int(self._plan_index)).get_value()
-        plan = dc.replace(self.plan(context), replan_index=previous.replan_index + 1,
-                          time_s=float(context.get_time()))
+        now = float(context.get_time())
+        best, since = context.get_discrete_state(self._progress_index).value()
+        distance = float(np.linalg.norm(np.asarray(robot.p_com_W, float)[:2]
+                                        - self._goal_port.Eval(context)))
+        best, since, stuck = progress_step(best, since, distance, now,
+                                           self._no_progress_distance_m,
+                                           self._no_progress_timeout_s)
+        state.get_mutable_discrete_state(self._progress_index).set_value([best, since])
+        plan = Plan.empty("no_progress") if stuck else self.plan(context)
+        plan = dc.replace(plan, replan_index=previous.replan_index + 1, time_s=now)
         state.get_mutable_abstract_state(int(self._plan_index)).set_value(plan)
         return True
 
