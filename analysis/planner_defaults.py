@@ -29,6 +29,10 @@ CANDIDATES = {
     "the same, step-up margin and speed-change limit (Table II's block)":
         "{" + TURN_AND_BACK + ", foothold_rules: {step_up_margin_m: 0.05, "
         "level_change_max_speed_change_mps: 0.7}}",
+    "lateral speeds of 0.1 m/s": "{forward_speed_min_mps: 0.0, lateral_speeds_mps: [-0.1, 0.1]}",
+    "yaw rates, backward and lateral speeds":
+        "{" + TURN_AND_BACK + ", lateral_speeds_mps: [-0.1, 0.1]}",
+    "the paper's action set at N = 7": "{forward_speed_min_mps: 0.0, yaw_rates_radps: [], horizon: 7}",
     "yaw rates and backward speeds, error margin k = 0.5":
         "{" + TURN_AND_BACK + ", foothold_rules: {error_margin_sigmas: 0.5}}",
     "yaw rates and backward speeds, error margin k = 1":

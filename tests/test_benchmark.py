@@ -223,6 +223,13 @@ def _run(**changes):
                        "plan_statuses": {"no_safe_step": 30, "horizon": 2}}), "no_safe_step"),
     (_run(last_window={"duration_s": 10.0, "progress_m": 1.0, "footsteps": 20,
                        "plan_statuses": {"no_safe_step": 30}}), "time_limit"),
+    # Stopped by the planner's progress check (its window may still show the run-up).
+    (_run(reason="no progress: 0.15 m nearer the goal in 10 s; the planner stopped"),
+     "dead_end"),
+    (_run(reason="no progress: 0.15 m nearer the goal in 10 s; the planner stopped",
+          last_window={"duration_s": 10.0, "progress_m": 0.4, "footsteps": 3,
+                       "plan_statuses": {"no_safe_step": 20, "no_progress": 5}}),
+     "no_safe_step"),
 ])
 def test_the_failure_taxonomy(record, expected):
     assert ClassifyFailure(record) == expected

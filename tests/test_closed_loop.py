@@ -83,3 +83,22 @@ def test_yaw_rates_and_the_heading_term_bring_a_misaligned_start_to_the_goal_dis
     forward = run("[]")
     assert not forward["reached_goal"]
     assert abs(forward["final_com_W"][1]) > 0.05
+
+
+def test_an_unreachable_goal_ends_the_run_with_no_progress():
+    # A 40 cm gap across the walkway: no action crosses it. The planner walks up to it,
+    # finds no safe step, stops, and its progress check ends the run early with the reason.
+    from quadstep.scenario import Gap
+    scenario = LoadScenario(None, "flat")
+    scenario.terrain.features = [Gap(x=0.6, width=0.40)]
+    scenario.goal.x = 1.6
+    scenario.time_limit = 10.0
+    scenario.planner.no_progress_timeout_s = 3.0
+    result = RunTraversal(scenario, "flat", planner="astar", seed=0).result
+    assert result["reason"].startswith("no progress"), result["reason"]
+    assert not result["fell"] and result["unsafe_footholds"] == 0
+    assert result["sim_time_s"] < 8.0
+    # Without the check the robot stands before the gap until the time limit.
+    scenario.planner.no_progress_timeout_s = 0.0
+    result = RunTraversal(scenario, "flat", planner="astar", seed=0).result
+    assert result["reason"].startswith("time limit") and result["sim_time_s"] >= 10.0 - 1e-6
