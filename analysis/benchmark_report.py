@@ -11,7 +11,7 @@ import json
 import sys
 
 from quadstep.evaluation.benchmark import FormatMarkdown, Summarise
-from quadstep.files import check_writable, write_json_atomic, write_text_atomic
+from quadstep.files import check_output_file, write_json_atomic, write_text_atomic
 
 
 def main(argv=None) -> int:
@@ -19,7 +19,7 @@ def main(argv=None) -> int:
     parser.add_argument("json", help="a `quadstep benchmark --json` file (rewritten in place)")
     parser.add_argument("--markdown", required=True, metavar="OUT.md")
     args = parser.parse_args(argv)
-    check_writable(args.markdown)
+    check_output_file(args.markdown, "--markdown")
     with open(args.json) as f:
         document = json.load(f)
     document["summary"] = Summarise(document["runs"], document["terrains"])

@@ -159,7 +159,7 @@ def findings(report):
 def build(models_dir, data_dir, test_dir, out, figure, title, refit=False):
     if refit:
         from quadstep.cli import main
-        argv = ["fit", "--data", data_dir, "--out", models_dir] + (["--test", test_dir] if test_dir else [])
+        argv = ["fit", "--data", data_dir, "--out", models_dir, "--force"] + (["--test", test_dir] if test_dir else [])
         if main(argv) != 0:
             raise SystemExit("fit failed")
     test, meta = test_samples(models_dir, data_dir, test_dir)

@@ -172,7 +172,7 @@ def test_fit_cli_report_and_errors(tmp_path, capsys):
     meta = json.loads((tmp_path / "m" / "meta.json").read_text())
     assert meta["dataset_sha256"] == read_dataset(str(tmp_path / "d")).sha256
     # refitting reproduces the report exactly
-    assert main(["fit", "--data", str(tmp_path / "d"), "--out", str(tmp_path / "m"), "--report", str(tmp_path / "r2.json")]) == 0
+    assert main(["fit", "--data", str(tmp_path / "d"), "--out", str(tmp_path / "m"), "--force", "--report", str(tmp_path / "r2.json")]) == 0
     assert json.loads((tmp_path / "r2.json").read_text())["rmse"] == document["rmse"]
     # a test set from another controller is refused
     other = synthetic_dataset(tmp_path / "o", true_models(), seed=3)

@@ -8,9 +8,10 @@ inside `run`, so `--help` stays fast.
 
 import argparse
 import importlib
+import signal
 import sys
 
-from quadstep.errors import RunFailed, UsageError
+from quadstep.errors import Interrupted, OutputError, RunFailed, UsageError
 
 # command name -> (module providing add_arguments/run, one-line help)
 COMMANDS = {
@@ -53,9 +54,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt(signum, frame):
+    raise Interrupted(signum)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # SIGTERM unwinds like Ctrl-C, so that worker pools are terminated and finished
+    # work is kept (the default action would end this process alone, orphaning them).
+    try:
+        previous = signal.signal(signal.SIGTERM, _interrupt)
+    except ValueError:  # not the main thread (an embedding program): its own handlers stay
+        previous = None
     try:
         return int(args._run(args) or 0)
     except UsageError as e:
@@ -64,9 +75,18 @@ def main(argv=None) -> int:
     except RunFailed as e:
         print(f"quadstep {args.command}: run failed: {e}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"quadstep {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except OutputError as e:
+        print(f"quadstep {args.command}: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as e:
+        signum = getattr(e, "signum", signal.SIGINT)
+        note = getattr(e, "note", None)
+        print(f"quadstep {args.command}: interrupted ({signal.Signals(signum).name})"
+              + (f"; {note}" if note else ""), file=sys.stderr)
+        return 128 + signum
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ import numpy as np
 from quadstep import aliengo
 from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
 from quadstep.errors import UsageError
-from quadstep.files import check_writable, write_json_atomic, write_text_atomic
+from quadstep.files import check_output_file, write_json_atomic, write_text_atomic
 
 
 @dc.dataclass
@@ -84,13 +84,13 @@ def run(args):
     if not args.duration > 0:
         raise UsageError(f"--duration must be positive, got {args.duration}")
     scenario = load_scenario_from_args(args)
-    for path in (args.html, args.json):
-        if path:
-            check_writable(path)
+    for flag, path in (("--html", args.html), ("--json", args.json)):
+        if path is not None:
+            check_output_file(path, flag)
     meshcat = None
     if args.html:
-        from pydrake.geometry import StartMeshcat
-        meshcat = StartMeshcat()
+        from quadstep.cli_common import StartMeshcatFor
+        meshcat = StartMeshcatFor(live=False)
     report = RunStanding(scenario, args.scenario, args.duration, meshcat)
     print(f"{args.scenario}: stood {report.duration_s:.1f} s: trunk {report.trunk_height_m:.3f} m "
           f"above the ground (stand height {report.stand_height_m:.3f} m), tilt "

@@ -14,7 +14,7 @@ import subprocess
 
 from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
 from quadstep.errors import UsageError
-from quadstep.files import write_text_atomic
+from quadstep.files import check_output_folder, write_text_atomic
 
 # Drake's generic port names (a PassThrough's `u`/`y`, a source's `y0`) say nothing
 # about the signal, so an overview edge takes the other end's name instead.
@@ -24,14 +24,13 @@ _GENERIC_PORT_NAME = re.compile(r"^[uy]\d*$")
 def add_arguments(parser):
     parser.add_argument("--out", default="diagrams", metavar="DIR",
                         help="output folder (default: diagrams)")
-    parser.add_argument("--max-depth", type=int, default=1,
+    parser.add_argument("--max-depth", type=int, default=1, metavar="N",
                         help="how deep into subsystems the full graphs go (default: 1)")
     add_scenario_arguments(parser)
 
 
 def _write_dot_and_svg(dot_text: str, out_dir: str, name: str):
     """Writes `name`.dot (and `name`.svg where Graphviz's `dot` exists); returns the paths."""
-    os.makedirs(out_dir, exist_ok=True)
     dot_path = os.path.join(out_dir, f"{name}.dot")
     write_text_atomic(dot_path, dot_text)
     paths = [dot_path]
@@ -117,6 +116,9 @@ def _diagrams(scenario):
 
 
 def run(args):
+    check_output_folder(args.out, "--out")
+    if args.max_depth < 0:
+        raise UsageError(f"--max-depth must be non-negative, got {args.max_depth}")
     scenario = load_scenario_from_args(args)
     for name, diagram in _diagrams(scenario):
         paths = ExportDiagram(diagram, args.out, name, args.max_depth)

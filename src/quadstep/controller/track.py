@@ -15,7 +15,7 @@ import typing
 
 import numpy as np
 
-from quadstep.files import check_writable, write_json_atomic
+from quadstep.files import check_output_file, write_atomically, write_json_atomic
 from quadstep.errors import UsageError
 from quadstep.interfaces import yaw_of_rotation
 
@@ -192,20 +192,25 @@ def edges_per_footstep(run: TrackingRun) -> np.ndarray:
 
 def add_arguments(parser):
     parser.add_argument("--vx", type=float, required=True, help="forward speed (m/s)")
-    parser.add_argument("--vy", type=float, default=0.0, help="lateral speed (m/s)")
-    parser.add_argument("--yaw-rate", type=float, default=0.0, help="yaw rate (rad/s)")
-    parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds")
+    parser.add_argument("--vy", type=float, default=0.0, help="lateral speed (m/s) (default: 0)")
+    parser.add_argument("--yaw-rate", type=float, default=0.0,
+                        help="yaw rate (rad/s) (default: 0)")
+    parser.add_argument("--duration", type=float, default=20.0,
+                        help="simulated seconds (default: 20)")
     parser.add_argument("--scenario-file", default=None, metavar="F",
-                        help="take the terrain and start from this scenario file")
+                        help="take the terrain and start from this scenario file (default: "
+                             "the packaged scenarios/paper.yaml when --scenario is given)")
     parser.add_argument("--scenario", default=None, metavar="NAME",
-                        help="take the terrain and start from this scenario "
-                             "(default terrain: open ground)")
-    parser.add_argument("--seed", type=int, default=0, help="the run's seed")
+                        help="take the terrain and start from this scenario (default: "
+                             "none, open ground; scenario_1 when only --scenario-file is given)")
+    parser.add_argument("--seed", type=int, default=0, help="the run's seed (default: 0)")
     parser.add_argument("--time-step", type=float, default=None, metavar="DT",
                         help="plant time step (s) (default: the scenario's plant.time_step)")
-    parser.add_argument("--json", default=None, metavar="OUT.json", help="write the summary")
+    parser.add_argument("--json", default=None, metavar="OUT.json",
+                        help="write the summary (default: none)")
     parser.add_argument("--log", default=None, metavar="OUT.npz",
-                        help="write the time series (time, command, reference, velocity, ...)")
+                        help="write the time series (time, command, reference, velocity, ...) "
+                             "(default: none)")
 
 
 def LoadTrackScenario(scenario_file, scenario_name):
@@ -223,9 +228,9 @@ def run(args) -> int:
             raise UsageError(f"--{name.replace('_', '-')} must be a finite number")
     if args.duration <= 0:
         raise UsageError(f"--duration must be positive, got {args.duration}")
-    for path in (args.json, args.log):
-        if path:
-            check_writable(path)
+    for flag, path in (("--json", args.json), ("--log", args.log)):
+        if path is not None:
+            check_output_file(path, flag)
     scenario = LoadTrackScenario(args.scenario_file, args.scenario)
     from quadstep.controller.trot import ValidateControllerConfig
     problems = ValidateControllerConfig(scenario.controller)
@@ -251,14 +256,11 @@ def run(args) -> int:
     if args.json:
         write_json_atomic(args.json, summary)
     if args.log:
-        import os
-        import tempfile
-        folder = os.path.dirname(os.path.abspath(args.log))
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz")
-        os.close(fd)
-        np.savez(tmp, time_s=tracking.time_s, command=tracking.command,
-                 reference=tracking.reference, velocity_B=tracking.velocity_B, p_WB=tracking.p_WB,
-                 rpy=tracking.rpy, touchdown_count=tracking.touchdown_count,
-                 footsteps=tracking.footsteps)
-        os.replace(tmp, args.log)
+        def save(tmp):
+            with open(tmp, "wb") as f:
+                np.savez(f, time_s=tracking.time_s, command=tracking.command,
+                         reference=tracking.reference, velocity_B=tracking.velocity_B,
+                         p_WB=tracking.p_WB, rpy=tracking.rpy,
+                         touchdown_count=tracking.touchdown_count, footsteps=tracking.footsteps)
+        write_atomically(args.log, save)
     return 1 if summary["fell"] else 0

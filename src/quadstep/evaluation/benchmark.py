@@ -17,8 +17,8 @@ import typing
 import numpy as np
 
 from quadstep.errors import UsageError
-from quadstep.files import (check_writable, check_writable_folder, write_bytes_atomic,
-                            write_json_atomic, write_text_atomic)
+from quadstep.files import (check_output_file, check_output_folder, write_bytes_atomic,
+                            write_text_atomic)
 
 # The failure taxonomy: key -> label, in the order the tests are made (ClassifyFailure).
 FAILURES = {
@@ -123,16 +123,19 @@ def _check_arguments(args):
     _check_run_arguments(args)  # --blind-speed, --models
     if args.tag is not None and not TAG.match(args.tag):
         raise UsageError(f"--tag must be letters, digits, '_', '-' or '.', got '{args.tag}'")
-    for path in (args.json, args.markdown):
-        if path:
-            check_writable(path)
-    for folder in (args.figures, args.dump):
-        if folder:
-            check_writable_folder(folder)
+    for flag, path in (("--json", args.json), ("--markdown", args.markdown)):
+        if path is not None:
+            check_output_file(path, flag)
+    for flag, folder in (("--figures", args.figures), ("--dump", args.dump)):
+        if folder is not None:
+            check_output_folder(folder, flag)
 
 
 def run(args):
-    from quadstep.evaluation.cli import RunSweep
+    from quadstep.evaluation.cli import RunSweep, SweepStream, WriteSweepJson
+    from quadstep.evaluation.result_stream import job_key
+    from quadstep.files import folder_digest
+    from quadstep.motion_models import default_model_set_dir
     from quadstep.evaluation.terrain_suite import (LoadTerrainDistribution, TerrainSuite,
                                                    default_distribution_file)
     from quadstep.scenario import DumpScenario
@@ -166,8 +169,12 @@ def run(args):
             for map_source in (maps if planner == "astar" else ["truth"]):
                 jobs.append((terrain.name, texts[terrain.name], planner, args.horizon,
                              map_source, args.models, args.blind_speed, 0))
+    # The jobs hold the terrains' scenarios; the records also depend on the model set.
+    models_dir = args.models or default_model_set_dir()
+    stream = SweepStream(args.json, "benchmark", {
+        "model set": folder_digest(models_dir) if os.path.isdir(models_dir) else None})
     runs = []
-    for record in RunSweep(_benchmark_one, jobs, args.workers):
+    for record in RunSweep(_benchmark_one, jobs, args.workers, stream):
         failure = ClassifyFailure(record)
         record.update(terrain_seed=seed_of[record["scenario"]],
                       failure=None if failure is None else FAILURES[failure])
@@ -181,9 +188,10 @@ def run(args):
     markdown = FormatMarkdown(header, summary, runs)
     print(markdown)
     if args.json:
-        write_json_atomic(args.json, {**header, "failure_taxonomy": list(FAILURES.values()),
-                                      "terrains": [t.summary() for t in terrains],
-                                      "runs": runs, "summary": summary})
+        WriteSweepJson(stream, args.json, {**header, "failure_taxonomy": list(FAILURES.values()),
+                                           "terrains": [t.summary() for t in terrains],
+                                           "runs": runs, "summary": summary},
+                       [job_key(job) for job in jobs])
     if args.markdown:
         write_text_atomic(args.markdown, markdown + "\n")
     if args.figures:

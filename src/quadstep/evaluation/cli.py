@@ -1,10 +1,14 @@
-"""`quadstep simulate` and `quadstep evaluate` (contract: docs/cli.md)."""
+"""`quadstep simulate` and `quadstep evaluate` (contract: docs/cli.md), and `RunSweep`, the
+sweep loop that `evaluate` and `quadstep benchmark` share."""
 
 import os
+import signal
 
 from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
-from quadstep.files import check_writable, write_json_atomic
-from quadstep.errors import UsageError
+from quadstep.errors import Interrupted, UsageError
+from quadstep.evaluation.result_stream import ResultStream, job_key, partial_path
+from quadstep.files import (Output, check_output_file, file_digest, folder_digest,
+                            json_text, write_outputs, write_text_atomic)
 
 
 def _add_run_arguments(parser):
@@ -72,6 +76,9 @@ def add_simulate_arguments(parser):
 
 
 def run_simulate(args):
+    for flag, path in (("--json", args.json), ("--html", args.html)):
+        if path is not None:
+            check_output_file(path, flag)
     scenario = load_scenario_from_args(args)
     _check_run_arguments(args)
     if args.seed < 0:
@@ -79,29 +86,34 @@ def run_simulate(args):
     horizon = scenario.planner.horizon if args.horizon is None else args.horizon
     if horizon < 1:
         raise UsageError(f"--horizon must be at least 1, got {horizon}")
-    for path in (args.html, args.json):
-        if path:
-            check_writable(path)
+    models = _models_arg(args, scenario.planner.model_variant)
     meshcat = None
     if args.meshcat or args.html:
-        from pydrake.geometry import StartMeshcat
-        meshcat = StartMeshcat()
+        from quadstep.cli_common import StartMeshcatFor
+        meshcat = StartMeshcatFor(live=args.meshcat)
+    from quadstep.cli_common import SimulationProgress
     from quadstep.evaluation.runs import RunTraversal
-    outcome = RunTraversal(scenario, args.scenario, planner=args.planner, horizon=horizon,
-                           map_source=args.map,
-                           models=_models_arg(args, scenario.planner.model_variant),
-                           blind_speed=args.blind_speed, seed=args.seed, meshcat=meshcat,
-                           keep_plans=bool(args.html))
+    with SimulationProgress(scenario.time_limit) as progress:
+        outcome = RunTraversal(scenario, args.scenario, planner=args.planner, horizon=horizon,
+                               map_source=args.map, models=models,
+                               blind_speed=args.blind_speed, seed=args.seed, meshcat=meshcat,
+                               keep_plans=bool(args.html), progress=progress.update_to)
     print(_summary_line(outcome.result))
-    if args.json:
-        write_json_atomic(args.json, outcome.result)
     visualizer = outcome.traversal.world.visualizer
+    outputs = []
+    if args.json:
+        outputs.append(Output("--json", args.json,
+                              lambda path: write_text_atomic(path, json_text(outcome.result))))
     if args.html:
-        from quadstep.evaluation.replay import WriteReplay
-        WriteReplay(meshcat, visualizer, outcome, args.html)
-        print(f"wrote {args.html}")
+        from quadstep.evaluation.replay import AddReplayOverlays
+        AddReplayOverlays(meshcat, visualizer, outcome)
+        outputs.append(Output("--html", args.html,
+                              lambda path: write_text_atomic(path, meshcat.StaticHtml())))
     elif visualizer is not None:
         visualizer.PublishRecording()
+    write_outputs(outputs)
+    if args.html:
+        print(f"wrote {args.html}")
     return 0 if outcome.result["success"] else 1
 
 
@@ -150,22 +162,112 @@ def run_record(scenario, name, planner, horizon, map_source, models_dir, blind_s
                 "reason": f"error: {type(e).__name__}: {e}"}
 
 
-def RunSweep(function, jobs, workers=None):
+def _ignore_sigint():
+    # A worker leaves Ctrl-C (sent to the whole process group) to the parent, which
+    # terminates the pool: no traceback from every worker.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def WorkerPool(workers: int):
+    """A pool of `workers` spawned processes (no Drake state shared); leaving its `with`
+    block, normally or by an exception (Ctrl-C, SIGTERM), terminates them."""
+    import multiprocessing
+    return multiprocessing.get_context("spawn").Pool(processes=workers,
+                                                     initializer=_ignore_sigint)
+
+
+def _indexed_call(task):
+    function, index, job = task
+    return index, function(job)
+
+
+def _run_on_pool(function, indexed_jobs, workers):
+    """Yields (index, function(job)) for every (index, job), as each finishes: the pool
+    mechanics of `RunSweep`, apart from what it does with the results."""
+    with WorkerPool(workers) as pool:
+        yield from pool.imap_unordered(_indexed_call, [(function, index, job)
+                                                       for index, job in indexed_jobs])
+
+
+def RunSweep(function, jobs, workers=None, stream: ResultStream = None):
     """Yields function(job) for every job, in order, computed on a pool of `workers`
     processes (default: one per core; spawned, so no Drake state is shared), with a
-    progress bar over completed runs."""
-    import multiprocessing
+    progress bar over completed runs.
 
+    Args:
+        function: a module-level function of one job (a tuple of plain values).
+        jobs: the jobs.
+        workers: the pool's size (default: the machine's cores).
+        stream: where each finished record goes as soon as it is finished; the jobs that
+            it already holds (an interrupted earlier run) are not run again.
+
+    Raises:
+        Interrupted: on Ctrl-C or SIGTERM, after the pool's workers are terminated; its
+            note says where the finished runs are kept.
+    """
     from tqdm import tqdm
 
-    workers = min(workers or os.cpu_count() or 1, len(jobs))
-    with multiprocessing.get_context("spawn").Pool(processes=workers) as pool:
-        yield from tqdm(pool.imap(function, jobs), total=len(jobs), desc="runs", unit="run")
+    keys = [job_key(job) for job in jobs]
+    results = {}
+    if stream is not None:
+        done = stream.open()
+        results = {i: done[key] for i, key in enumerate(keys) if key in done}
+        if results:
+            print(f"resuming from {stream.path}: {len(results)} of {len(jobs)} runs already "
+                  f"done, {len(jobs) - len(results)} to run", flush=True)
+    todo = [(i, job) for i, job in enumerate(jobs) if i not in results]
+    next_index = 0
+    try:
+        if todo:
+            workers = min(workers or os.cpu_count() or 1, len(todo))
+            with tqdm(total=len(jobs), initial=len(results), desc="runs", unit="run") as bar:
+                for index, record in _run_on_pool(function, todo, workers):
+                    if stream is not None:
+                        stream.add(keys[index], record)
+                    results[index] = record
+                    bar.update()
+                    while next_index in results:
+                        yield results[next_index]
+                        next_index += 1
+    except KeyboardInterrupt as e:
+        note = None if stream is None else (
+            f"{len(stream)} finished run{'' if len(stream) == 1 else 's'} kept in "
+            f"{stream.path}; rerun the same command to resume")
+        raise Interrupted(getattr(e, "signum", signal.SIGINT), note) from None
+    finally:
+        if stream is not None:
+            stream.close()
+    while next_index < len(jobs):
+        yield results[next_index]
+        next_index += 1
+
+
+def SweepStream(json_path, command: str, context: dict):
+    """The ResultStream of a sweep whose output is `json_path` (None: no stream), after
+    checking that it can be written (exit 2 before any run)."""
+    if json_path is None:
+        return None
+    path = partial_path(json_path)
+    check_output_file(path, f"--json {json_path}: its partial results")
+    return ResultStream(path, command, context)
+
+
+def WriteSweepJson(stream, json_path, document, keys) -> None:
+    """Writes a sweep's `--json` atomically (or says where the runs can still be found),
+    then removes its stream."""
+    write_outputs([Output("--json", json_path,
+                          lambda path: write_text_atomic(path, json_text(document)),
+                          note=f"every run is also in {stream.path}")])
+    if not stream.finish(keys):
+        print(f"note: {stream.path} also holds runs of other sweeps; kept")
 
 
 def run_evaluate(args):
     from quadstep.evaluation.metrics import summarise_runs
-    from quadstep.scenario import LoadScenario
+    from quadstep.motion_models import default_model_set_dir
+    from quadstep.scenario import LoadScenario, default_scenario_file
+    if args.json is not None:
+        check_output_file(args.json, "--json")
     _check_run_arguments(args)
     variants = set()
     for name in args.scenario:
@@ -175,8 +277,8 @@ def run_evaluate(args):
         raise UsageError(f"--attempts must be at least 1, got {args.attempts}")
     if any(h < 1 for h in args.horizons):
         raise UsageError(f"--horizons must be at least 1, got {args.horizons}")
-    if args.json:
-        check_writable(args.json)
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
     if args.planner == "astar":
         for variant in sorted(variants):
             _models_arg(args, variant)  # fail early on a bad model set
@@ -184,11 +286,18 @@ def run_evaluate(args):
     jobs = [(args.scenario_file, name, args.planner, horizon, args.map, args.models,
              args.blind_speed, seed)
             for name in args.scenario for horizon in horizons for seed in range(args.attempts)]
-    runs = list(RunSweep(_evaluate_one, jobs, args.workers))
+    # Besides the jobs, the records depend on the scenario file's and the model set's
+    # contents (the blind baseline's records score the default model set too).
+    models_dir = args.models or default_model_set_dir()
+    stream = SweepStream(args.json, "evaluate", {
+        "scenario file": file_digest(args.scenario_file or default_scenario_file()),
+        "model set": folder_digest(models_dir) if os.path.isdir(models_dir) else None})
+    runs = list(RunSweep(_evaluate_one, jobs, args.workers, stream))
     summary = summarise_runs(runs)
     print(format_summary_table(summary))
     if args.json:
-        write_json_atomic(args.json, {"runs": runs, "summary": summary})
+        WriteSweepJson(stream, args.json, {"runs": runs, "summary": summary},
+                       [job_key(job) for job in jobs])
     return 0
 
 

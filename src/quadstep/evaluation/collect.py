@@ -22,12 +22,17 @@ labelled swing diagonal is the pair of feet that moved.
 
 Each episode is one simulation on open ground with its own seed, run in parallel
 over the machine's cores. A finished episode is saved at once under
-`<out>.parts/`; an interrupted collection resumes where it stopped, and the
-dataset is written (atomically) from all the episodes at the end.
+`<out>.parts/`, with `protocol.json` (every setting that shapes the data, see
+`CollectionProtocol`); an interrupted collection resumes where it stopped, only with
+the same protocol, and the dataset is written (atomically) from all the episodes at
+the end.
 """
 
 import dataclasses as dc
+import hashlib
+import json
 import os
+import signal
 import time
 import typing
 
@@ -35,6 +40,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from quadstep.drake_util import DeclareTouchdownTrigger
+from quadstep.errors import Interrupted, UsageError
 
 FORWARD_SPEEDS = tuple(round(0.1 * k, 1) for k in range(11))  # the paper's action set
 LATERAL_SPEEDS = (-0.3, -0.2, -0.1, 0.1, 0.2, 0.3)
@@ -221,63 +227,155 @@ def RunEpisode(episode: Episode, scenario=None):
     return samples, info
 
 
+def CollectionProtocol(repetitions: int = 5, mixed_episodes: int = 30, seed: int = 0,
+                       steady_hold_s: float = STEADY_HOLD_S,
+                       stepwise_episodes: int = 24) -> dict:
+    """Every setting that shapes the collected samples, as plain values: the protocol's
+    sizes and seed, its fixed speeds and holds, and the controller, sensing and plant
+    that the episodes run (`--limit` is not one: it takes a prefix of the episodes)."""
+    from quadstep.scenario import ControllerConfig, PlantConfig, SensingConfig
+    protocol = {
+        "repetitions": repetitions, "mixed_episodes": mixed_episodes,
+        "stepwise_episodes": stepwise_episodes, "steady_hold_s": float(steady_hold_s),
+        "seed": seed, "hold_range_s": list(HOLD_RANGE_S), "forward_speeds": list(FORWARD_SPEEDS),
+        "lateral_speeds": list(LATERAL_SPEEDS), "yaw_rates": list(YAW_RATES),
+        "mixed_speeds": [list(MIXED_FORWARD_SPEEDS), list(MIXED_LATERAL_SPEEDS),
+                         list(MIXED_YAW_RATES)],
+        "episode_sizes": [TRANSITION_PAIRS_PER_EPISODE, MIXED_SEGMENTS_PER_EPISODE,
+                          STEPWISE_STEPS_PER_EPISODE],
+        "records_dropped_before_fall": RECORDS_DROPPED_BEFORE_FALL, "terrain": "open ground",
+        "controller": dc.asdict(ControllerConfig()), "sensing": dc.asdict(SensingConfig()),
+        "plant": dc.asdict(PlantConfig())}
+    return json.loads(json.dumps(protocol))  # as it reads back from protocol.json
+
+
+# The command-line flag of each protocol setting that has one (the others are the code's).
+_PROTOCOL_FLAGS = {"repetitions": "--repetitions", "mixed_episodes": "--mixed-episodes",
+                   "stepwise_episodes": "--stepwise-episodes", "steady_hold_s": "--steady-hold",
+                   "seed": "--seed"}
+PROTOCOL_NAME = "protocol.json"
+
+
+def _protocol_digest(protocol: dict) -> str:
+    return hashlib.sha256(json.dumps(protocol, sort_keys=True).encode()).hexdigest()
+
+
+def _protocol_differences(recorded: dict, asked: dict) -> typing.List[str]:
+    """'--seed 0 there, 7 now', ... for every setting (flattened) that differs."""
+    def flat(d, prefix=""):
+        items = {}
+        for key, value in d.items():
+            if isinstance(value, dict):
+                items.update(flat(value, f"{prefix}{key}."))
+            else:
+                items[prefix + key] = value
+        return items
+    there, now = flat(recorded), flat(asked)
+    return [f"{_PROTOCOL_FLAGS.get(key, key)} {there.get(key, '(none)')} there, "
+            f"{now.get(key, '(none)')} now"
+            for key in sorted(set(there) | set(now)) if there.get(key) != now.get(key)]
+
+
+def OpenParts(parts_dir: str, protocol: dict, out: str) -> None:
+    """Makes the parts folder of a collection, or checks that the one there was collected
+    with `protocol` (UsageError naming every differing setting otherwise)."""
+    from quadstep.files import check_output_folder, read_json_if_present, write_json_atomic
+    where = f"--out {out}: the episodes in {parts_dir}"
+    check_output_folder(parts_dir, f"--out {out}: its parts folder")
+    recorded = read_json_if_present(os.path.join(parts_dir, PROTOCOL_NAME))
+    if recorded is None:
+        if os.path.isdir(parts_dir) and any(n.endswith(".npz") for n in os.listdir(parts_dir)):
+            raise UsageError(f"{where} carry no record of their protocol; delete that folder "
+                             f"or choose another --out")
+        os.makedirs(parts_dir, exist_ok=True)
+        write_json_atomic(os.path.join(parts_dir, PROTOCOL_NAME), protocol)
+        return
+    differences = _protocol_differences(recorded, protocol)
+    if differences:
+        raise UsageError(f"{where} were collected with another protocol ("
+                         + "; ".join(differences) + "): resume with the same settings, or "
+                         "choose another --out")
+
+
 def _part_path(parts_dir, episode_id):
     return os.path.join(parts_dir, f"{episode_id}.npz")
 
 
 def _run_and_save(job):
-    episode, parts_dir = job
+    from quadstep.files import write_atomically
+    episode, parts_dir, protocol_digest = job
     samples, info = RunEpisode(episode)
-    path = _part_path(parts_dir, episode.episode_id)
-    tmp = path + ".tmp.npz"
-    np.savez(tmp, info=np.array(repr(info)), **{k: np.asarray(v) for k, v in samples.items()})
-    os.replace(tmp, path)
+    info["protocol_sha256"] = protocol_digest  # each part carries its protocol
+
+    def save(tmp):
+        with open(tmp, "wb") as f:
+            np.savez(f, info=np.array(repr(info)),
+                     **{k: np.asarray(v) for k, v in samples.items()})
+    write_atomically(_part_path(parts_dir, episode.episode_id), save)
     return info
 
 
-def _load_part(path):
+def _load_part(path, protocol_digest):
     import ast
     with np.load(path, allow_pickle=False) as data:
         info = ast.literal_eval(str(data["info"]))
         samples = {k: data[k] for k in data.files if k != "info"}
+    if info.get("protocol_sha256") != protocol_digest:
+        raise UsageError(f"{path}: this episode was collected with another protocol than "
+                         f"its folder's {PROTOCOL_NAME}; delete it to run it again")
     return samples, info
 
 
 def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 30,
             steady_hold_s: float = STEADY_HOLD_S, seed: int = 0, limit: int = None,
-            stepwise_episodes: int = 24):
-    """Runs the protocol (resuming finished episodes) and writes the dataset to `out`."""
-    import multiprocessing
+            stepwise_episodes: int = 24, force: bool = False, make_parent: bool = False):
+    """Runs the protocol (resuming finished episodes of the same protocol) and writes the
+    dataset to `out`.
 
+    Before any episode runs, UsageError (exit 2) when `out` cannot be written, when it
+    holds a dataset and `force` is not set (or anything else), or when `out`.parts holds
+    episodes of another protocol.
+    """
     from tqdm import tqdm
 
-    from quadstep.motion_models.dataset import concatenate_samples, write_dataset
+    from quadstep.evaluation.cli import WorkerPool
+    from quadstep.files import Output, check_output_folder, write_outputs
+    from quadstep.motion_models.dataset import (check_dataset_output, concatenate_samples,
+                                                write_dataset)
     from quadstep.motion_models.touchdowns import drop_mismatched_diagonals
-    from quadstep.scenario import ControllerConfig, PlantConfig, SensingConfig
 
+    protocol = CollectionProtocol(repetitions, mixed_episodes, seed, steady_hold_s,
+                                  stepwise_episodes)
+    digest = _protocol_digest(protocol)
     episodes = MakeProtocol(repetitions, mixed_episodes, seed, steady_hold_s, stepwise_episodes)
     if limit is not None:
         episodes = episodes[:limit]
     parts_dir = os.path.abspath(out).rstrip("/") + ".parts"
-    os.makedirs(parts_dir, exist_ok=True)
+    check_output_folder(out, "--out", replaced=True, make_parent=make_parent)
+    OpenParts(parts_dir, protocol, out)  # another protocol's parts: refused first
+    check_dataset_output(out, "--out", force=force)
     todo = [e for e in episodes if not os.path.exists(_part_path(parts_dir, e.episode_id))]
     print(f"collect: {len(episodes)} episodes, {len(episodes) - len(todo)} already done "
           f"(in {parts_dir}), {len(todo)} to run on {workers} workers")
     wall_start = time.perf_counter()
-    if todo:
-        jobs = [(e, parts_dir) for e in todo]
-        if workers > 1:
-            with multiprocessing.get_context("spawn").Pool(workers) as pool:
+    jobs = [(e, parts_dir, digest) for e in todo]
+    try:
+        if jobs and workers > 1:
+            with WorkerPool(min(workers, len(jobs))) as pool:
                 for _ in tqdm(pool.imap_unordered(_run_and_save, jobs), total=len(jobs),
                               desc="episodes", unit="ep"):
                     pass
         else:
             for job in tqdm(jobs, desc="episodes", unit="ep"):
                 _run_and_save(job)
+    except KeyboardInterrupt as e:
+        raise Interrupted(getattr(e, "signum", signal.SIGINT),
+                          f"the finished episodes are kept in {parts_dir}; rerun the same "
+                          f"command to resume") from None
     wall_s = time.perf_counter() - wall_start
     parts, infos = [], []
     for e in episodes:
-        samples, info = _load_part(_part_path(parts_dir, e.episode_id))
+        samples, info = _load_part(_part_path(parts_dir, e.episode_id), digest)
         parts.append(samples)
         infos.append(info)
     # Parts written before a drop rule existed get it here (the rule is idempotent).
@@ -287,24 +385,21 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
         for reason, count in info["dropped"].items():
             dropped[reason] = dropped.get(reason, 0) + count
     dropped["swing_diagonal_mismatch"] = dropped.get("swing_diagonal_mismatch", 0) + late_mismatches
+    settings = {k: v for k, v in protocol.items() if k not in ("controller", "sensing", "plant")}
     meta = {
-        "source": {"kind": "quadstep collect", "protocol": {
-            "repetitions": repetitions, "mixed_episodes": mixed_episodes,
-            "stepwise_episodes": stepwise_episodes,
-            "steady_hold_s": steady_hold_s, "hold_range_s": list(HOLD_RANGE_S), "seed": seed,
-            "episodes": len(episodes), "forward_speeds": list(FORWARD_SPEEDS),
-            "lateral_speeds": list(LATERAL_SPEEDS), "yaw_rates": list(YAW_RATES)},
-            "terrain": "open ground"},
-        "controller": {"id": "quadstep-surrogate",
-                       "config": dc.asdict(ControllerConfig()),
-                       "sensing": dc.asdict(SensingConfig()),
-                       "plant": dc.asdict(PlantConfig())},
+        "source": {"kind": "quadstep collect",
+                   "protocol": dict(settings, episodes=len(episodes),
+                                    protocol_sha256=digest),
+                   "terrain": "open ground"},
+        "controller": {"id": "quadstep-surrogate", "config": protocol["controller"],
+                       "sensing": protocol["sensing"], "plant": protocol["plant"]},
         "dropped": dropped,
         "falls": [i["episode"] for i in infos if i["fell"]],
         "sim_time_s": float(sum(i["sim_time_s"] for i in infos)),
         "collection_wall_time_s_this_run": wall_s,
     }
-    write_dataset(out, samples, meta)
+    write_outputs([Output("--out", out, lambda path: write_dataset(path, samples, meta),
+                          note=f"every episode is also kept in {parts_dir}")])
     n = len(samples["time_s"])
     print(f"collect: wrote {out}: {n} samples from {len(episodes)} episodes "
           f"({meta['sim_time_s']:.0f} s simulated; this run {wall_s:.0f} s wall); dropped "
@@ -313,10 +408,16 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
     return n, meta
 
 
+DEFAULT_OUT = os.path.join("out", "dataset")
+
+
 def add_arguments(parser):
-    from quadstep import resource_path
-    parser.add_argument("--out", default=resource_path("data", "surrogate"), metavar="DIR",
-                        help="dataset folder to write (default: data/surrogate)")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help=f"dataset folder to write (default: {DEFAULT_OUT}, in the "
+                             f"working directory); finished episodes are kept in DIR.parts")
+    parser.add_argument("--force", action="store_true",
+                        help="replace the dataset already in --out (e.g. the committed "
+                             "data/surrogate)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="K",
                         help="parallel simulations (default: the machine's cores)")
     parser.add_argument("--repetitions", type=int, default=5,
@@ -329,11 +430,10 @@ def add_arguments(parser):
                         help=f"seconds each steady command is held (default: {STEADY_HOLD_S})")
     parser.add_argument("--seed", type=int, default=0, help="protocol seed (default: 0)")
     parser.add_argument("--limit", type=int, default=None, metavar="E",
-                        help="run only the first E episodes (for a quick look)")
+                        help="run only the first E episodes (for a quick look; default: all)")
 
 
 def run(args):
-    from quadstep.errors import UsageError
     if args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
     if min(args.repetitions, args.mixed_episodes, args.stepwise_episodes) < 0:
@@ -341,6 +441,9 @@ def run(args):
                          "non-negative")
     if not args.steady_hold > 0:
         raise UsageError(f"--steady-hold must be positive, got {args.steady_hold}")
-    Collect(args.out, args.workers, args.repetitions, args.mixed_episodes, args.steady_hold,
-            args.seed, args.limit, args.stepwise_episodes)
+    if args.limit is not None and args.limit < 1:
+        raise UsageError(f"--limit must be at least 1, got {args.limit}")
+    Collect(args.out or DEFAULT_OUT, args.workers, args.repetitions, args.mixed_episodes,
+            args.steady_hold, args.seed, args.limit, args.stepwise_episodes, force=args.force,
+            make_parent=args.out is None)
     return 0

@@ -14,14 +14,13 @@ perception/ never imports controller/.
 
 import dataclasses as dc
 import json
-import os
-import tempfile
 import time
 import typing
 
 import numpy as np
 
 from quadstep.errors import UsageError
+from quadstep.files import check_output_file, write_atomically  # noqa: F401 (analysis/ uses it)
 
 WALK_SPEED_MPS = 0.3
 WALK_DURATION_S = 2.0
@@ -29,21 +28,26 @@ STAND_DURATION_S = 1.0
 
 
 def add_arguments(parser):
-    parser.add_argument("--scenario-file", default=None,
+    parser.add_argument("--scenario-file", default=None, metavar="F",
                         help="scenario YAML file (default: the packaged scenarios/paper.yaml)")
-    parser.add_argument("--scenario", default="scenario_1", help="scenario name (default: scenario_1)")
+    parser.add_argument("--scenario", default="scenario_1", metavar="NAME",
+                        help="scenario name (default: scenario_1)")
     parser.add_argument("--source", choices=("camera", "truth"), default="camera",
-                        help="elevation map from the depth camera or the ground truth")
-    parser.add_argument("--json", metavar="OUT.json", default=None, help="write the comparison as JSON")
+                        help="elevation map from the depth camera or the ground truth "
+                             "(default: camera)")
+    parser.add_argument("--json", metavar="OUT.json", default=None,
+                        help="write the comparison as JSON (default: none)")
     parser.add_argument("--png", metavar="OUT.png", default=None,
-                        help="draw the map's foot costmap (and the truth's) to a PNG")
+                        help="draw the map's foot costmap (and the truth's) to a PNG "
+                             "(default: none)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the depth noise (default 0)")
     parser.add_argument("--depth-noise", type=float, default=None, metavar="COEF",
                         help="override the scenario's camera.depth_noise_coefficient "
-                             "(std = COEF * depth^2; a D435 is about 0.002)")
+                             "(std = COEF * depth^2; a D435 is about 0.002; default: the "
+                             "scenario's)")
     parser.add_argument("--motion", choices=("auto", "controller", "kinematic"), default="auto",
                         help="walk with the controller surrogate, or carry the trunk along the "
-                             "scripted path (auto: the controller when installed)")
+                             "scripted path (default: auto, the controller when installed)")
 
 
 @dc.dataclass
@@ -176,21 +180,6 @@ def draw_costmap(ax, costmap, title: str = ""):
         ax.set_title(title, fontsize=9)
 
 
-def write_atomically(path: str, write: typing.Callable[[str], None]) -> None:
-    """Writes to a temporary file beside `path` with write(temp_path), then renames it."""
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, temp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=os.path.splitext(path)[1])
-    os.close(fd)
-    try:
-        write(temp)
-        os.chmod(temp, 0o644)
-        os.replace(temp, path)
-    except BaseException:
-        if os.path.exists(temp):
-            os.remove(temp)
-        raise
-
-
 def _png(result: MapRun, scenario_name: str, source: str, path: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -205,19 +194,12 @@ def _png(result: MapRun, scenario_name: str, source: str, path: str) -> None:
     plt.close(fig)
 
 
-def _check_output(path: typing.Optional[str], flag: str) -> None:
-    if path is None:
-        return
-    directory = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(directory):
-        raise UsageError(f"{flag} {path}: the directory {directory} does not exist")
-
-
 def run(args) -> int:
     from quadstep.scenario import LoadScenario
 
-    _check_output(args.json, "--json")
-    _check_output(args.png, "--png")
+    for flag, path in (("--json", args.json), ("--png", args.png)):
+        if path is not None:
+            check_output_file(path, flag)
     scenario = LoadScenario(args.scenario_file, args.scenario)
     if args.depth_noise is not None:
         if not (np.isfinite(args.depth_noise) and args.depth_noise >= 0):

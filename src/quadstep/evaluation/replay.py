@@ -51,9 +51,9 @@ def _show_between(animation, path, t_on, t_off):
         animation.SetProperty(animation.frame(t_off), path, "visible", False)
 
 
-def WriteReplay(meshcat, visualizer, outcome, html_path):
-    """Adds the overlays to the recording, publishes it and writes the HTML file."""
-    from quadstep.files import write_text_atomic
+def AddReplayOverlays(meshcat, visualizer, outcome):
+    """Adds the overlays to the recording and publishes it; `meshcat.StaticHtml()` is then
+    the replay (`quadstep simulate --html` writes it)."""
     from quadstep.evaluation.logging import touchdown_footholds_W
     animation = visualizer.get_mutable_recording()
     terrain = outcome.traversal.world.terrain
@@ -78,4 +78,3 @@ def WriteReplay(meshcat, visualizer, outcome, html_path):
             if _costmap_cloud(meshcat, path, outcome.costmaps[k]):
                 _show_between(animation, path, plan.time_s, times[k + 1])
     visualizer.PublishRecording()
-    write_text_atomic(html_path, meshcat.StaticHtml())

@@ -42,13 +42,15 @@ class RunOutcome:
 
 def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
                  horizon: typing.Optional[int] = None, map_source: str = "truth", models=None, blind_speed: float = 0.5, seed: int = 0,
-                 meshcat=None, keep_plans: bool = False) -> RunOutcome:
+                 meshcat=None, keep_plans: bool = False,
+                 progress: typing.Optional[typing.Callable[[float], None]] = None) -> RunOutcome:
     """Simulates one traversal and measures it.
 
     The run ends when the CoM is within the goal tolerance of the goal (reached), when
     the robot falls (trunk under 0.15 m above the terrain, or roll/pitch beyond 45
     degrees), or at the scenario's time limit. The A* planner plans `horizon` footsteps
-    ahead (default: the scenario's planner.horizon).
+    ahead (default: the scenario's planner.horizon). `progress`, when given, is called
+    with the simulated time as the run advances.
     """
     from pydrake.systems.analysis import Simulator
 
@@ -83,6 +85,8 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
     while t < scenario.time_limit - 1e-9:
         t = min(scenario.time_limit, t + CHECK_PERIOD_S)
         simulator.AdvanceTo(t)
+        if progress is not None:
+            progress(t)
         X_WB = trunk.EvalPoseInWorld(plant_context)
         p = X_WB.translation()
         if keep_plans and planner == "astar":

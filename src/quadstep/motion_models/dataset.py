@@ -26,16 +26,14 @@ between touchdowns t and t+1) is dropped by the producer; commands change only a
 touchdowns in a valid dataset. Samples are never learned across session breaks.
 """
 
-import hashlib
 import json
 import os
 import shutil
-import tempfile
 
 import numpy as np
 
 from quadstep.errors import UsageError
-from quadstep.files import replace_folder_atomically
+from quadstep.files import file_digest, make_folder_beside, replace_folder_atomically
 from quadstep.interfaces import DIAGONAL_FEET, FEET
 
 FORMAT = "quadstep-footsteps"
@@ -131,17 +129,7 @@ def concatenate_samples(parts):
     return {name: np.concatenate([np.asarray(p[name]) for p in parts]) for name in COLUMNS}
 
 
-def _sha256_file(path):
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def sha256_file(path):
-    """The hex sha256 of a file's bytes."""
-    return _sha256_file(path)
+sha256_file = file_digest  # the hex sha256 of a file's bytes
 
 
 def _format_value(name, value):
@@ -153,6 +141,18 @@ def _format_value(name, value):
     if name == "swing_diagonal":
         return str(int(value))
     return repr(float(value))
+
+
+# The files that make a folder a dataset (files.check_replaceable_folder).
+DATASET_FILES = (META_NAME, CSV_NAME)
+
+
+def check_dataset_output(path, flag="--out", force=False, make_parent=False):
+    """Before the work: UsageError (exit 2) unless a dataset can be written at `path`
+    without replacing an existing dataset (that takes `force`) or anything else."""
+    from quadstep.files import check_replaceable_folder
+    check_replaceable_folder(path, flag, what="dataset", markers=DATASET_FILES, force=force,
+                             make_parent=make_parent)
 
 
 def write_dataset(path, samples, meta):
@@ -179,9 +179,7 @@ def write_dataset(path, samples, meta):
     if "controller" not in meta or "id" not in meta.get("controller", {}):
         raise UsageError(f"dataset {path}: meta needs a controller with an id")
     path = os.path.abspath(path)
-    parent = os.path.dirname(path)
-    os.makedirs(parent, exist_ok=True)
-    tmp = tempfile.mkdtemp(dir=parent, prefix=".tmp-" + os.path.basename(path))
+    tmp = make_folder_beside(path)
     try:
         csv_path = os.path.join(tmp, CSV_NAME)
         columns = [samples[name] for name in COLUMNS]
@@ -191,7 +189,7 @@ def write_dataset(path, samples, meta):
                 f.write(",".join(_format_value(name, col[i]) for name, col in zip(COLUMNS, columns)) + "\n")
         full_meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "n_samples": int(n),
                      "n_runs": int(len(set(np.asarray(samples["run_id"]).tolist()))),
-                     "footsteps_sha256": _sha256_file(csv_path), "columns": UNITS}
+                     "footsteps_sha256": file_digest(csv_path), "columns": UNITS}
         full_meta.update({k: v for k, v in meta.items() if k not in full_meta})
         with open(os.path.join(tmp, META_NAME), "w") as f:
             json.dump(full_meta, f, indent=2)
@@ -270,7 +268,7 @@ def read_dataset(path, *, check_hash=True):
         raise UsageError(f"dataset {path}: {META_NAME} format is {meta.get('format') if isinstance(meta, dict) else meta!r}, expected {FORMAT!r}")
     if meta.get("format_version") != FORMAT_VERSION:
         raise UsageError(f"dataset {path}: format_version {meta.get('format_version')!r} is not supported (this quadstep reads {FORMAT_VERSION})")
-    if check_hash and meta.get("footsteps_sha256") != _sha256_file(csv_path):
+    if check_hash and meta.get("footsteps_sha256") != file_digest(csv_path):
         raise UsageError(f"dataset {path}: {CSV_NAME} does not match the sha256 in {META_NAME} (edited or truncated?)")
     with open(csv_path) as f:
         header = f.readline().strip().split(",")

@@ -4,13 +4,15 @@ import argparse
 import json
 import os
 import shutil
-import tempfile
 
-from quadstep.files import replace_folder_atomically
+from quadstep.files import make_folder_beside, replace_folder_atomically
 from quadstep.scenario import VARIANTS
 
 DEFAULT_DATA = os.path.join("data", "surrogate")
-DEFAULT_OUT = os.path.join("models", "motion", "surrogate")
+# Beside the working directory's other outputs, never onto the committed model sets.
+DEFAULT_OUT = os.path.join("out", "models")
+# The files that make a folder a model set.
+MODEL_SET_FILES = ("meta.json", "cdm.json", "fdm.json", "cvm.json")
 
 
 def add_arguments(parser):
@@ -19,7 +21,10 @@ def add_arguments(parser):
     parser.add_argument("--test", default=None, metavar="DIR",
                         help="a separate test dataset (e.g. another day); default: hold out whole runs of --data")
     parser.add_argument("--out", default=None, metavar="DIR",
-                        help=f"model-set folder to write (default: <project>/{DEFAULT_OUT})")
+                        help=f"model-set folder to write (default: {DEFAULT_OUT}, in the "
+                             f"working directory)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace the model set already in --out (e.g. a committed one)")
     parser.add_argument("--report", default=None, metavar="OUT.json", help="write the Table I style report here")
     parser.add_argument("--test-fraction", type=float, default=0.2,
                         help="fraction of samples in held-out runs when --test is not given (default 0.2)")
@@ -36,11 +41,18 @@ def format_report(report):
     return "\n".join(lines)
 
 
+def check_model_set_output(path, flag="--out", force=False, make_parent=False):
+    """Before the work: UsageError (exit 2) unless a model set can be written at `path`
+    without replacing an existing model set (that takes `force`) or anything else."""
+    from quadstep.files import check_replaceable_folder
+    check_replaceable_folder(path, flag, what="model set", markers=MODEL_SET_FILES,
+                             force=force, make_parent=make_parent)
+
+
 def write_model_set(out, documents):
     """Writes cdm/fdm/cvm/meta .json atomically (a temporary folder renamed into place)."""
     out = os.path.abspath(out)
-    os.makedirs(os.path.dirname(out), exist_ok=True)
-    tmp = tempfile.mkdtemp(dir=os.path.dirname(out), prefix=".tmp-" + os.path.basename(out))
+    tmp = make_folder_beside(out)
     try:
         for name, document in documents.items():
             with open(os.path.join(tmp, f"{name}.json"), "w") as f:
@@ -54,22 +66,25 @@ def write_model_set(out, documents):
 
 def run(args: argparse.Namespace) -> int:
     from quadstep import resource_path
-    from quadstep.files import check_writable, write_json_atomic
     from quadstep.errors import UsageError
+    from quadstep.files import Output, check_output_file, json_text, write_outputs, write_text_atomic
     from quadstep.motion_models.dataset import read_dataset
     from quadstep.motion_models.fitting import fit_model_set
     data_dir = args.data or resource_path(DEFAULT_DATA)
-    out = args.out or resource_path(DEFAULT_OUT)
+    out = args.out or DEFAULT_OUT
     if not 0 < args.test_fraction < 1:
         raise UsageError(f"--test-fraction must be in (0, 1), got {args.test_fraction}")
+    check_model_set_output(out, "--out", force=args.force, make_parent=args.out is None)
     if args.report:
-        check_writable(args.report)
+        check_output_file(args.report, "--report")
     train = read_dataset(data_dir)
     test = read_dataset(args.test) if args.test else None
     documents, report = fit_model_set(train, test, test_fraction=args.test_fraction, seed=args.seed, mirror=args.mirror)
-    write_model_set(out, documents)
+    outputs = [Output("--out", out, lambda path: write_model_set(path, documents))]
     if args.report:
-        write_json_atomic(args.report, report)
+        outputs.append(Output("--report", args.report,
+                              lambda path: write_text_atomic(path, json_text(report))))
+    write_outputs(outputs)
     print(format_report(report))
     print(f"wrote {out}" + (f" and {args.report}" if args.report else ""))
     return 0

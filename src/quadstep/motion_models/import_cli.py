@@ -1,7 +1,6 @@
 """`quadstep import-log --format FORMAT IN.csv [IN.csv ...] --out DATASET`: a robot's log -> a dataset."""
 
 import argparse
-import os
 
 from quadstep.errors import UsageError
 
@@ -12,6 +11,8 @@ def add_arguments(parser):
                         help="the log format (aliengo-footsteps: the real Aliengo's 48-column footstep logs, see data/README.md)")
     parser.add_argument("inputs", nargs="+", metavar="IN.csv", help="log files, imported in this order")
     parser.add_argument("--out", required=True, metavar="DATASET", help="dataset folder to write")
+    parser.add_argument("--force", action="store_true",
+                        help="replace the dataset already in --out")
     parser.add_argument("--controller-id", default=None,
                         help="override the controller id recorded in meta.json (default: the format's)")
     group = parser.add_argument_group("format options")
@@ -30,12 +31,11 @@ def format_counts(kept, dropped):
 
 
 def run(args: argparse.Namespace) -> int:
-    from quadstep.motion_models.dataset import write_dataset
+    from quadstep.files import Output, write_outputs
+    from quadstep.motion_models.dataset import check_dataset_output, write_dataset
     from quadstep.motion_models.importers import get_format
     module = get_format(args.format)
-    out = os.path.abspath(args.out)
-    if os.path.exists(out) and not os.path.isdir(out):
-        raise UsageError(f"--out {args.out}: exists and is not a folder")
+    check_dataset_output(args.out, "--out", force=args.force)
     result = module.import_files(args.inputs, args)
     if result.kept == 0:
         raise UsageError(f"no footstep kept from {', '.join(args.inputs)}: nothing to write")
@@ -45,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     for f in meta.get("source", {}).get("files", []):
         print(f"{f['name']}: kept {f['kept']} of {f['rows']} rows; dropped "
               + ", ".join(f"{k} {v}" for k, v in f["dropped"].items()))
-    write_dataset(out, result.samples, meta)
+    write_outputs([Output("--out", args.out,
+                          lambda path: write_dataset(path, result.samples, meta))])
     print(format_counts(result.kept, result.dropped))
     print(f"wrote {args.out}")
     return 0

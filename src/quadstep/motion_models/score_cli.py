@@ -12,12 +12,12 @@ def add_arguments(parser):
 
 
 def run(args: argparse.Namespace) -> int:
-    from quadstep.files import check_writable, write_json_atomic
+    from quadstep.files import check_output_file, write_json_atomic
     from quadstep.motion_models.dataset import read_dataset
     from quadstep.motion_models.model_set import MotionModelSet
     from quadstep.motion_models.score import score
     if args.json:
-        check_writable(args.json)
+        check_output_file(args.json, "--json")
     models = MotionModelSet.load(args.models, args.variant)
     data = read_dataset(args.data)
     result = score(models, data)

@@ -281,7 +281,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from quadstep.files import check_writable, write_json_atomic
+    from quadstep.files import check_output_file, write_json_atomic
 
     if args.bench_target != "planner":
         raise UsageError(f"unknown bench target '{args.bench_target}'")
@@ -290,7 +290,7 @@ def run(args) -> int:
     if args.repeats < 1 or args.step <= 0:
         raise UsageError("--repeats must be >= 1 and --step > 0")
     if args.json:
-        check_writable(args.json)
+        check_output_file(args.json, "--json")
     result = run_bench(scenario_file=args.scenario_file, names=args.scenario,
                        horizons=args.horizons, models_dir=args.models, speeds=args.speeds,
                        step_m=args.step, repeats=args.repeats, widened=not args.no_widened,
