@@ -16,6 +16,7 @@ planned `--repeats` times; the figures are over all timed calls (wall clock arou
 and the paper's figures.
 """
 
+import argparse
 import dataclasses as dc
 import math
 import time
@@ -263,21 +264,17 @@ def add_arguments(parser):
                    metavar="NAME", help="scenarios to take problems from (default: scenario_1..3)")
     p.add_argument("--models", default=None, metavar="DIR",
                    help="motion model set (default: models/motion/surrogate, the planner's)")
-    p.add_argument("--speeds", type=float, nargs="+", default=[0.0, 0.3, 0.6, 0.9], metavar="V",
-                   help="approach speeds in m/s (default: 0 0.3 0.6 0.9)")
-    p.add_argument("--step", type=float, default=0.05, metavar="M",
-                   help="spacing of the approach states (default: 0.05 m)")
     p.add_argument("--repeats", type=int, default=3, metavar="K",
                    help="timed calls per problem (default: 3)")
-    p.add_argument("--no-widened", action="store_true",
-                   help="skip the action set widened to lateral speeds and yaw rates")
-    p.add_argument("--lateral", type=float, nargs="+", default=DEFAULT_LATERAL, metavar="VY",
-                   help="widened set's lateral speeds (default: -0.1 0.1)")
-    p.add_argument("--yaw-rates", type=float, nargs="+", default=DEFAULT_YAW_RATES, metavar="W",
-                   help="widened set's yaw rates (default: -0.2 0.2)")
-    p.add_argument("--goal-lateral-tolerance", type=float, default=None, metavar="M",
-                   help="PlannerConfig.goal_lateral_tolerance_m (default: the config's, None: "
-                   "automatic; 0: the goal disc only)")
+    # How the problems are drawn and which action sets are timed: settings of the
+    # analysis scripts (analysis/bench_planner.py), accepted but not shown in --help.
+    hidden = argparse.SUPPRESS
+    p.add_argument("--speeds", type=float, nargs="+", default=[0.0, 0.3, 0.6, 0.9], help=hidden)
+    p.add_argument("--step", type=float, default=0.05, help=hidden)
+    p.add_argument("--no-widened", action="store_true", help=hidden)
+    p.add_argument("--lateral", type=float, nargs="+", default=DEFAULT_LATERAL, help=hidden)
+    p.add_argument("--yaw-rates", type=float, nargs="+", default=DEFAULT_YAW_RATES, help=hidden)
+    p.add_argument("--goal-lateral-tolerance", type=float, default=None, help=hidden)
 
 
 def run(args) -> int:
