@@ -6,6 +6,7 @@ ahead, finish in a second or two and then fail (or write) where it must not.
 """
 
 import errno
+import io
 import json
 import os
 import shutil
@@ -215,3 +216,29 @@ def test_collect_and_fit_by_default_write_outside_the_committed_folders(tmp_path
     assert build_parser().parse_args(["fit"]).out is None
     assert FIT_OUT == os.path.join("out", "models")
     assert {path: folder_digest(path) for path in committed} == committed
+
+
+# What the commands print.
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_simulation_progress_shows_simulated_time_only_on_a_terminal():
+    from quadstep.cli_common import SimulationProgress
+    terminal, pipe = _Terminal(), io.StringIO()
+    for stream in (terminal, pipe):
+        with SimulationProgress(40.0, stream) as progress:
+            progress.update_to(12.5)
+            progress.refresh()
+    assert "12.5 of 40.0 s" in terminal.getvalue()
+    assert pipe.getvalue() == ""
+
+
+def test_a_replay_only_meshcat_does_not_announce_its_address(tiny, tmp_path, capfd):
+    html = tmp_path / "run.html"
+    assert main(["simulate", *tiny, "--planner", "blind", "--html", str(html)]) == 1  # time limit
+    captured = capfd.readouterr()
+    assert "listening" not in captured.out + captured.err
+    assert html.stat().st_size > 0

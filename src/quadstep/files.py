@@ -246,6 +246,11 @@ class Output:
     note: typing.Optional[str] = None
 
 
+def JsonOutput(flag: str, path: str, document, note: typing.Optional[str] = None) -> Output:
+    """The Output of a JSON document, written as `write_json_atomic` writes it."""
+    return Output(flag, path, lambda destination: write_json_atomic(destination, document), note)
+
+
 def write_outputs(outputs: typing.Iterable[Output]) -> None:
     """Writes every output. One that fails (the early check passed, but the disk filled or
     the folder went away) is saved in a new folder under the system's temporary folder

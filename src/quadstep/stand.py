@@ -13,7 +13,7 @@ import numpy as np
 from quadstep import aliengo
 from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
 from quadstep.errors import UsageError
-from quadstep.files import check_output_file, write_json_atomic, write_text_atomic
+from quadstep.files import JsonOutput, Output, check_output_file, write_outputs, write_text_atomic
 
 
 @dc.dataclass
@@ -96,9 +96,11 @@ def run(args):
           f"above the ground (stand height {report.stand_height_m:.3f} m), tilt "
           f"{report.tilt_deg:.2f} deg, feet slid at most {100 * report.max_foot_slide_m:.2f} cm, "
           f"real-time factor {report.realtime_factor:.1f}")
-    if args.json:
-        write_json_atomic(args.json, dc.asdict(report))
+    outputs = [JsonOutput("--json", args.json, dc.asdict(report))] if args.json else []
     if args.html:
-        write_text_atomic(args.html, meshcat.StaticHtml())
+        outputs.append(Output("--html", args.html,
+                              lambda path: write_text_atomic(path, meshcat.StaticHtml())))
+    write_outputs(outputs)
+    if args.html:
         print(f"wrote {args.html}")
     return 0

@@ -15,7 +15,7 @@ import typing
 
 import numpy as np
 
-from quadstep.files import check_output_file, write_atomically, write_json_atomic
+from quadstep.files import JsonOutput, Output, check_output_file, write_atomically, write_outputs
 from quadstep.errors import UsageError
 from quadstep.interfaces import yaw_of_rotation
 
@@ -253,8 +253,7 @@ def run(args) -> int:
           f"{math.degrees(summary['heading_drift_rad']):.2f} deg touchdowns "
           f"{summary['touchdowns']} full-stance events {summary['full_stance_events']} "
           f"realtime factor {summary['realtime_factor']:.2f}")
-    if args.json:
-        write_json_atomic(args.json, summary)
+    outputs = [JsonOutput("--json", args.json, summary)] if args.json else []
     if args.log:
         def save(tmp):
             with open(tmp, "wb") as f:
@@ -262,5 +261,6 @@ def run(args) -> int:
                          reference=tracking.reference, velocity_B=tracking.velocity_B,
                          p_WB=tracking.p_WB, rpy=tracking.rpy,
                          touchdown_count=tracking.touchdown_count, footsteps=tracking.footsteps)
-        write_atomically(args.log, save)
+        outputs.append(Output("--log", args.log, lambda path: write_atomically(path, save)))
+    write_outputs(outputs)
     return 1 if summary["fell"] else 0

@@ -7,8 +7,8 @@ import signal
 from quadstep.cli_common import add_scenario_arguments, load_scenario_from_args
 from quadstep.errors import Interrupted, UsageError
 from quadstep.evaluation.result_stream import ResultStream, job_key, partial_path
-from quadstep.files import (Output, check_output_file, file_digest, folder_digest,
-                            json_text, write_outputs, write_text_atomic)
+from quadstep.files import (JsonOutput, Output, check_output_file, file_digest, folder_digest,
+                            write_outputs, write_text_atomic)
 
 
 def _add_run_arguments(parser):
@@ -102,8 +102,7 @@ def run_simulate(args):
     visualizer = outcome.traversal.world.visualizer
     outputs = []
     if args.json:
-        outputs.append(Output("--json", args.json,
-                              lambda path: write_text_atomic(path, json_text(outcome.result))))
+        outputs.append(JsonOutput("--json", args.json, outcome.result))
     if args.html:
         from quadstep.evaluation.replay import AddReplayOverlays
         AddReplayOverlays(meshcat, visualizer, outcome)
@@ -255,9 +254,8 @@ def SweepStream(json_path, command: str, context: dict):
 def WriteSweepJson(stream, json_path, document, keys) -> None:
     """Writes a sweep's `--json` atomically (or says where the runs can still be found),
     then removes its stream."""
-    write_outputs([Output("--json", json_path,
-                          lambda path: write_text_atomic(path, json_text(document)),
-                          note=f"every run is also in {stream.path}")])
+    write_outputs([JsonOutput("--json", json_path, document,
+                              note=f"every run is also in {stream.path}")])
     if not stream.finish(keys):
         print(f"note: {stream.path} also holds runs of other sweeps; kept")
 

@@ -13,14 +13,14 @@ perception/ never imports controller/.
 """
 
 import dataclasses as dc
-import json
 import time
 import typing
 
 import numpy as np
 
 from quadstep.errors import UsageError
-from quadstep.files import check_output_file, write_atomically  # noqa: F401 (analysis/ uses it)
+from quadstep.files import JsonOutput, Output, check_output_file, write_outputs
+from quadstep.files import write_atomically  # noqa: F401 (analysis/costmaps.py imports it from here)
 
 WALK_SPEED_MPS = 0.3
 WALK_DURATION_S = 2.0
@@ -181,6 +181,7 @@ def draw_costmap(ax, costmap, title: str = ""):
 
 
 def _png(result: MapRun, scenario_name: str, source: str, path: str) -> None:
+    """Draws the map's costmap beside the truth's into the PNG file `path`."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -226,6 +227,7 @@ def run(args) -> int:
               f"within one cell of the truth (max offset {edges['max_offset_cells']} cells)")
     print(f"  {result.sim_time_s:.2f} s simulated in {result.wall_time_s:.2f} s "
           f"(real-time factor {result.sim_time_s / max(result.wall_time_s, 1e-9):.2f})")
+    outputs = []
     if args.json:
         document = dict(m, scenario=args.scenario, source=args.source, motion=result.motion,
                         seed=args.seed,
@@ -233,12 +235,9 @@ def run(args) -> int:
                         sim_time_s=result.sim_time_s,
                         wall_time_s=result.wall_time_s,
                         grid={"shape": [nx, ny], "resolution_m": result.grid.geometry.resolution})
-
-        def write_json(temp):
-            with open(temp, "w") as f:
-                json.dump(document, f, indent=2)
-                f.write("\n")
-        write_atomically(args.json, write_json)
+        outputs.append(JsonOutput("--json", args.json, document))
     if args.png:
-        _png(result, args.scenario, args.source, args.png)
+        outputs.append(Output("--png", args.png,
+                              lambda path: _png(result, args.scenario, args.source, path)))
+    write_outputs(outputs)
     return 0

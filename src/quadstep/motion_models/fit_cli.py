@@ -67,7 +67,7 @@ def write_model_set(out, documents):
 def run(args: argparse.Namespace) -> int:
     from quadstep import resource_path
     from quadstep.errors import UsageError
-    from quadstep.files import Output, check_output_file, json_text, write_outputs, write_text_atomic
+    from quadstep.files import JsonOutput, Output, check_output_file, write_outputs
     from quadstep.motion_models.dataset import read_dataset
     from quadstep.motion_models.fitting import fit_model_set
     data_dir = args.data or resource_path(DEFAULT_DATA)
@@ -82,8 +82,7 @@ def run(args: argparse.Namespace) -> int:
     documents, report = fit_model_set(train, test, test_fraction=args.test_fraction, seed=args.seed, mirror=args.mirror)
     outputs = [Output("--out", out, lambda path: write_model_set(path, documents))]
     if args.report:
-        outputs.append(Output("--report", args.report,
-                              lambda path: write_text_atomic(path, json_text(report))))
+        outputs.append(JsonOutput("--report", args.report, report))
     write_outputs(outputs)
     print(format_report(report))
     print(f"wrote {out}" + (f" and {args.report}" if args.report else ""))

@@ -12,7 +12,7 @@ def add_arguments(parser):
 
 
 def run(args: argparse.Namespace) -> int:
-    from quadstep.files import check_output_file, write_json_atomic
+    from quadstep.files import JsonOutput, check_output_file, write_outputs
     from quadstep.motion_models.dataset import read_dataset
     from quadstep.motion_models.model_set import MotionModelSet
     from quadstep.motion_models.score import score
@@ -29,5 +29,5 @@ def run(args: argparse.Namespace) -> int:
     for name, unit in (("cdm", "m"), ("fdm", "m"), ("cvm", "m/s")):
         print(f"  {name} {result['rmse'][name]:.4f} / {result['mae'][name]:.4f} {unit}")
     if args.json:
-        write_json_atomic(args.json, result)
+        write_outputs([JsonOutput("--json", args.json, result)])
     return 0

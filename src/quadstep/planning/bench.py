@@ -278,7 +278,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from quadstep.files import check_output_file, write_json_atomic
+    from quadstep.files import JsonOutput, check_output_file, write_outputs
 
     if args.bench_target != "planner":
         raise UsageError(f"unknown bench target '{args.bench_target}'")
@@ -299,5 +299,5 @@ def run(args) -> int:
           f"load average {result['load_average']}")
     print(format_table(result))
     if args.json:
-        write_json_atomic(args.json, result)
+        write_outputs([JsonOutput("--json", args.json, result)])
     return 0
