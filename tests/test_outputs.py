@@ -236,9 +236,34 @@ def test_simulation_progress_shows_simulated_time_only_on_a_terminal():
     assert pipe.getvalue() == ""
 
 
-def test_a_replay_only_meshcat_does_not_announce_its_address(tiny, tmp_path, capfd):
+def test_a_replay_only_meshcat_does_not_announce_its_address(tiny, tmp_path, capfd, caplog):
     html = tmp_path / "run.html"
     assert main(["simulate", *tiny, "--planner", "blind", "--html", str(html)]) == 1  # time limit
     captured = capfd.readouterr()
-    assert "listening" not in captured.out + captured.err
+    # Drake logs through Python's logging (which pytest captures) or straight to stderr.
+    printed = captured.out + captured.err + "".join(r.getMessage() for r in caplog.records)
+    assert "listening" not in printed
     assert html.stat().st_size > 0
+
+
+@pytest.mark.parametrize("command", ["track", "map", "collect", "fit", "simulate", "evaluate"])
+def test_help_names_every_default(command):
+    import argparse
+
+    from quadstep.cli import build_parser
+    sub = build_parser()._subparsers._group_actions[0].choices[command]
+    missing = [action.option_strings[0] for action in sub._actions
+               if action.option_strings and action.help not in (None, argparse.SUPPRESS)
+               and not isinstance(action, (argparse._HelpAction, argparse._StoreTrueAction))
+               and not action.required and "default" not in action.help]
+    assert missing == []
+
+
+def test_bench_planner_help_shows_only_what_a_user_sets(capsys):
+    with pytest.raises(SystemExit):
+        main(["bench", "planner", "--help"])
+    text = capsys.readouterr().out
+    assert "--horizons" in text and "--json" in text
+    for internal in ("--speeds", "--step", "--no-widened", "--lateral", "--yaw-rates",
+                     "--goal-lateral-tolerance"):
+        assert internal not in text

@@ -71,8 +71,9 @@ def add_simulate_arguments(parser):
     parser.add_argument("--meshcat", action="store_true",
                         help="visualise live in Meshcat (prints its local address)")
     parser.add_argument("--html", default=None, metavar="OUT.html",
-                        help="write a self-contained Meshcat replay")
-    parser.add_argument("--json", default=None, metavar="OUT.json", help="write the run's JSON")
+                        help="write a self-contained Meshcat replay (default: none)")
+    parser.add_argument("--json", default=None, metavar="OUT.json",
+                        help="write the run's JSON (default: none)")
 
 
 def run_simulate(args):
@@ -128,7 +129,9 @@ def add_evaluate_arguments(parser):
     _add_run_arguments(parser)
     parser.add_argument("--workers", type=int, default=None, metavar="K",
                         help="parallel simulations (default: the machine's cores)")
-    parser.add_argument("--json", default=None, metavar="OUT.json", help="write runs and summary")
+    parser.add_argument("--json", default=None, metavar="OUT.json",
+                        help="write runs and summary; finished runs stream to "
+                             "OUT.partial.jsonl, and a rerun resumes from it (default: none)")
 
 
 def _evaluate_one(job):

@@ -25,7 +25,7 @@ def add_arguments(parser):
                              f"working directory)")
     parser.add_argument("--force", action="store_true",
                         help="replace the model set already in --out (e.g. a committed one)")
-    parser.add_argument("--report", default=None, metavar="OUT.json", help="write the Table I style report here")
+    parser.add_argument("--report", default=None, metavar="OUT.json", help="write the Table I style report here (default: none)")
     parser.add_argument("--test-fraction", type=float, default=0.2,
                         help="fraction of samples in held-out runs when --test is not given (default 0.2)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the held-out run draw (default 0)")
