@@ -267,3 +267,10 @@ def test_bench_planner_help_shows_only_what_a_user_sets(capsys):
     for internal in ("--speeds", "--step", "--no-widened", "--lateral", "--yaw-rates",
                      "--goal-lateral-tolerance"):
         assert internal not in text
+
+
+def test_a_refused_collect_leaves_nothing_behind(tmp_path):
+    dataset = tmp_path / "dataset"
+    shutil.copytree(SAMPLE_DATA, dataset)
+    assert main(["collect", "--out", str(dataset), "--workers", "1", "--limit", "1"]) == 2
+    assert sorted(os.listdir(tmp_path)) == ["dataset"]  # no dataset.parts either

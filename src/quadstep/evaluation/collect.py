@@ -276,10 +276,10 @@ def _protocol_differences(recorded: dict, asked: dict) -> typing.List[str]:
             for key in sorted(set(there) | set(now)) if there.get(key) != now.get(key)]
 
 
-def OpenParts(parts_dir: str, protocol: dict, out: str) -> None:
-    """Makes the parts folder of a collection, or checks that the one there was collected
-    with `protocol` (UsageError naming every differing setting otherwise)."""
-    from quadstep.files import check_output_folder, read_json_if_present, write_json_atomic
+def CheckParts(parts_dir: str, protocol: dict, out: str) -> None:
+    """Before the work: UsageError naming every differing setting when the parts folder of
+    a collection holds episodes of another protocol (or of none recorded)."""
+    from quadstep.files import check_output_folder, read_json_if_present
     where = f"--out {out}: the episodes in {parts_dir}"
     check_output_folder(parts_dir, f"--out {out}: its parts folder")
     recorded = read_json_if_present(os.path.join(parts_dir, PROTOCOL_NAME))
@@ -287,14 +287,20 @@ def OpenParts(parts_dir: str, protocol: dict, out: str) -> None:
         if os.path.isdir(parts_dir) and any(n.endswith(".npz") for n in os.listdir(parts_dir)):
             raise UsageError(f"{where} carry no record of their protocol; delete that folder "
                              f"or choose another --out")
-        os.makedirs(parts_dir, exist_ok=True)
-        write_json_atomic(os.path.join(parts_dir, PROTOCOL_NAME), protocol)
         return
     differences = _protocol_differences(recorded, protocol)
     if differences:
         raise UsageError(f"{where} were collected with another protocol ("
                          + "; ".join(differences) + "): resume with the same settings, or "
                          "choose another --out")
+
+
+def OpenParts(parts_dir: str, protocol: dict) -> None:
+    """Makes the parts folder of a collection (after `CheckParts`), recording its protocol."""
+    from quadstep.files import write_json_atomic
+    if not os.path.isfile(os.path.join(parts_dir, PROTOCOL_NAME)):
+        os.makedirs(parts_dir, exist_ok=True)
+        write_json_atomic(os.path.join(parts_dir, PROTOCOL_NAME), protocol)
 
 
 def _part_path(parts_dir, episode_id):
@@ -352,8 +358,9 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
         episodes = episodes[:limit]
     parts_dir = os.path.abspath(out).rstrip("/") + ".parts"
     check_output_folder(out, "--out", replaced=True, make_parent=make_parent)
-    OpenParts(parts_dir, protocol, out)  # another protocol's parts: refused first
+    CheckParts(parts_dir, protocol, out)  # another protocol's parts: refused first
     check_dataset_output(out, "--out", force=force)
+    OpenParts(parts_dir, protocol)  # only once every check has passed
     todo = [e for e in episodes if not os.path.exists(_part_path(parts_dir, e.episode_id))]
     print(f"collect: {len(episodes)} episodes, {len(episodes) - len(todo)} already done "
           f"(in {parts_dir}), {len(todo)} to run on {workers} workers")
