@@ -16,6 +16,7 @@ planned `--repeats` times; the figures are over all timed calls (wall clock arou
 and the paper's figures.
 """
 
+import argparse
 import dataclasses as dc
 import math
 import time
@@ -263,25 +264,21 @@ def add_arguments(parser):
                    metavar="NAME", help="scenarios to take problems from (default: scenario_1..3)")
     p.add_argument("--models", default=None, metavar="DIR",
                    help="motion model set (default: models/motion/surrogate, the planner's)")
-    p.add_argument("--speeds", type=float, nargs="+", default=[0.0, 0.3, 0.6, 0.9], metavar="V",
-                   help="approach speeds in m/s (default: 0 0.3 0.6 0.9)")
-    p.add_argument("--step", type=float, default=0.05, metavar="M",
-                   help="spacing of the approach states (default: 0.05 m)")
     p.add_argument("--repeats", type=int, default=3, metavar="K",
                    help="timed calls per problem (default: 3)")
-    p.add_argument("--no-widened", action="store_true",
-                   help="skip the action set widened to lateral speeds and yaw rates")
-    p.add_argument("--lateral", type=float, nargs="+", default=DEFAULT_LATERAL, metavar="VY",
-                   help="widened set's lateral speeds (default: -0.1 0.1)")
-    p.add_argument("--yaw-rates", type=float, nargs="+", default=DEFAULT_YAW_RATES, metavar="W",
-                   help="widened set's yaw rates (default: -0.2 0.2)")
-    p.add_argument("--goal-lateral-tolerance", type=float, default=None, metavar="M",
-                   help="PlannerConfig.goal_lateral_tolerance_m (default: the config's, None: "
-                   "automatic; 0: the goal disc only)")
+    # How the problems are drawn and which action sets are timed: settings of the
+    # analysis scripts (analysis/bench_planner.py), accepted but not shown in --help.
+    hidden = argparse.SUPPRESS
+    p.add_argument("--speeds", type=float, nargs="+", default=[0.0, 0.3, 0.6, 0.9], help=hidden)
+    p.add_argument("--step", type=float, default=0.05, help=hidden)
+    p.add_argument("--no-widened", action="store_true", help=hidden)
+    p.add_argument("--lateral", type=float, nargs="+", default=DEFAULT_LATERAL, help=hidden)
+    p.add_argument("--yaw-rates", type=float, nargs="+", default=DEFAULT_YAW_RATES, help=hidden)
+    p.add_argument("--goal-lateral-tolerance", type=float, default=None, help=hidden)
 
 
 def run(args) -> int:
-    from quadstep.files import check_writable, write_json_atomic
+    from quadstep.files import JsonOutput, check_output_file, write_outputs
 
     if args.bench_target != "planner":
         raise UsageError(f"unknown bench target '{args.bench_target}'")
@@ -290,7 +287,7 @@ def run(args) -> int:
     if args.repeats < 1 or args.step <= 0:
         raise UsageError("--repeats must be >= 1 and --step > 0")
     if args.json:
-        check_writable(args.json)
+        check_output_file(args.json, "--json")
     result = run_bench(scenario_file=args.scenario_file, names=args.scenario,
                        horizons=args.horizons, models_dir=args.models, speeds=args.speeds,
                        step_m=args.step, repeats=args.repeats, widened=not args.no_widened,
@@ -302,5 +299,5 @@ def run(args) -> int:
           f"load average {result['load_average']}")
     print(format_table(result))
     if args.json:
-        write_json_atomic(args.json, result)
+        write_outputs([JsonOutput("--json", args.json, result)])
     return 0
