@@ -397,20 +397,43 @@ def _one_line(text: str) -> str:
     return re.sub(r"\s+", " ", str(text)).strip()
 
 
-def _scenario_names(filename: str) -> typing.List[str]:
-    """The top-level keys of a scenario file (without typing the values)."""
+def _raw_document(filename: typing.Optional[str] = None, text: typing.Optional[str] = None,
+                  label: str = "<string>") -> dict:
+    """A scenario file's mapping from name to untyped scenario (yaml_load's dicts and lists)."""
     from pydrake.common.yaml import yaml_load
     try:
-        document = yaml_load(filename=filename)
+        document = yaml_load(filename=filename) if filename else yaml_load(data=text)
     except Exception as e:
         hint = ""
         if "'bool' object" in str(e):
             # A key such as off, on, yes or no, unquoted, is a YAML 1.1 boolean.
             hint = " (a scenario named off, on, yes or no must be quoted: \"off\":)"
-        raise UsageError(f"{filename}: not a readable YAML file: {_one_line(e)}{hint}") from None
+        raise UsageError(f"{label}: not a readable YAML file: {_one_line(e)}{hint}") from None
     if not isinstance(document, dict):
-        raise UsageError(f"{filename}: expected a mapping from scenario name to scenario")
-    return list(document.keys())
+        raise UsageError(f"{label}: expected a mapping from scenario name to scenario")
+    return document
+
+
+def _load_typed(label: str, name: str, document: dict, **source) -> Scenario:
+    """Scenario `name` of a raw `document` typed (yaml_load_typed on `source`) and validated:
+    its kinds first (validation.RawTypeProblems, naming the field), then its values."""
+    from pydrake.common.yaml import yaml_load_typed
+    from quadstep.validation import RawTypeProblems
+    raw = document[name]
+    if raw is not None and not isinstance(raw, dict):
+        raise UsageError(f"{label}: scenario '{name}' must be a mapping of fields, got {raw!r}")
+    problem = RawTypeProblems(raw or {}, Scenario)
+    if problem:
+        raise UsageError(f"{label}: scenario '{name}': {problem}")
+    try:
+        scenario = yaml_load_typed(schema=Scenario, child_name=name, defaults=Scenario(),
+                                   allow_yaml_with_no_schema=False, **source)
+    except Exception as e:
+        raise UsageError(f"{label}: scenario '{name}': {_describe_yaml_error(e)}") from None
+    problems = ValidateScenario(scenario)
+    if problems:
+        raise UsageError(f"{label}: scenario '{name}': {problems[0]}")
+    return scenario
 
 
 def LoadScenario(filename: typing.Optional[str] = None, name: str = "scenario_1") -> Scenario:
@@ -420,37 +443,23 @@ def LoadScenario(filename: typing.Optional[str] = None, name: str = "scenario_1"
         UsageError: a missing file or scenario, an unknown field, a value of the wrong
             type or out of range; the message names the file, the scenario and the field.
     """
-    from pydrake.common.yaml import yaml_load_typed
     filename = filename or default_scenario_file()
     if not os.path.isfile(filename):
         raise UsageError(f"{filename}: scenario file not found")
-    names = _scenario_names(filename)
-    if name not in names:
-        raise UsageError(
-            f"{filename}: no scenario '{name}' (the file has: {', '.join(map(str, names))})")
-    try:
-        scenario = yaml_load_typed(schema=Scenario, filename=filename, child_name=name,
-                                   defaults=Scenario(), allow_yaml_with_no_schema=False)
-    except Exception as e:
-        raise UsageError(f"{filename}: scenario '{name}': {_describe_yaml_error(e)}") from None
-    problems = ValidateScenario(scenario)
-    if problems:
-        raise UsageError(f"{filename}: scenario '{name}': {problems[0]}")
-    return scenario
+    document = _raw_document(filename=filename, label=filename)
+    if name not in document:
+        raise UsageError(f"{filename}: no scenario '{name}' (the file has: "
+                         f"{', '.join(map(str, document))})")
+    return _load_typed(filename, name, document, filename=filename)
 
 
 def LoadScenarioFromString(text: str, name: str) -> Scenario:
     """Like LoadScenario, from YAML text (for tests and inline scenarios)."""
-    from pydrake.common.yaml import yaml_load_typed
-    try:
-        scenario = yaml_load_typed(schema=Scenario, data=text, child_name=name,
-                                   defaults=Scenario(), allow_yaml_with_no_schema=False)
-    except Exception as e:
-        raise UsageError(f"<string>: scenario '{name}': {_describe_yaml_error(e)}") from None
-    problems = ValidateScenario(scenario)
-    if problems:
-        raise UsageError(f"<string>: scenario '{name}': {problems[0]}")
-    return scenario
+    document = _raw_document(text=text)
+    if name not in document:
+        raise UsageError(f"<string>: no scenario '{name}' (the text has: "
+                         f"{', '.join(map(str, document))})")
+    return _load_typed("<string>", name, document, data=text)
 
 
 def _describe_yaml_error(e: Exception) -> str:
@@ -465,98 +474,11 @@ def _describe_yaml_error(e: Exception) -> str:
     return text
 
 
-def _finite(value) -> bool:
-    return isinstance(value, (int, float)) and math.isfinite(value)
-
-
-def _non_negative(value) -> bool:
-    """A number >= 0, inf included (NaN is not)."""
-    return isinstance(value, (int, float)) and value >= 0
-
-
 def ValidateScenario(scenario: Scenario) -> typing.List[str]:
-    """Every problem with a scenario's values, each naming its field; empty when valid."""
-    problems = []
-    terrain = scenario.terrain
-
-    def positive(field, value):
-        if not _finite(value) or value <= 0:
-            problems.append(f"field '{field}' must be a positive number, got {value}")
-
-    def finite(field, value):
-        if not _finite(value):
-            problems.append(f"field '{field}' must be a finite number, got {value}")
-
-    positive("terrain.length", terrain.length)
-    positive("terrain.width", terrain.width)
-    finite("terrain.x_min", terrain.x_min)
-    for field in ("x", "y", "yaw"):
-        finite(f"start.{field}", getattr(scenario.start, field))
-    for field in ("x", "y"):
-        finite(f"goal.{field}", getattr(scenario.goal, field))
-    positive("goal_tolerance", scenario.goal_tolerance)
-    positive("time_limit", scenario.time_limit)
-    positive("plant.time_step", scenario.plant.time_step)
-    if scenario.plant.contact_model not in ("point", "hydroelastic_with_fallback", "hydroelastic"):
-        problems.append(f"field 'plant.contact_model' is not a contact model: "
-                        f"'{scenario.plant.contact_model}'")
-    if scenario.plant.discrete_contact_approximation not in ("sap", "lagged", "similar", "tamsi"):
-        problems.append(f"field 'plant.discrete_contact_approximation' is not known: "
-                        f"'{scenario.plant.discrete_contact_approximation}'")
-    positive("plant.friction", scenario.plant.friction)
-    half_width = terrain.width / 2 if _finite(terrain.width) else 0.0
-    for i, feature in enumerate(terrain.features):
-        kind = type(feature).__name__
-        prefix = f"terrain.features[{i}] ({kind})"
-        if isinstance(feature, Gap):
-            finite(f"{prefix}.x", feature.x)
-            positive(f"{prefix}.width", feature.width)
-        elif isinstance(feature, Step):
-            finite(f"{prefix}.x", feature.x)
-            positive(f"{prefix}.length", feature.length)
-            positive(f"{prefix}.height", feature.height)
-        elif isinstance(feature, Box):
-            if len(feature.center) != 3 or not all(map(_finite, feature.center)):
-                problems.append(f"field '{prefix}.center' must be three numbers, got {feature.center}")
-            if len(feature.size) != 3 or not all(_finite(s) and s > 0 for s in feature.size):
-                problems.append(f"field '{prefix}.size' must be three positive numbers, "
-                                f"got {feature.size}")
-        if isinstance(feature, (Gap, Step)):
-            y_min = -half_width if feature.y_min is None else feature.y_min
-            y_max = half_width if feature.y_max is None else feature.y_max
-            if not (_finite(y_min) and _finite(y_max)) or y_min >= y_max:
-                problems.append(f"field '{prefix}.y_min/y_max' is an empty range: "
-                                f"[{y_min}, {y_max}]")
-    reverse_speed = scenario.planner.reverse_max_speed_mps
-    if not (_finite(reverse_speed) and reverse_speed >= 0):
-        problems.append(f"field 'planner.reverse_max_speed_mps' must be a non-negative number, "
-                        f"got {reverse_speed}")
-    rules = scenario.planner.foothold_rules
-    if not _non_negative(rules.level_change_max_speed_change_mps):
-        problems.append(f"field 'planner.foothold_rules.level_change_max_speed_change_mps' must "
-                        f"be a non-negative number (or .inf), got "
-                        f"{rules.level_change_max_speed_change_mps}")
-    if not (_finite(rules.error_margin_sigmas) and rules.error_margin_sigmas >= 0):
-        problems.append(f"field 'planner.foothold_rules.error_margin_sigmas' must be a "
-                        f"non-negative number, got {rules.error_margin_sigmas}")
-    if rules.step_up_margin_feet not in STEP_UP_MARGIN_FEET:
-        problems.append(f"field 'planner.foothold_rules.step_up_margin_feet' must be one of "
-                        f"{', '.join(STEP_UP_MARGIN_FEET)}, got '{rules.step_up_margin_feet}'")
-    lateral_tolerance = scenario.planner.goal_lateral_tolerance_m
-    if lateral_tolerance is not None and not _non_negative(lateral_tolerance):
-        problems.append(f"field 'planner.goal_lateral_tolerance_m' must be a non-negative "
-                        f"number (or .inf), or null for automatic, got {lateral_tolerance}")
-    if scenario.planner.model_variant not in VARIANTS:
-        problems.append(f"field 'planner.model_variant' is not a model variant: "
-                        f"'{scenario.planner.model_variant}' (known: {', '.join(VARIANTS)})")
-    if not terrain.open_ground and not problems:
-        x_max = terrain.x_min + terrain.length
-        for field, point in (("goal", scenario.goal), ("start", scenario.start)):
-            if not (terrain.x_min <= point.x <= x_max and abs(point.y) <= half_width):
-                problems.append(
-                    f"field '{field}' ({point.x}, {point.y}) is outside the walkway "
-                    f"(x in [{terrain.x_min}, {x_max}], |y| <= {half_width})")
-    return problems
+    """Every problem with a scenario's values, each naming its field by its path; empty when
+    valid. The rules are tables in quadstep/validation.py (docs/scenario-format.md)."""
+    from quadstep.validation import ScenarioProblems
+    return ScenarioProblems(scenario)
 
 
 def OpenGroundScenario(base: typing.Optional[Scenario] = None) -> Scenario:
