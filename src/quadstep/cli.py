@@ -53,10 +53,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_numeric_flags(args):
+    """The numeric flags' ranges (quadstep/validation.py's ARGUMENT_RULES), before any work."""
+    from quadstep.validation import ArgumentProblems
+    problems = ArgumentProblems(args.command, args)
+    if problems:
+        raise UsageError(problems[0])
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _check_numeric_flags(args)
         return int(args._run(args) or 0)
     except UsageError as e:
         print(f"quadstep {args.command}: error: {e}", file=sys.stderr)
