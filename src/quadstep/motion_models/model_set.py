@@ -60,6 +60,8 @@ class _Model:
     """One quantity's regressor (one variant), evaluated in numpy."""
 
     def __init__(self, name, spec):
+        if not isinstance(spec, dict):
+            raise UsageError(f"{name} model: a variant must be a JSON object, got {spec!r}")
         self.name = name
         self.kind = spec["kind"]
         self.inputs = list(spec["inputs"])
@@ -84,6 +86,12 @@ class _Model:
             self.noise_var = np.asarray(spec["noise_var"], float).reshape(len(MODELS[name]))
         elif self.kind not in ("linear", "poly2"):
             raise UsageError(f"{name} model: unknown kind {self.kind!r}")
+        for field in ("coef", "intercept", "x_offset", "coef_cov", "noise_var"):
+            values = getattr(self, field, None)
+            if values is not None and not np.all(np.isfinite(values)):
+                raise UsageError(f"{name} model: {field} has non-finite values "
+                                 f"({np.size(values) - np.count_nonzero(np.isfinite(values))} "
+                                 f"of {np.size(values)} are NaN or infinite)")
 
     def polynomial(self):
         """(weights (20, n_out), quad (n_out, 20, 20)) of this model on the full input."""
@@ -114,13 +122,41 @@ class _Model:
         return out
 
 
+def _reject_constant(name):
+    raise ValueError(f"{name} is not standard JSON, and a model set's numbers must be finite")
+
+
+def _read_json_object(path, folder) -> typing.Optional[dict]:
+    """A model-set file's JSON object, None if the file is missing; UsageError, naming the
+    file, when it is not strict JSON (NaN and Infinity are not) or not an object."""
+    try:
+        with open(path) as f:
+            document = json.load(f, parse_constant=_reject_constant)
+    except FileNotFoundError:
+        return None
+    except (ValueError, UnicodeDecodeError) as e:
+        raise UsageError(f"{path}: not valid JSON ({e})") from None
+    if not isinstance(document, dict):
+        raise UsageError(f"{path}: must be a JSON object, got {type(document).__name__}")
+    return document
+
+
 class MotionModelSet:
     """The CDM, FDM and CVM of one controller, one variant (see module docstring)."""
 
     def __init__(self, specs, variant="full", meta=None):
         self.variant = variant
         self.meta = meta or {}
-        self.models = {name: _Model(name, specs[name]) for name in MODELS}
+        self.models = {}
+        for name in MODELS:
+            try:
+                self.models[name] = _Model(name, specs[name])
+            except UsageError:
+                raise
+            except (KeyError, TypeError, ValueError) as e:
+                # A missing key, a value of the wrong kind or shape.
+                what = f"missing {e}" if isinstance(e, KeyError) else str(e)
+                raise UsageError(f"{name} model: malformed variant {variant!r}: {what}") from None
         self._linear = all(m.kind in LINEAR_KINDS for m in self.models.values())
         parts = [self.models[n].polynomial() for n in MODELS]
         quad = np.concatenate([q for _, q in parts], axis=0)
@@ -147,24 +183,30 @@ class MotionModelSet:
         specs = {}
         for name in MODELS:
             path = os.path.join(folder, MODEL_FILE.format(name))
-            try:
-                with open(path) as f:
-                    document = json.load(f)
-            except FileNotFoundError:
-                raise UsageError(f"model set {folder}: missing {os.path.basename(path)}") from None
-            except ValueError as e:
-                raise UsageError(f"model set {folder}: {os.path.basename(path)} is not valid JSON ({e})") from None
+            document = _read_json_object(path, folder)
+            if document is None:
+                raise UsageError(f"model set {folder}: missing {os.path.basename(path)}")
             if document.get("outputs") != MODELS[name]:
                 raise UsageError(f"{path}: outputs {document.get('outputs')} are not {MODELS[name]}")
-            if variant not in document.get("variants", {}):
-                raise UsageError(f"{path}: no variant {variant!r} (has {', '.join(document.get('variants', {}))})")
-            specs[name] = document["variants"][variant]
-        meta = {}
+            variants = document.get("variants")
+            if not isinstance(variants, dict):
+                raise UsageError(f"{path}: 'variants' must be a JSON object, got {variants!r}")
+            if variant not in variants:
+                raise UsageError(f"{path}: no variant {variant!r} (has {', '.join(variants)})")
+            specs[name] = variants[variant]
+            try:
+                _Model(name, specs[name])
+            except UsageError as e:
+                raise UsageError(f"{path}: {e}") from None
+            except (KeyError, TypeError, ValueError) as e:
+                what = f"missing {e}" if isinstance(e, KeyError) else str(e)
+                raise UsageError(f"{path}: variant {variant!r} is malformed: {what}") from None
         meta_path = os.path.join(folder, META_FILE)
-        if os.path.isfile(meta_path):
-            with open(meta_path) as f:
-                meta = json.load(f)
-        model_set = cls(specs, variant, meta)
+        meta = _read_json_object(meta_path, folder)
+        if meta is not None and not isinstance(meta.get("controller", {}), dict):
+            raise UsageError(f"{meta_path}: 'controller' must be a JSON object, "
+                             f"got {meta['controller']!r}")
+        model_set = cls(specs, variant, meta or {})
         model_set.terrain = TerrainCorrection.load(folder)
         model_set.foothold_error = FootholdErrorModel.load(folder)
         return model_set
