@@ -505,11 +505,12 @@ def ScenarioProblems(scenario) -> typing.List[str]:
 
 
 def SectionProblems(section, name: str) -> typing.List[str]:
-    """The field rules of one configuration section alone (e.g. a ControllerConfig as
-    "controller"), for code that holds a section without its scenario."""
-    prefix = name + "."
-    return [p for path, rule in FIELD_RULES.items() if path.startswith(prefix)
-            if (p := _problem(path, rule, _get(section, path[len(prefix):])))]
+    """The rules of one configuration section alone (e.g. a ControllerConfig as
+    "controller"), its relations included, for code that holds a section without its
+    scenario: the problems of a default Scenario with that section, about that section."""
+    from quadstep.scenario import Scenario
+    scenario = dc.replace(Scenario(), **{name: section})
+    return [p for p in ScenarioProblems(scenario) if p.startswith(name + ".")]
 
 
 # ---- Pass 1: the YAML's kinds, before typing -------------------------------------------
