@@ -326,6 +326,14 @@ def run_case(case: PlanningCase) -> dict:
     t0 = time.perf_counter()
     plan = planner.plan(case.start, case.goal, costmap)
     elapsed_s = time.perf_counter() - t0
+    return {"status": plan.status, "depth": plan.depth, "elapsed_s": elapsed_s,
+            "budget_s": case.config.time_budget_s, "cells": int(np.prod(case.costmap.shape)),
+            "costmap_kind": case.costmap.kind,
+            "broken": plan_problems(plan, case, models, costmap, elapsed_s)}
+
+
+def plan_problems(plan, case, models, costmap, elapsed_s) -> list:
+    """The properties that `plan`, found for `case` in `elapsed_s`, breaks (text each)."""
     broken = []
     if plan.depth == 0:
         if np.any(plan.first_command != 0.0):
@@ -345,9 +353,7 @@ def run_case(case: PlanningCase) -> dict:
     if elapsed_s > budget_s + SLACK_S:
         broken.append(f"planning took {elapsed_s * 1e3:.1f} ms for a budget of "
                       f"{budget_s * 1e3:.1f} ms")
-    return {"status": plan.status, "depth": plan.depth, "elapsed_s": elapsed_s,
-            "budget_s": budget_s, "cells": int(np.prod(case.costmap.shape)),
-            "costmap_kind": case.costmap.kind, "broken": broken}
+    return broken
 
 
 # ---- Scenario documents -----------------------------------------------------------------
