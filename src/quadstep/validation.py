@@ -580,7 +580,7 @@ def RawTypeProblems(document, schema, path: str = "") -> typing.Optional[str]:
 # ---- The command line's numeric flags ---------------------------------------------------
 
 _HORIZON = Integer(1, MAX_HORIZON)
-_WORKERS = Integer(1, 256)
+_WORKERS = Integer(1, 1024)
 _SEED = Integer(0, 2**31 - 1)
 _BLIND_SPEED = Number(0.0, 1.0, low_open=True)
 
