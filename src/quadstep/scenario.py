@@ -17,6 +17,9 @@ import typing
 
 from quadstep import resource_path
 from quadstep.errors import UsageError
+# The rules (and the names they allow) live in validation.py, which imports nothing of ours.
+from quadstep.validation import (STEP_UP_MARGIN_FEET, VARIANTS, RawTypeProblems,  # noqa: F401
+                                 ScenarioProblems)
 
 
 @dc.dataclass
@@ -278,12 +281,9 @@ class CostmapConfig:
     fill_min_known_neighbours: int = 6
 
 
-# The motion-model variants of the paper's Table I that PlannerConfig.model_variant names
-# (motion_models/features.py builds each one's inputs; the fitter writes every one).
-VARIANTS = ("full", "no_history", "no_feet", "poly2", "bayes")
-
-# FootholdRulesConfig.step_up_margin_feet's values.
-STEP_UP_MARGIN_FEET = ("both", "any")
+# VARIANTS (PlannerConfig.model_variant's values) and STEP_UP_MARGIN_FEET
+# (FootholdRulesConfig.step_up_margin_feet's) are defined beside the rules that check them,
+# in validation.py, and imported above.
 
 
 @dc.dataclass
@@ -418,7 +418,6 @@ def _load_typed(label: str, name: str, document: dict, **source) -> Scenario:
     """Scenario `name` of a raw `document` typed (yaml_load_typed on `source`) and validated:
     its kinds first (validation.RawTypeProblems, naming the field), then its values."""
     from pydrake.common.yaml import yaml_load_typed
-    from quadstep.validation import RawTypeProblems
     raw = document[name]
     if raw is not None and not isinstance(raw, dict):
         raise UsageError(f"{label}: scenario '{name}' must be a mapping of fields, got {raw!r}")
@@ -477,7 +476,6 @@ def _describe_yaml_error(e: Exception) -> str:
 def ValidateScenario(scenario: Scenario) -> typing.List[str]:
     """Every problem with a scenario's values, each naming its field by its path; empty when
     valid. The rules are tables in quadstep/validation.py (docs/scenario-format.md)."""
-    from quadstep.validation import ScenarioProblems
     return ScenarioProblems(scenario)
 
 

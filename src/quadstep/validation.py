@@ -23,7 +23,11 @@ import dataclasses as dc
 import math
 import typing
 
-from quadstep.scenario import STEP_UP_MARGIN_FEET, VARIANTS, Box, Gap, Step
+# The motion-model variants of the paper's Table I that PlannerConfig.model_variant names
+# (motion_models/features.py builds each one's inputs; the fitter writes every one).
+VARIANTS = ("full", "no_history", "no_feet", "poly2", "bayes")
+# FootholdRulesConfig.step_up_margin_feet's values.
+STEP_UP_MARGIN_FEET = ("both", "any")
 
 # The planner's deepest search (footsteps). The paper plans 3 to 7; beyond 20 the time
 # budget always ends the search long before the horizon.
@@ -423,7 +427,7 @@ def _feature_problems(scenario) -> typing.List[str]:
         own = [p for name, rule in FEATURE_RULES[kind].items()
                if (p := _problem(f"{prefix}.{name}", rule, getattr(feature, name)))]
         problems += own
-        if not own and not isinstance(feature, Box):
+        if not own and kind != "Box":
             y_min, y_max = _lateral_range(feature, half_width)
             if not y_min < y_max:
                 problems.append(f"{prefix}.y_min/y_max is an empty range on the walkway: "
@@ -445,18 +449,19 @@ def _floor_under(scenario, x: float, y: float) -> typing.Optional[str]:
     half_width = terrain.width / 2
     gap = None
     for i, feature in enumerate(terrain.features):
-        if isinstance(feature, Box):
+        kind = type(feature).__name__
+        if kind == "Box":
             lower = [c - s / 2 for c, s in zip(feature.center, feature.size)]
             upper = [c + s / 2 for c, s in zip(feature.center, feature.size)]
             if lower[0] <= x <= upper[0] and lower[1] <= y <= upper[1]:
                 return None
             continue
         y_min, y_max = _lateral_range(feature, half_width)
-        inside_x = feature.x <= x <= feature.x + (feature.width if isinstance(feature, Gap)
+        inside_x = feature.x <= x <= feature.x + (feature.width if kind == "Gap"
                                                   else feature.length)
-        if isinstance(feature, Step) and inside_x and y_min <= y <= y_max:
+        if kind == "Step" and inside_x and y_min <= y <= y_max:
             return None   # a step bridges any gap under it
-        if (isinstance(feature, Gap) and gap is None and feature.x < x < feature.x + feature.width
+        if (kind == "Gap" and gap is None and feature.x < x < feature.x + feature.width
                 and y_min < y < y_max):
             gap = (f"inside terrain.features[{i}] (Gap) (x {_show(feature.x)} to "
                    f"{_show(round(feature.x + feature.width, 9))}, y {_show(y_min)} to "
@@ -506,11 +511,24 @@ def ScenarioProblems(scenario) -> typing.List[str]:
 
 def SectionProblems(section, name: str) -> typing.List[str]:
     """The rules of one configuration section alone (e.g. a ControllerConfig as
-    "controller"), its relations included, for code that holds a section without its
-    scenario: the problems of a default Scenario with that section, about that section."""
-    from quadstep.scenario import Scenario
-    scenario = dc.replace(Scenario(), **{name: section})
-    return [p for p in ScenarioProblems(scenario) if p.startswith(name + ".")]
+    "controller"): its fields' and the relations among them, for code that holds a section
+    without its scenario."""
+    import types
+    holder = types.SimpleNamespace(**{name: section})
+    prefix = name + "."
+    problems, bad = [], set()
+    for path, rule in FIELD_RULES.items():
+        if path.startswith(prefix):
+            problem = _problem(path, rule, _get(holder, path))
+            if problem:
+                problems.append(problem)
+                bad.add(path)
+    for paths, check in RELATIONS:
+        if all(p.startswith(prefix) for p in paths) and not bad.intersection(paths):
+            problem = check(holder)
+            if problem:
+                problems.append(problem)
+    return problems
 
 
 # ---- Pass 1: the YAML's kinds, before typing -------------------------------------------
