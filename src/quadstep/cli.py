@@ -58,6 +58,14 @@ def _interrupt(signum, frame):
     raise Interrupted(signum)
 
 
+def _check_numeric_flags(args):
+    """The numeric flags' ranges (quadstep/validation.py's ARGUMENT_RULES), before any work."""
+    from quadstep.validation import ArgumentProblems
+    problems = ArgumentProblems(args.command, args)
+    if problems:
+        raise UsageError(problems[0])
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -68,6 +76,7 @@ def main(argv=None) -> int:
     except ValueError:  # not the main thread (an embedding program): its own handlers stay
         previous = None
     try:
+        _check_numeric_flags(args)
         return int(args._run(args) or 0)
     except UsageError as e:
         print(f"quadstep {args.command}: error: {e}", file=sys.stderr)
