@@ -31,7 +31,12 @@ CANDIDATES = {
         "level_change_max_speed_change_mps: 0.7}}",
     "lateral speeds of 0.1 m/s": "{forward_speed_min_mps: 0.0, lateral_speeds_mps: [-0.1, 0.1]}",
     "yaw rates, backward and lateral speeds":
-        "{" + TURN_AND_BACK + ", lateral_speeds_mps: [-0.1, 0.1]}",
+        "{" + TURN_AND_BACK + ", lateral_speeds_mps: [-0.1, 0.1], lateral_max_forward_speed_mps: 2.0}",
+    "backward and lateral speeds near rest":
+        "{forward_speed_min_mps: -0.2, yaw_rates_radps: [], lateral_speeds_mps: [-0.1, 0.1], "
+        "lateral_max_forward_speed_mps: 0.3}",
+    "yaw rates, backward and lateral speeds near rest":
+        "{" + TURN_AND_BACK + ", lateral_speeds_mps: [-0.1, 0.1], lateral_max_forward_speed_mps: 0.3}",
     "the paper's action set at N = 7": "{forward_speed_min_mps: 0.0, yaw_rates_radps: [], horizon: 7}",
     "yaw rates and backward speeds, error margin k = 0.5":
         "{" + TURN_AND_BACK + ", foothold_rules: {error_margin_sigmas: 0.5}}",

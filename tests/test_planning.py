@@ -354,6 +354,12 @@ def test_action_sets():
     wide = make_action_set([0.0, 0.5, 1.0], [-0.1, 0.1], [0.3])
     assert len(wide) == 3 * 3 * 2
     assert {tuple(c) for c in wide.commands} >= {(0.5, -0.1, 0.3), (1.0, 0.0, 0.0)}
+    # Lateral speeds near rest only: with |vx| <= 0.3 (here 0.0 and -0.2), not 0.5 or 1.0.
+    near_rest = make_action_set([-0.2, 0.0, 0.5, 1.0], [-0.1, 0.1], [0.3],
+                                lateral_max_forward_mps=0.3)
+    lateral = near_rest.commands[near_rest.commands[:, 1] != 0.0]
+    assert sorted(set(lateral[:, 0])) == [-0.2, 0.0]
+    assert len(near_rest) == 4 * 2 + 2 * 2 * 2
 
 
 def test_planner_state_from_high_level_state():

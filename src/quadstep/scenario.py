@@ -325,6 +325,9 @@ class PlannerConfig:
     forward_speed_step_mps: float = 0.1
     # Lateral speeds added to the action set as forward x ({0} + lateral) x ({0} + yaw) (m/s).
     lateral_speeds_mps: typing.List[float] = dc.field(default_factory=list)
+    # Largest forward speed (magnitude) that a lateral speed is combined with (m/s): lateral
+    # steps are for stepping sideways into the goal, near rest.
+    lateral_max_forward_speed_mps: float = 0.3
     # Yaw rates added to the action set, as for the lateral speeds (rad/s).
     yaw_rates_radps: typing.List[float] = dc.field(default_factory=list)
     # Whether predicted footsteps get the model set's learned terrain correction, if it has one.

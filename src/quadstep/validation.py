@@ -289,6 +289,7 @@ FIELD_RULES = {
     "planner.forward_speed_max_mps": Number(-2.0, 2.0),
     "planner.forward_speed_step_mps": Number(0.0, 2.0, low_open=True),
     "planner.lateral_speeds_mps": NumberList(Number(-1.0, 1.0)),
+    "planner.lateral_max_forward_speed_mps": Number(0.0, 2.0),
     "planner.yaw_rates_radps": NumberList(Number(-2.0, 2.0)),
     "planner.terrain_correction": Flag(),
     "planner.limit_start_from_rest": Flag(),

@@ -2,11 +2,13 @@
 
 The paper's set is forward speeds 0.0..1.0 m/s in steps of 0.1 (11 actions). The
 widened set adds lateral speeds and yaw rates as a product:
-forward x ({0} + lateral) x ({0} + yaw).
+forward x ({0} + lateral) x ({0} + yaw), the lateral speeds only with the forward speeds
+near rest (PlannerConfig.lateral_max_forward_speed_mps).
 """
 
 import dataclasses as dc
 import functools
+import math
 import typing
 
 import numpy as np
@@ -50,13 +52,17 @@ def _grid(minimum: float, maximum: float, step: float) -> np.ndarray:
 
 def make_action_set(forward_speeds_mps: typing.Sequence[float],
                     lateral_speeds_mps: typing.Sequence[float] = (),
-                    yaw_rates_radps: typing.Sequence[float] = ()) -> ActionSet:
-    """The product forward x ({0} + lateral) x ({0} + yaw), forward-major, duplicates removed."""
+                    yaw_rates_radps: typing.Sequence[float] = (),
+                    lateral_max_forward_mps: float = math.inf) -> ActionSet:
+    """The product forward x ({0} + lateral) x ({0} + yaw), forward-major, duplicates removed;
+    a lateral speed only with forward speeds of magnitude at most `lateral_max_forward_mps`."""
     forward = np.unique(np.asarray(forward_speeds_mps, float))
     lateral = np.unique(np.concatenate([[0.0], np.asarray(lateral_speeds_mps, float)]))
     yaw = np.unique(np.concatenate([[0.0], np.asarray(yaw_rates_radps, float)]))
     vx, vy, wz = np.meshgrid(forward, lateral, yaw, indexing="ij")
     commands = np.stack([vx.ravel(), vy.ravel(), wz.ravel()], axis=1)
+    keep = (commands[:, 1] == 0.0) | (np.abs(commands[:, 0]) <= lateral_max_forward_mps + 1e-9)
+    commands = np.ascontiguousarray(commands[keep])
 
     def smallest_step(values):
         magnitudes = np.unique(np.abs(values[values != 0.0]))
@@ -74,9 +80,9 @@ def action_set_from_config(config) -> ActionSet:
     return _cached_action_set(
         float(config.forward_speed_min_mps), float(config.forward_speed_max_mps),
         float(config.forward_speed_step_mps), tuple(map(float, config.lateral_speeds_mps)),
-        tuple(map(float, config.yaw_rates_radps)))
+        tuple(map(float, config.yaw_rates_radps)), float(config.lateral_max_forward_speed_mps))
 
 
 @functools.lru_cache(maxsize=32)
-def _cached_action_set(vx_min, vx_max, vx_step, lateral, yaw) -> ActionSet:
-    return make_action_set(_grid(vx_min, vx_max, vx_step), lateral, yaw)
+def _cached_action_set(vx_min, vx_max, vx_step, lateral, yaw, lateral_max_forward) -> ActionSet:
+    return make_action_set(_grid(vx_min, vx_max, vx_step), lateral, yaw, lateral_max_forward)
