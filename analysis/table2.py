@@ -5,11 +5,10 @@ baseline and the paper's figures.
     .venv/bin/python analysis/table2.py            # ground-truth and camera maps, and blind
     .venv/bin/python analysis/table2.py --maps truth
 
-The A* sweeps use scenarios/paper.yaml as it is: the paper's terrains with quadstep's
-planner settings (its `planner:` blocks: yaw-rate actions and the heading term, backward speeds
-near rest, the step-up margin). One more
-sweep, on the ground-truth map, uses the paper's own action set (forward speeds only): the
-same file without those blocks, written to a temporary folder.
+The A* sweeps use scenarios/paper.yaml as it is: the paper's terrains with PlannerConfig's
+defaults (the file has no `planner:` blocks). One more sweep, on the ground-truth map, uses
+the paper's own action set (forward speeds only): the same file with that as each
+scenario's `planner:` block, written to a temporary folder.
 
 Each map's N = 5 runs run a second time one at a time (`--workers 1`), for the traversal
 diagram's real-time factor without a second simulation competing for the machine.
@@ -49,14 +48,19 @@ def quadstep():
     return [local] if os.path.exists(local) else [sys.executable, "-m", "quadstep"]
 
 
+PAPER_ACTIONS = ("{forward_speed_min_mps: 0.0, lateral_speeds_mps: [], yaw_rates_radps: []}")
+
+
 def forward_only_scenarios(folder):
-    """scenarios/paper.yaml without its `planner:` lines (the paper's action set)."""
+    """scenarios/paper.yaml with the paper's action set (forward speeds 0.0-1.0 m/s only) as
+    each scenario's `planner:` block."""
     with open(os.path.join(ROOT, "scenarios", "paper.yaml")) as f:
         text = f.read()
-    stripped = re.sub(r"(?m)^  planner: .*\n", "", text)
+    text = re.sub(r"(?m)^(scenario_\d+):\n", lambda m: f"{m.group(1)}:\n  planner: {PAPER_ACTIONS}\n",
+                  text)
     path = os.path.join(folder, "paper_forward_only.yaml")
     with open(path, "w") as f:
-        f.write(stripped)
+        f.write(text)
     return path
 
 
@@ -160,7 +164,7 @@ def main():
                                  "--horizons", *map(str, HORIZONS)],
                 args.attempts, os.path.join(RESULTS, ".table2_forward_only.json"))
             document["command"] = document["command"].replace(
-                path, "<scenarios/paper.yaml without its planner: lines>")
+                path, f"<scenarios/paper.yaml with planner: {PAPER_ACTIONS}>")
             sweeps["A* planner, the paper's action set (forward speeds only), truth map"] = document
     if not args.no_blind:
         sweeps["blind baseline (0.5 m/s)"] = run_sweep(

@@ -1,21 +1,10 @@
 # The paper's terrains (Taouil et al., IROS 2023, Fig. 4), placed as issue 2 specifies.
 # x is a gap's or step's near edge along +x; all on a 1.2 m walkway whose floor top is z = 0.
 # Format: docs/scenario-format.md (defaults live in src/quadstep/scenario.py).
-# The planner: blocks go beyond the paper's action set (forward speeds 0.0-1.0 m/s) with yaw
-# rates of +-0.1 rad/s, so that a robot that starts a little off heading can still reach the
-# 5 cm goal disc (PlannerConfig's heading term), and with backward speeds of -0.1 and
-# -0.2 m/s, used only near rest (PlannerConfig.reverse_max_speed_mps), so that a robot that
-# stops just past the goal disc can walk back into it; and with a step-up margin of 0.05 m
-# where both swing feet step up (planner.foothold_rules.step_up_margin_m), since the pair
-# then lands 7-8 cm short of the flat-ground models' prediction, onto the step's edge; and
-# where a swing foot changes level, commands within 0.7 m/s of the CoM's forward speed
-# (planner.foothold_rules.level_change_max_speed_change_mps). Both were chosen on these
-# scenarios (analysis/results/planner_tuning.md); on random terrains of their kind they
-# gain nothing (analysis/results/random_terrains.md). analysis/table2.py also runs these
-# scenarios without any of them.
+# No planner: blocks: every scenario gets PlannerConfig's defaults, as a user's own does
+# (analysis/table2.py also runs them with the paper's own action set, forward speeds only).
 
 scenario_1:
-  planner: &quadstep_planner {yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2, foothold_rules: {step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.7}}
   description: Two symmetric gaps across the walkway, 10 cm at x = 1.00 and 15 cm at x = 2.00.
   start: {x: 0.0, y: 0.0, yaw: 0.0}
   goal: {x: 3.0, y: 0.0}
@@ -25,7 +14,6 @@ scenario_1:
     - !Gap {x: 2.00, width: 0.15}
 
 scenario_2:
-  planner: *quadstep_planner
   description: >-
     A 15 cm gap under the left side at x = 1.00, a 15 cm gap under the right side at
     x = 1.60, and a 6 cm step from x = 2.30 to 2.90.
@@ -38,7 +26,6 @@ scenario_2:
     - !Step {x: 2.30, length: 0.60, height: 0.06}
 
 scenario_3:
-  planner: *quadstep_planner
   description: >-
     A symmetric 10 cm gap at x = 0.90, a 12 cm gap on the left at x = 1.50, a 13 cm gap on
     the right at x = 2.00, and 6 cm steps from 2.50 to 2.90 and from 3.30 to 3.70.
@@ -57,7 +44,6 @@ scenario_3:
     - !Step {x: 3.30, length: 0.40, height: 0.06}
 
 stairs:
-  planner: *quadstep_planner
   description: Three 5 cm risers at x = 1.00, 1.30 and 1.60 up to a 15 cm landing 1.00 m long.
   start: {x: 0.0, y: 0.0, yaw: 0.0}
   goal: {x: 2.3, y: 0.0}

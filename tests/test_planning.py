@@ -43,8 +43,11 @@ def costmap(unsafe_fn, x_range=(-1.0, 4.0), y_range=(-0.6, 0.6), resolution=0.01
 
 
 def Config(**fields) -> PlannerConfig:
-    """A PlannerConfig without a time budget (results must not depend on the machine)."""
-    return PlannerConfig(**{"time_budget_s": 10.0, **fields})
+    """A PlannerConfig without a time budget (results must not depend on the machine), with
+    the paper's action set (forward speeds 0.0-1.0 m/s) unless `fields` say otherwise: the
+    known answers below are worked out for it."""
+    return PlannerConfig(**{"time_budget_s": 10.0, "forward_speed_min_mps": 0.0,
+                            "lateral_speeds_mps": [], **fields})
 
 
 def with_rules(config, **rules) -> PlannerConfig:
@@ -415,7 +418,8 @@ def test_heading_term_turns_a_misaligned_robot_towards_the_goal():
 def test_steer_cost_is_paid_per_steering_footstep():
     start = start_state(speed=0.5)
     cm = costmap(lambda x, y: np.abs(y) > 1.0, y_range=(-1.2, 1.2))
-    config = Config(horizon=3, lateral_speeds_mps=[-0.1, 0.1], steer_cost=0.5)
+    config = Config(horizon=3, lateral_speeds_mps=[-0.1, 0.1], steer_cost=0.5,
+                    lateral_max_forward_speed_mps=2.0)
     # An aligned robot on a straight corridor has nothing to gain by steering.
     plan = astar_plan(start, (3.0, 0.0), linear_models(), cm, config)
     assert np.all(plan.commands[:, 1:] == 0.0)

@@ -112,10 +112,14 @@ def test_negative_level_change_speed_limit_is_named():
 
 
 def test_a_foothold_rule_set_in_yaml_leaves_the_other_rules_at_their_defaults():
-    scenario = LoadScenario(None, "scenario_2")   # paper.yaml sets two of the six rules
+    scenario = LoadScenarioFromString(
+        "ok:\n  planner: {yaw_rates_radps: [-0.1, 0.1], foothold_rules: "
+        "{step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.7}}\n", "ok")
     assert scenario.planner.foothold_rules == dc.replace(
         FootholdRulesConfig(), step_up_margin_m=0.05, level_change_max_speed_change_mps=0.7)
     assert scenario.planner.yaw_rates_radps == [-0.1, 0.1]
+    # The paper's scenarios carry no planner block: they get the defaults.
+    assert LoadScenario(None, "scenario_2").planner == LoadScenario(None, "flat").planner
 
 
 def test_a_foothold_rule_outside_its_group_is_an_unknown_field():

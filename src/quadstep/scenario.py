@@ -318,13 +318,18 @@ class PlannerConfig:
     # The motion-model variant the planner predicts with (one of VARIANTS).
     model_variant: str = "full"
     # Smallest forward speed of the action set (m/s); below 0: backward commands near rest.
-    forward_speed_min_mps: float = 0.0
+    # The defaults add to the paper's set (forward 0.0-1.0 m/s) the moves that undo: backward
+    # -0.1 and -0.2 m/s and lateral +-0.1 m/s, both near rest only, so that a robot past or
+    # beside the goal steps into it and one stopped before a dead end can back out of it
+    # (chosen on the random-terrain benchmark's tuning seeds 0-29,
+    # analysis/results/planner_defaults_late_contact.md).
+    forward_speed_min_mps: float = -0.2
     # Largest forward speed of the action set (m/s).
     forward_speed_max_mps: float = 1.0
     # Step between the action set's forward speeds (m/s).
     forward_speed_step_mps: float = 0.1
     # Lateral speeds added to the action set as forward x ({0} + lateral) x ({0} + yaw) (m/s).
-    lateral_speeds_mps: typing.List[float] = dc.field(default_factory=list)
+    lateral_speeds_mps: typing.List[float] = dc.field(default_factory=lambda: [-0.1, 0.1])
     # Largest forward speed (magnitude) that a lateral speed is combined with (m/s): lateral
     # steps are for stepping sideways into the goal, near rest.
     lateral_max_forward_speed_mps: float = 0.3
