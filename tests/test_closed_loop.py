@@ -66,23 +66,27 @@ def test_astar_crosses_a_gap_without_an_unsafe_foothold():
     assert result["planning_time_ms"]["max"] < 50.0
 
 
-def test_yaw_rates_and_the_heading_term_bring_a_misaligned_start_to_the_goal_disc():
+def test_yaw_rates_or_lateral_steps_bring_a_misaligned_start_to_the_goal_disc():
     # Started 0.05 rad off the goal's bearing, 2 m away: forward speeds alone drift 0.1 m
     # sideways and end outside the 5 cm goal disc; with yaw rates the heading term turns
     # the robot towards the goal.
     from quadstep.scenario import LoadScenarioFromString
     text = ("misaligned:\n  start: {x: 0.0, y: 0.0, yaw: 0.05}\n  goal: {x: 2.0, y: 0.0}\n"
-            "  time_limit: 6.0\n  planner: {yaw_rates_radps: %s}\n")
+            "  time_limit: 6.0\n  planner: %s\n")
 
-    def run(yaw_rates):
-        scenario = LoadScenarioFromString(text % yaw_rates, "misaligned")
+    def run(block):
+        scenario = LoadScenarioFromString(text % block, "misaligned")
         return RunTraversal(scenario, "misaligned", planner="astar", horizon=5,
                             map_source="truth").result
-    steering = run("[-0.1, 0.1]")
+    paper = "forward_speed_min_mps: 0.0, lateral_speeds_mps: []"
+    steering = run("{%s, yaw_rates_radps: [-0.1, 0.1]}" % paper)
     assert steering["success"], steering["reason"]
-    forward = run("[]")
+    forward = run("{%s}" % paper)
     assert not forward["reached_goal"]
     assert abs(forward["final_com_W"][1]) > 0.05
+    # The defaults' lateral steps near rest bring it in sideways instead.
+    defaults = run("{}")
+    assert defaults["success"], defaults["reason"]
 
 
 def test_an_unreachable_goal_ends_the_run_with_no_progress():
