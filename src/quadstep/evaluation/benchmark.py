@@ -1,9 +1,9 @@
 """`quadstep benchmark`: planners and maps on a suite of random terrains (docs/benchmark.md).
 
 The terrains come from a distribution file (evaluation/terrain_suite.py). Every terrain x
-map x planner is one run of `quadstep simulate` at seed 0, in a pool of worker processes;
-a worker gets the terrain's scenario text, the settings and the seed, and returns the run's
-record, so the scenario that ran is exactly the one that `--dump` writes. Then the runs are
+map x planner is one run of `quadstep simulate` at seed 0, one task on a Dask cluster
+(evaluation/cluster.py): a worker gets the terrain's scenario text, the settings, the model
+set's files and the seed, and returns the run's record, so the scenario that ran is exactly the one that `--dump` writes. Then the runs are
 counted (success by planner and map, by widest gap and by highest step) and each failed run
 is put in one class of the failure taxonomy (`ClassifyFailure`).
 """
@@ -57,8 +57,8 @@ def add_arguments(parser):
                         help="the blind baseline's forward command in m/s (default: 0.5)")
     parser.add_argument("--models", default=None, metavar="DIR",
                         help="motion-model set for the planner (default: models/motion/surrogate)")
-    parser.add_argument("--workers", type=int, default=None, metavar="K",
-                        help="parallel simulations (default: the machine's cores)")
+    from quadstep.evaluation.cluster import add_cluster_arguments
+    add_cluster_arguments(parser)
     parser.add_argument("--json", default=None, metavar="OUT.json",
                         help="write every run, the terrains and the summary")
     parser.add_argument("--markdown", default=None, metavar="OUT.md",
@@ -75,7 +75,7 @@ def add_arguments(parser):
 def ClassifyFailure(run: dict) -> typing.Optional[str]:
     """The failure taxonomy's key (FAILURES) of a run record, or None for a success.
 
-    In this order: a run that raised is an "error"; one that fell "fell"; one with any
+    In this order: a run that raised, or whose worker died running it, is an "error"; one that fell "fell"; one with any
     unsafe foothold (reached or not) an "unsafe_foothold". What is left was stopped by the
     planner's progress check or ran out of time. If the planner stopped it, or over its last
     window (10 s) it came less than NO_PROGRESS_M nearer the goal, it made no progress: "no_safe_step" when most of that window's replans found no safe first
@@ -83,7 +83,7 @@ def ClassifyFailure(run: dict) -> typing.Optional[str]:
     """
     if run["success"]:
         return None
-    if str(run.get("reason", "")).startswith("error"):
+    if str(run.get("reason", "")).startswith(("error", "crashed")):
         return "error"
     if run["fell"]:
         return "fell"
@@ -100,15 +100,23 @@ def ClassifyFailure(run: dict) -> typing.Optional[str]:
     return "time_limit"
 
 
-def _benchmark_one(job):
-    """A worker's task: a terrain's scenario text, the settings and the seed in, the run's
-    record out."""
+def _benchmark_one(job, model_files):
+    """A worker's task: a terrain's scenario text, the settings, the model set's files and
+    the seed in, the run's record out."""
     from quadstep.evaluation.cli import run_record
     from quadstep.scenario import LoadScenarioFromString
-    name, scenario_text, planner, horizon, map_source, models_dir, blind_speed, seed = job
+    name, scenario_text, planner, horizon, map_source, _, blind_speed, seed = job
     scenario = LoadScenarioFromString(scenario_text, name)
     return run_record(scenario, name, planner, horizon or scenario.planner.horizon, map_source,
-                      models_dir, blind_speed, seed)
+                      model_files, blind_speed, seed)
+
+
+def _crashed_record(job, reason):
+    from quadstep.evaluation.cli import failed_record
+    from quadstep.scenario import LoadScenarioFromString
+    name, scenario_text, planner, horizon, map_source, _, _, seed = job
+    horizon = horizon or LoadScenarioFromString(scenario_text, name).planner.horizon
+    return failed_record(name, planner, horizon, map_source, seed, reason)
 
 
 def _check_arguments(args):
@@ -119,8 +127,6 @@ def _check_arguments(args):
         raise UsageError(f"--first-seed must be non-negative, got {args.first_seed}")
     if args.horizon is not None and args.horizon < 1:
         raise UsageError(f"--horizon must be at least 1, got {args.horizon}")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {args.workers}")
     _check_run_arguments(args)  # --blind-speed, --models
     if args.tag is not None and not TAG.match(args.tag):
         raise UsageError(f"--tag must be letters, digits, '_', '-' or '.', got '{args.tag}'")
@@ -133,7 +139,8 @@ def _check_arguments(args):
 
 
 def run(args):
-    from quadstep.evaluation.cli import RunSweep, SweepStream, WriteSweepJson
+    from quadstep.evaluation.cli import ModelSetFiles, RunSweep, SweepStream, WriteSweepJson
+    from quadstep.evaluation.cluster import cluster_options
     from quadstep.evaluation.result_stream import job_key
     from quadstep.files import folder_digest
     from quadstep.motion_models import default_model_set_dir
@@ -145,6 +152,7 @@ def run(args):
     # The packaged file is named as the repository names it, wherever the checkout is.
     shown_file = args.distribution or os.path.join("scenarios", "random_terrain.yaml")
     _check_arguments(args)
+    cluster = cluster_options(args)
     tag = args.tag or re.sub(r"[^A-Za-z0-9_.-]", "_",
                              os.path.splitext(os.path.basename(distribution_file))[0])
     planners = list(dict.fromkeys(args.planner))
@@ -175,7 +183,9 @@ def run(args):
     stream = SweepStream(args.json, "benchmark", {
         "model set": folder_digest(models_dir) if os.path.isdir(models_dir) else None})
     runs = []
-    for record in RunSweep(_benchmark_one, jobs, args.workers, stream):
+    model_files = ModelSetFiles(args.models) if "astar" in planners else None
+    for record in RunSweep(_benchmark_one, jobs, cluster, stream, inputs=lambda job: (model_files,),
+                           crashed=_crashed_record):
         failure = ClassifyFailure(record)
         record.update(terrain_seed=seed_of[record["scenario"]],
                       failure=None if failure is None else FAILURES[failure])

@@ -1,6 +1,7 @@
 """`quadstep simulate` and `quadstep evaluate` (contract: docs/cli.md), and `RunSweep`, the
 sweep loop that `evaluate` and `quadstep benchmark` share."""
 
+import functools
 import os
 import signal
 
@@ -127,103 +128,129 @@ def add_evaluate_arguments(parser):
     parser.add_argument("--attempts", type=int, default=3, metavar="K",
                         help="attempts per scenario and horizon; attempt k uses seed k (default: 3)")
     _add_run_arguments(parser)
-    parser.add_argument("--workers", type=int, default=None, metavar="K",
-                        help="parallel simulations (default: the machine's cores)")
+    from quadstep.evaluation.cluster import add_cluster_arguments
+    add_cluster_arguments(parser)
     parser.add_argument("--json", default=None, metavar="OUT.json",
                         help="write runs and summary; finished runs stream to "
                              "OUT.partial.jsonl, and a rerun resumes from it (default: none)")
 
 
-def _evaluate_one(job):
-    from quadstep.scenario import LoadScenario
-    scenario_file, name, planner, horizon, map_source, models_dir, blind_speed, seed = job
-    return run_record(LoadScenario(scenario_file, name), name, planner, horizon, map_source,
-                      models_dir, blind_speed, seed)
+def _evaluate_one(job, scenario_text, model_files):
+    """A worker's task: one scenario's text, the settings, the model set's files and the
+    seed in, the run's record out."""
+    from quadstep.scenario import LoadScenarioFromString
+    _, name, planner, horizon, map_source, _, blind_speed, seed = job
+    return run_record(LoadScenarioFromString(scenario_text, name), name, planner, horizon,
+                      map_source, model_files, blind_speed, seed)
 
 
-def run_record(scenario, name, planner, horizon, map_source, models_dir, blind_speed, seed):
+def ModelSetFiles(models_dir) -> dict:
+    """A model set as plain values, for a task: the folder's digest and its files' text
+    (`models_dir` None: the default model set)."""
+    from quadstep.files import folder_digest
+    from quadstep.motion_models import default_model_set_dir
+    folder = models_dir or default_model_set_dir()
+    files = {}
+    for name in sorted(os.listdir(folder)):
+        path = os.path.join(folder, name)
+        if not name.startswith(".") and os.path.isfile(path):
+            with open(path) as f:
+                files[name] = f.read()
+    return {"digest": folder_digest(folder), "files": files}
+
+
+@functools.lru_cache(maxsize=8)
+def _model_set(digest, files, variant):
+    import tempfile
+
+    from quadstep.motion_models import MotionModelSet
+    with tempfile.TemporaryDirectory(prefix="quadstep-models-") as folder:
+        for name, text in files:
+            with open(os.path.join(folder, name), "w") as f:
+                f.write(text)
+        return MotionModelSet.load(folder, variant)
+
+
+def LoadModelSetFiles(model_files: dict, variant: str = "full"):
+    """The MotionModelSet of `ModelSetFiles`' value (loaded once per process and variant)."""
+    return _model_set(model_files["digest"], tuple(sorted(model_files["files"].items())),
+                      variant)
+
+
+def run_record(scenario, name, planner, horizon, map_source, model_files, blind_speed, seed):
     """One traversal's run record (`simulate --json`), for a worker process: a run that
-    raises is recorded as failed, with the error as its reason."""
+    raises is recorded as failed, with the error as its reason.
+
+    Args:
+        model_files: the planner's model set (`ModelSetFiles`; the A* planner only).
+    """
     from quadstep.evaluation.runs import RunTraversal
     models = None
     if planner == "astar":
-        from quadstep.motion_models import MotionModelSet, default_model_set_dir
-        models = MotionModelSet.load(models_dir or default_model_set_dir(),
-                                     scenario.planner.model_variant)
+        models = LoadModelSetFiles(model_files, scenario.planner.model_variant)
     try:
         return RunTraversal(scenario, name, planner=planner, horizon=horizon, map_source=map_source,
                             models=models, blind_speed=blind_speed, seed=seed).result
     except Exception as e:  # a run that crashes is a failed run, never a lost sweep
-        return {"scenario": name, "planner": planner, "horizon": horizon, "seed": seed,
-                "map": map_source, "success": False, "reached_goal": False, "fell": False,
-                "unsafe_footholds": 0, "footsteps": 0, "replans": 0, "sim_time_s": 0.0,
-                "wall_time_s": 0.0, "planning_time_ms": {"median": 0.0, "p95": 0.0, "max": 0.0},
-                "cumulative_cost": None,
-                "model_mae": {"cdm_m": float("nan"), "fdm_m": float("nan"),
-                              "cvm_mps": float("nan")},
-                "reason": f"error: {type(e).__name__}: {e}"}
+        return failed_record(name, planner, horizon, map_source, seed,
+                             f"error: {type(e).__name__}: {e}")
 
 
-def _ignore_sigint():
-    # A worker leaves Ctrl-C (sent to the whole process group) to the parent, which
-    # terminates the pool: no traceback from every worker.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def failed_record(name, planner, horizon, map_source, seed, reason) -> dict:
+    """The record of a run that ended without a result: it raised ("error: ..."), or its
+    worker died running it ("crashed: ...")."""
+    return {"scenario": name, "planner": planner, "horizon": horizon, "seed": seed,
+            "map": map_source, "success": False, "reached_goal": False, "fell": False,
+            "unsafe_footholds": 0, "footsteps": 0, "replans": 0, "sim_time_s": 0.0,
+            "wall_time_s": 0.0, "planning_time_ms": {"median": 0.0, "p95": 0.0, "max": 0.0},
+            "cumulative_cost": None,
+            "model_mae": {"cdm_m": float("nan"), "fdm_m": float("nan"), "cvm_mps": float("nan")},
+            "reason": reason}
 
 
-def WorkerPool(workers: int):
-    """A pool of `workers` spawned processes (no Drake state shared); leaving its `with`
-    block, normally or by an exception (Ctrl-C, SIGTERM), terminates them."""
-    import multiprocessing
-    return multiprocessing.get_context("spawn").Pool(processes=workers,
-                                                     initializer=_ignore_sigint)
-
-
-def _indexed_call(task):
-    function, index, job = task
-    return index, function(job)
-
-
-def _run_on_pool(function, indexed_jobs, workers):
-    """Yields (index, function(job)) for every (index, job), as each finishes: the pool
-    mechanics of `RunSweep`, apart from what it does with the results."""
-    with WorkerPool(workers) as pool:
-        yield from pool.imap_unordered(_indexed_call, [(function, index, job)
-                                                       for index, job in indexed_jobs])
-
-
-def RunSweep(function, jobs, workers=None, stream: ResultStream = None):
-    """Yields function(job) for every job, in order, computed on a pool of `workers`
-    processes (default: one per core; spawned, so no Drake state is shared), with a
-    progress bar over completed runs.
+def RunSweep(function, jobs, cluster=None, stream: ResultStream = None, inputs=None,
+             crashed=None):
+    """Yields a record for every job, in order, each computed by one task on a Dask cluster
+    (evaluation/cluster.py), with a progress bar over completed runs.
 
     Args:
-        function: a module-level function of one job (a tuple of plain values).
-        jobs: the jobs.
-        workers: the pool's size (default: the machine's cores).
+        function: a module-level function; job j's task is function(j, *inputs(j)).
+        jobs: the jobs (tuples of plain values): each one's identity in the stream.
+        cluster: where the tasks run (a ClusterOptions; default: the embedded cluster).
         stream: where each finished record goes as soon as it is finished; the jobs that
-            it already holds (an interrupted earlier run) are not run again.
+            it already holds (an interrupted earlier run) are not run again, except the
+            crashed ones.
+        inputs: the further plain values that a job's task needs (default: none).
+        crashed: crashed(job, reason) is the record of a task that never finished (its
+            worker died too often running it).
 
     Raises:
-        Interrupted: on Ctrl-C or SIGTERM, after the pool's workers are terminated; its
-            note says where the finished runs are kept.
+        Interrupted: on Ctrl-C or SIGTERM, after the embedded cluster's workers are ended;
+            its note says where the finished runs are kept.
     """
     from tqdm import tqdm
+
+    from quadstep.evaluation.cluster import (ClusterOptions, Crashed, RunTasks, SweepClient,
+                                             is_crashed)
 
     keys = [job_key(job) for job in jobs]
     results = {}
     if stream is not None:
-        done = stream.open()
+        done = {key: record for key, record in stream.open().items() if not is_crashed(record)}
         results = {i: done[key] for i, key in enumerate(keys) if key in done}
         if results:
             print(f"resuming from {stream.path}: {len(results)} of {len(jobs)} runs already "
                   f"done, {len(jobs) - len(results)} to run", flush=True)
-    todo = [(i, job) for i, job in enumerate(jobs) if i not in results]
+    todo = [(i, (job,) + tuple(inputs(job) if inputs else ()))
+            for i, job in enumerate(jobs) if i not in results]
     next_index = 0
     try:
         if todo:
-            workers = min(workers or os.cpu_count() or 1, len(todo))
-            with tqdm(total=len(jobs), initial=len(results), desc="runs", unit="run") as bar:
-                for index, record in _run_on_pool(function, todo, workers):
+            with SweepClient(cluster or ClusterOptions(), len(todo)) as client, \
+                    tqdm(total=len(jobs), initial=len(results), desc="runs", unit="run") as bar:
+                for index, record in RunTasks(client, function, todo):
+                    if isinstance(record, Crashed):
+                        record = crashed(jobs[index], record.reason)
                     if stream is not None:
                         stream.add(keys[index], record)
                     results[index] = record
@@ -264,42 +291,53 @@ def WriteSweepJson(stream, json_path, document, keys) -> None:
 
 
 def run_evaluate(args):
+    from quadstep.evaluation.cluster import cluster_options
     from quadstep.evaluation.metrics import summarise_runs
     from quadstep.motion_models import default_model_set_dir
-    from quadstep.scenario import LoadScenario, default_scenario_file
+    from quadstep.scenario import DumpScenario, LoadScenario, default_scenario_file
     if args.json is not None:
         check_output_file(args.json, "--json")
     _check_run_arguments(args)
-    variants = set()
+    scenarios = {}
     for name in args.scenario:
         # Fail early, with the file and scenario named.
-        variants.add(LoadScenario(args.scenario_file, name).planner.model_variant)
+        scenarios[name] = LoadScenario(args.scenario_file, name)
     if args.attempts < 1:
         raise UsageError(f"--attempts must be at least 1, got {args.attempts}")
     if any(h < 1 for h in args.horizons):
         raise UsageError(f"--horizons must be at least 1, got {args.horizons}")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    cluster = cluster_options(args)
     if args.planner == "astar":
-        for variant in sorted(variants):
+        for variant in sorted({s.planner.model_variant for s in scenarios.values()}):
             _models_arg(args, variant)  # fail early on a bad model set
     horizons = args.horizons if args.planner == "astar" else [0]
     jobs = [(args.scenario_file, name, args.planner, horizon, args.map, args.models,
              args.blind_speed, seed)
             for name in args.scenario for horizon in horizons for seed in range(args.attempts)]
+    # A task gets its scenario as text and the model set as its files' contents, so that
+    # it runs the same on any worker.
+    texts = {name: DumpScenario(scenario, name) for name, scenario in scenarios.items()}
+    model_files = ModelSetFiles(args.models) if args.planner == "astar" else None
     # Besides the jobs, the records depend on the scenario file's and the model set's
     # contents (the blind baseline's records score the default model set too).
     models_dir = args.models or default_model_set_dir()
     stream = SweepStream(args.json, "evaluate", {
         "scenario file": file_digest(args.scenario_file or default_scenario_file()),
         "model set": folder_digest(models_dir) if os.path.isdir(models_dir) else None})
-    runs = list(RunSweep(_evaluate_one, jobs, args.workers, stream))
+    runs = list(RunSweep(_evaluate_one, jobs, cluster, stream,
+                         inputs=lambda job: (texts[job[1]], model_files),
+                         crashed=_crashed_evaluate_record))
     summary = summarise_runs(runs)
     print(format_summary_table(summary))
     if args.json:
         WriteSweepJson(stream, args.json, {"runs": runs, "summary": summary},
                        [job_key(job) for job in jobs])
     return 0
+
+
+def _crashed_evaluate_record(job, reason):
+    _, name, planner, horizon, map_source, _, _, seed = job
+    return failed_record(name, planner, horizon, map_source, seed, reason)
 
 
 def format_summary_table(summary) -> str:

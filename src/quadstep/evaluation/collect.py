@@ -20,8 +20,9 @@ the rule is still enforced when the samples are extracted (a step whose swing sa
 two commands is dropped, see motion_models/touchdowns.py), as is the check that the
 labelled swing diagonal is the pair of feet that moved.
 
-Each episode is one simulation on open ground with its own seed, run in parallel
-over the machine's cores. A finished episode is saved at once under
+Each episode is one simulation on open ground with its own seed, one task on a Dask
+cluster (evaluation/cluster.py; by default an embedded one, a worker per core). A finished
+episode is saved at once, by the command, under
 `<out>.parts/`, with `protocol.json` (every setting that shapes the data, see
 `CollectionProtocol`); an interrupted collection resumes where it stopped, only with
 the same protocol, and the dataset is written (atomically) from all the episodes at
@@ -40,7 +41,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from quadstep.drake_util import DeclareTouchdownTrigger
-from quadstep.errors import Interrupted, UsageError
+from quadstep.errors import Interrupted, RunFailed, UsageError
 
 FORWARD_SPEEDS = tuple(round(0.1 * k, 1) for k in range(11))  # the paper's action set
 LATERAL_SPEEDS = (-0.3, -0.2, -0.1, 0.1, 0.2, 0.3)
@@ -307,18 +308,21 @@ def _part_path(parts_dir, episode_id):
     return os.path.join(parts_dir, f"{episode_id}.npz")
 
 
-def _run_and_save(job):
+def _run_episode(episode: Episode):
+    """A worker's task: an episode (its commands, holds and seed) in, its samples and info
+    out."""
+    return RunEpisode(episode)
+
+
+def _save_part(parts_dir, protocol_digest, episode_id, samples, info):
     from quadstep.files import write_atomically
-    episode, parts_dir, protocol_digest = job
-    samples, info = RunEpisode(episode)
-    info["protocol_sha256"] = protocol_digest  # each part carries its protocol
+    info = dict(info, protocol_sha256=protocol_digest)  # each part carries its protocol
 
     def save(tmp):
         with open(tmp, "wb") as f:
             np.savez(f, info=np.array(repr(info)),
                      **{k: np.asarray(v) for k, v in samples.items()})
-    write_atomically(_part_path(parts_dir, episode.episode_id), save)
-    return info
+    write_atomically(_part_path(parts_dir, episode_id), save)
 
 
 def _load_part(path, protocol_digest):
@@ -332,11 +336,12 @@ def _load_part(path, protocol_digest):
     return samples, info
 
 
-def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 30,
+def Collect(out: str, cluster=None, repetitions: int = 5, mixed_episodes: int = 30,
             steady_hold_s: float = STEADY_HOLD_S, seed: int = 0, limit: int = None,
             stepwise_episodes: int = 24, force: bool = False, make_parent: bool = False):
-    """Runs the protocol (resuming finished episodes of the same protocol) and writes the
-    dataset to `out`.
+    """Runs the protocol (resuming finished episodes of the same protocol), one task per
+    episode on a Dask cluster (`cluster`, a ClusterOptions; default: the embedded one), and
+    writes the dataset to `out`.
 
     Before any episode runs, UsageError (exit 2) when `out` cannot be written, when it
     holds a dataset and `force` is not set (or anything else), or when `out`.parts holds
@@ -344,12 +349,13 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
     """
     from tqdm import tqdm
 
-    from quadstep.evaluation.cli import WorkerPool
+    from quadstep.evaluation.cluster import ClusterOptions, Crashed, RunTasks, SweepClient
     from quadstep.files import Output, check_output_folder, write_outputs
     from quadstep.motion_models.dataset import (check_dataset_output, concatenate_samples,
                                                 write_dataset)
     from quadstep.motion_models.touchdowns import drop_mismatched_diagonals
 
+    cluster = cluster or ClusterOptions()
     protocol = CollectionProtocol(repetitions, mixed_episodes, seed, steady_hold_s,
                                   stepwise_episodes)
     digest = _protocol_digest(protocol)
@@ -363,22 +369,30 @@ def Collect(out: str, workers: int, repetitions: int = 5, mixed_episodes: int = 
     OpenParts(parts_dir, protocol)  # only once every check has passed
     todo = [e for e in episodes if not os.path.exists(_part_path(parts_dir, e.episode_id))]
     print(f"collect: {len(episodes)} episodes, {len(episodes) - len(todo)} already done "
-          f"(in {parts_dir}), {len(todo)} to run on {workers} workers")
+          f"(in {parts_dir}), {len(todo)} to run")
     wall_start = time.perf_counter()
-    jobs = [(e, parts_dir, digest) for e in todo]
+    crashed = []
     try:
-        if jobs and workers > 1:
-            with WorkerPool(min(workers, len(jobs))) as pool:
-                for _ in tqdm(pool.imap_unordered(_run_and_save, jobs), total=len(jobs),
-                              desc="episodes", unit="ep"):
-                    pass
-        else:
-            for job in tqdm(jobs, desc="episodes", unit="ep"):
-                _run_and_save(job)
+        if todo:
+            # Each finished episode is saved here, as it comes: its worker may be on
+            # another machine.
+            with SweepClient(cluster, len(todo)) as client, \
+                    tqdm(total=len(todo), desc="episodes", unit="ep") as bar:
+                for index, result in RunTasks(client, _run_episode,
+                                              [(i, (e,)) for i, e in enumerate(todo)]):
+                    if isinstance(result, Crashed):
+                        crashed.append(f"{todo[index].episode_id} ({result.reason})")
+                    else:
+                        _save_part(parts_dir, digest, todo[index].episode_id, *result)
+                    bar.update()
     except KeyboardInterrupt as e:
         raise Interrupted(getattr(e, "signum", signal.SIGINT),
                           f"the finished episodes are kept in {parts_dir}; rerun the same "
                           f"command to resume") from None
+    if crashed:
+        raise RunFailed(f"{len(crashed)} episode{'s' * (len(crashed) > 1)} never finished: "
+                        f"{'; '.join(crashed)}; the finished episodes are kept in {parts_dir}: "
+                        f"rerun the same command to run the others again")
     wall_s = time.perf_counter() - wall_start
     parts, infos = [], []
     for e in episodes:
@@ -425,8 +439,8 @@ def add_arguments(parser):
     parser.add_argument("--force", action="store_true",
                         help="replace the dataset already in --out (e.g. the committed "
                              "data/surrogate)")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="K",
-                        help="parallel simulations (default: the machine's cores)")
+    from quadstep.evaluation.cluster import add_cluster_arguments
+    add_cluster_arguments(parser)
     parser.add_argument("--repetitions", type=int, default=5,
                         help="repetitions of the forward-speed transitions (default: 5)")
     parser.add_argument("--mixed-episodes", type=int, default=30,
@@ -441,8 +455,8 @@ def add_arguments(parser):
 
 
 def run(args):
-    if args.workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    from quadstep.evaluation.cluster import cluster_options
+    cluster = cluster_options(args)
     if min(args.repetitions, args.mixed_episodes, args.stepwise_episodes) < 0:
         raise UsageError("--repetitions, --mixed-episodes and --stepwise-episodes must be "
                          "non-negative")
@@ -450,7 +464,7 @@ def run(args):
         raise UsageError(f"--steady-hold must be positive, got {args.steady_hold}")
     if args.limit is not None and args.limit < 1:
         raise UsageError(f"--limit must be at least 1, got {args.limit}")
-    Collect(args.out or DEFAULT_OUT, args.workers, args.repetitions, args.mixed_episodes,
+    Collect(args.out or DEFAULT_OUT, cluster, args.repetitions, args.mixed_episodes,
             args.steady_hold, args.seed, args.limit, args.stepwise_episodes, force=args.force,
             make_parent=args.out is None)
     return 0
