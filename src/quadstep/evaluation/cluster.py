@@ -28,7 +28,7 @@ import sys
 import threading
 import typing
 
-from quadstep.errors import RunFailed, UsageError
+from quadstep.errors import Interrupted, RunFailed, UsageError
 
 SCHEDULER_ENV = "QUADSTEP_SCHEDULER"
 # Deaths of a worker running a task that the embedded cluster's scheduler forgives before
@@ -103,14 +103,49 @@ def _bokeh_available() -> bool:
     return True
 
 
-def _block_interrupts(block: bool) -> None:
-    """Blocks (or unblocks) SIGINT in this thread. A process spawned by a thread that
-    blocks it (the cluster's event loop thread, started while it is blocked) starts with it
-    blocked: Ctrl-C, sent to the terminal's whole process group, never reaches the workers.
-    Here a Ctrl-C waits until the unblocking, then interrupts."""
-    if threading.current_thread() is threading.main_thread():
-        signal.pthread_sigmask(signal.SIG_BLOCK if block else signal.SIG_UNBLOCK,
-                               {signal.SIGINT})
+@contextlib.contextmanager
+def _startup_protected():
+    """While a cluster starts, a Ctrl-C or SIGTERM is held until the workers are up and
+    prepared (ending them half-started only adds tracebacks), then interrupts; a second
+    SIGTERM interrupts at once."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = []
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def hold(signum, frame):
+        if held:
+            raise Interrupted(signum)
+        held.append(signum)
+        print("quadstep: stopping once the cluster has started",
+              file=sys.stderr, flush=True)
+
+    for signum in previous:
+        signal.signal(signum, hold)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    if held:
+        raise Interrupted(held[0])
+
+
+@contextlib.contextmanager
+def _interrupts_ignored():
+    """SIGINT ignored while the workers are spawned: they start with it ignored, and Python
+    keeps an ignored SIGINT ignored, so a Ctrl-C, which a terminal sends to its whole process
+    group, reaches only this process, which ends the workers itself. (A Ctrl-C in these
+    seconds is lost; PrepareWorker ignores it too, in a worker that replaces a dead one.)"""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def LocalSweepCluster(workers: int = 0, dashboard: bool = False):
@@ -183,25 +218,23 @@ def SweepClient(options: ClusterOptions, tasks: int):
             if options.dashboard and not serve_dashboard:
                 print("note: the Dask dashboard needs bokeh (pip install 'bokeh>=3.1'); "
                       "running without it", file=sys.stderr)
-            _block_interrupts(True)
-            try:
-                cluster = LocalSweepCluster(0, serve_dashboard)
-                cluster.scale(workers)
-                client = Client(cluster)
-                client.wait_for_workers(workers, timeout=WORKERS_START_TIMEOUT_S)
-            finally:
-                _block_interrupts(False)
+            with _startup_protected():
+                with _interrupts_ignored():
+                    cluster = LocalSweepCluster(0, serve_dashboard)
+                    cluster.scale(workers)
+                    client = Client(cluster)
+                    client.wait_for_workers(workers, timeout=WORKERS_START_TIMEOUT_S)
+                client.register_plugin(PrepareWorker(ignore_interrupts=True))
             where = f"an embedded Dask cluster of {workers} worker{'s' * (workers > 1)}"
         if serve_dashboard:
             print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr, flush=True)
-        try:
-            client.register_plugin(PrepareWorker(ignore_interrupts=cluster is not None))
-        except Exception as e:
-            if cluster is not None:
-                raise
-            raise UsageError(f"--scheduler {options.scheduler}: the cluster's workers cannot "
-                             f"run quadstep ({type(e).__name__}: {e}); they need the same "
-                             f"quadstep installed") from None
+        if cluster is None:
+            try:
+                client.register_plugin(PrepareWorker())
+            except Exception as e:
+                raise UsageError(f"--scheduler {options.scheduler}: the cluster's workers "
+                                 f"cannot run quadstep ({type(e).__name__}: {e}); they need "
+                                 f"the same quadstep installed") from None
         print(f"running on {where}", file=sys.stderr, flush=True)
         yield client
         finished = True
