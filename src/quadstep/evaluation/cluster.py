@@ -151,9 +151,14 @@ def _interrupts_ignored():
 def LocalSweepCluster(workers: int = 0, dashboard: bool = False):
     """The embedded cluster: `workers` processes of one thread each, on 127.0.0.1, whose
     scheduler forgives ALLOWED_FAILURES worker deaths per task (more: `scale`)."""
+    import warnings
+
     import dask
     from distributed import LocalCluster
-    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}), \
+            warnings.catch_warnings():
+        # Its internal HTTP server moves to a free port when 8787 is taken: nothing to say.
+        warnings.filterwarnings("ignore", message="Port .* is already in use")
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                             host="127.0.0.1", dashboard_address=":0" if dashboard else None,
                             silence_logs=logging.ERROR)
