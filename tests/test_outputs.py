@@ -274,3 +274,14 @@ def test_a_refused_collect_leaves_nothing_behind(tmp_path):
     shutil.copytree(SAMPLE_DATA, dataset)
     assert main(["collect", "--out", str(dataset), "--workers", "1", "--limit", "1"]) == 2
     assert sorted(os.listdir(tmp_path)) == ["dataset"]  # no dataset.parts either
+
+
+def test_written_json_is_standard_even_with_non_finite_values(tmp_path):
+    import json as json_module
+    from quadstep.files import write_json_atomic
+    path = tmp_path / "out.json"
+    write_json_atomic(str(path), {"mae": float("nan"), "runs": [1.0, float("inf"), (2, -float("inf"))]})
+    text = path.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    assert json_module.loads(text, parse_constant=lambda c: pytest.fail(c)) == {
+        "mae": None, "runs": [1.0, None, [2, None]]}

@@ -21,6 +21,7 @@ commands and the analysis scripts can all use it.
 import dataclasses as dc
 import hashlib
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -181,9 +182,22 @@ def write_text_atomic(path: str, text: str) -> None:
     write_bytes_atomic(path, text.encode("utf-8"))
 
 
+def finite_json(value):
+    """`value` with every non-finite float (NaN, inf) replaced by None (JSON's null): what
+    the commands write must be standard JSON."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_json(v) for v in value]
+    return value
+
+
 def json_text(document) -> str:
-    """`document` as the commands write JSON: indented, one trailing newline."""
-    return json.dumps(document, indent=2, sort_keys=False) + "\n"
+    """`document` as the commands write JSON: indented, one trailing newline; a NaN or an
+    infinity becomes null (never the non-standard NaN)."""
+    return json.dumps(finite_json(document), indent=2, sort_keys=False, allow_nan=False) + "\n"
 
 
 def write_json_atomic(path: str, document) -> None:
