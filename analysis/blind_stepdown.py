@@ -1,8 +1,9 @@
 """The blind controller surrogate on step-downs: issue 14's table of what the black box can do.
 
-    .venv/bin/python analysis/blind_stepdown.py                       # the committed surrogate
-    .venv/bin/python analysis/blind_stepdown.py --tag _late_contact \\
-        --controller-set "{late_contact: true}"                       # with controller options
+    .venv/bin/python analysis/blind_stepdown.py --tag _late_contact   # the committed surrogate
+    .venv/bin/python analysis/blind_stepdown.py \
+        --controller-set "{force_distribution_bounded: false, late_descent_speed_mps: 0.3}"
+                                                  # before late-contact handling (blind_stepdown.md)
 
 Three terrains (the issue's "What the black box can and cannot do"), each on the default
 1.2 m walkway with the goal 0.8 m past its last edge:
@@ -113,7 +114,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--controller-set", default=None, metavar="YAML",
                         help="ControllerConfig fields to override, as in a scenario's "
-                             "controller: block, e.g. \"{late_contact: true}\"")
+                             "controller: block, e.g. \"{late_descent_speed_mps: 0.3}\"")
     parser.add_argument("--tag", default="", help="suffix of the output files")
     parser.add_argument("--speeds", type=float, nargs="+", default=list(SPEEDS_MPS))
     parser.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS))

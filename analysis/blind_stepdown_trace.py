@@ -2,7 +2,7 @@
 
     .venv/bin/python analysis/blind_stepdown_trace.py --scenario platform_7cm --speed 0.3 --seed 0
     .venv/bin/python analysis/blind_stepdown_trace.py --scenario stairs_down --speed 0.5 \\
-        --controller-set "{force_distribution_bounded: true}" --from 4.0 --to 6.0
+        --controller-set "{late_descent_speed_mps: 0.3}" --from 4.0 --to 6.0
 
 Runs analysis/blind_stepdown.py's terrains (`--scenario-file` for others) with the blind
 baseline, reading the controller's memory (gait mode, swing phase, which feet it counts as
