@@ -78,9 +78,19 @@ def _solve_with_normal_bound(H, g, n, min_normal_force):
     force distribution solves, rather than the unconstrained solution clipped afterwards
     (which keeps the other feet's share and so pushes the trunk up).
     """
+    # The first pass has no foot held: that is the unconstrained solution (the general
+    # step below would give the same numbers, as g - H[:, []] @ [] = g; taken apart because
+    # most ticks end here).
+    x = np.linalg.solve(H, g)
+    z = x[2::3]
+    violating = z < min_normal_force - 1e-9
+    if not violating.any():
+        return x.reshape(n, 3)
     fixed = np.zeros(3 * n, dtype=bool)
-    x = np.zeros(3 * n)
-    for _ in range(n + 1):
+    for _ in range(n):
+        # Hold the worst violator at the floor (one at a time keeps the set small).
+        worst = int(np.argmin(np.where(violating, z, np.inf)))
+        fixed[3 * worst + 2] = True
         free = ~fixed
         x[fixed] = min_normal_force
         rhs = g[free] - H[np.ix_(free, fixed)] @ x[fixed]
@@ -89,7 +99,4 @@ def _solve_with_normal_bound(H, g, n, min_normal_force):
         violating = (z < min_normal_force - 1e-9) & ~fixed[2::3]
         if not violating.any():
             break
-        # Hold the worst violator at the floor (one at a time keeps the set small).
-        worst = int(np.argmin(np.where(violating, z, np.inf)))
-        fixed[3 * worst + 2] = True
     return x.reshape(n, 3)

@@ -186,9 +186,13 @@ class TrotController:
 
     def tick(self, memory, time_s, robot_state, foot_forces, command) -> np.ndarray:
         """The memory after one tick at `time_s` (a new array)."""
+        # Performance: the memory is read and written through plain slices (_M) rather than
+        # the TrotMemory view, and scalar work is done on Python floats; every arithmetic
+        # operation is the one the numpy version did, in the same order, so the outputs are
+        # bit for bit the same (tests/test_controller_tick.py pins them).
         c = self.config
+        dt = self.dt
         out = np.array(memory, dtype=float)
-        m = TrotMemory(out)
         state = self.indices.parse(robot_state)
         p_WB, R_WB, w_WB, v_WB = state.p_WB, state.R_WB, state.w_WB, state.v_WB
         forces = np.asarray(foot_forces, dtype=float)
@@ -198,40 +202,40 @@ class TrotController:
         p_WF = p_WB + p_BF @ R_WB.T
         yaw = float(yaw_of_rotation(R_WB))
 
-        if m.initialised == 0:
-            m.initialised = 1
-            m.p_ref_xy = p_WB[:2]
-            m.yaw_ref = yaw
-            m.touchdown_z = p_WF[:, 2]
-            m.ground_z = np.mean(p_WF[:, 2]) - aliengo.FOOT_RADIUS_M
-            m.liftoff_W = p_WF.ravel()
-            m.gait_mode_start = time_s
-            m.down_since = time_s - FIRM_CONTACT_S
+        if out[_INITIALISED] == 0:
+            out[_INITIALISED] = 1
+            out[_M["p_ref_xy"]] = p_WB[:2]
+            out[_YAW_REF] = yaw
+            out[_M["touchdown_z"]] = p_WF[:, 2]
+            out[_GROUND_Z] = np.mean(p_WF[:, 2]) - aliengo.FOOT_RADIUS_M
+            out[_M["liftoff_W"]] = p_WF.ravel()
+            out[_GAIT_MODE_START] = time_s
+            out[_M["down_since"]] = time_s - FIRM_CONTACT_S
 
         # 1. Command path.
         used, clamped, non_finite = sanitise_command(command, self.lower, self.upper)
-        m.command = used
-        m.command_clamped = float(clamped)
-        m.command_non_finite = float(non_finite)
-        previous_reference = m.reference.copy()
-        reference = response_step(previous_reference, used * self.gain, self.dt,
+        out[_M["command"]] = used
+        out[_COMMAND_CLAMPED] = float(clamped)
+        out[_COMMAND_NON_FINITE] = float(non_finite)
+        previous_reference = out[_M["reference"]].copy()
+        reference = response_step(previous_reference, used * self.gain, dt,
                                   c.response_time_constant_s, self.accel, c.response_model)
-        m.reference = reference
+        out[_M["reference"]] = reference
         # The reference's acceleration, fed forward to the trunk (base frame, vx and vy).
-        accel_ref_B = (reference - previous_reference) / self.dt * c.acceleration_feedforward
+        accel_ref_B = (reference - previous_reference) / dt * c.acceleration_feedforward
 
         # 2. Contact (hysteresis) and gait.
-        down = m.foot_down > 0.5
+        down = out[_M["foot_down"]] > 0.5
         now_down = (forces >= c.touchdown_force_n) | (down & (forces > self.liftoff_force))
-        down_since = np.where(now_down & ~down, time_s, m.down_since)
-        m.down_since = down_since
+        down_since = np.where(now_down & ~down, time_s, out[_M["down_since"]])
+        out[_M["down_since"]] = down_since
         down = now_down
-        m.foot_down = down
+        out[_M["foot_down"]] = down
         # Down for a while (not a bounce off an edge): what lets the next diagonal lift.
         firmly_down = down & (time_s - down_since >= FIRM_CONTACT_S - 1e-9)
-        before = gait_lib.GaitState(int(m.gait_mode), int(m.gait_diagonal),
-                                    float(m.gait_mode_start), int(m.footsteps))
-        landed = m.landed > 0.5
+        before = gait_lib.GaitState(int(out[_GAIT_MODE]), int(out[_GAIT_DIAGONAL]),
+                                    float(out[_GAIT_MODE_START]), int(out[_FOOTSTEPS]))
+        landed = out[_M["landed"]] > 0.5
         if before.mode == gait_lib.SWING:
             s_now = gait_lib.swing_phase(before, time_s, self.timing)
             landed = landed | (down & (s_now > 0.5) & DIAGONAL_MASKS[before.diagonal])
@@ -241,40 +245,41 @@ class TrotController:
         feet_down = (down | landed) if before.mode == gait_lib.SWING else firmly_down
         after = gait_lib.gait_step(before, time_s, feet_down, self.timing)
         if after.mode != before.mode:
+            legs = DIAGONAL_MASKS[after.diagonal]
             if after.mode == gait_lib.SWING:
-                legs = DIAGONAL_MASKS[after.diagonal]
-                liftoff = m.liftoff_W.reshape(4, 3)
-                liftoff[legs] = p_WF[legs]
-                m.liftoff_W = liftoff.ravel()
-                landed = np.zeros(4, dtype=bool)
+                out[_M["liftoff_W"]].reshape(4, 3)[legs] = p_WF[legs]
             else:
-                legs = DIAGONAL_MASKS[after.diagonal]
-                touchdown_z = m.touchdown_z.copy()
+                touchdown_z = out[_M["touchdown_z"]]
                 touchdown_z[legs] = p_WF[legs, 2]
-                m.touchdown_z = touchdown_z
-                m.ground_z = np.mean(touchdown_z) - aliengo.FOOT_RADIUS_M
-                landed = np.zeros(4, dtype=bool)
-        m.gait_mode = after.mode
-        m.gait_diagonal = after.diagonal
-        m.gait_mode_start = after.mode_start_s
-        m.footsteps = after.footsteps
-        m.landed = landed
+                out[_GROUND_Z] = np.mean(touchdown_z) - aliengo.FOOT_RADIUS_M
+            landed = _NO_LEGS
+        out[_GAIT_MODE] = after.mode
+        out[_GAIT_DIAGONAL] = after.diagonal
+        out[_GAIT_MODE_START] = after.mode_start_s
+        out[_FOOTSTEPS] = after.footsteps
+        out[_M["landed"]] = landed
         swinging = gait_lib.swing_legs(after) & ~landed
-        s = gait_lib.swing_phase(after, time_s + 0.5 * self.dt, self.timing)
-        m.swing_phase = s
+        s = gait_lib.swing_phase(after, time_s + 0.5 * dt, self.timing)
+        out[_SWING_PHASE] = s
 
         # Reference twist and the integrated position reference (integral on velocity).
+        # (The clips in scalar math; the rotation stays a numpy product, whose summation
+        # order scalar code would not reproduce.)
+        ref_x, ref_y, ref_yaw_rate = reference.tolist()
         R_yaw = _rotz(yaw)
-        v_ref_W = R_yaw @ np.array([reference[0], reference[1], 0.0])
-        w_ref_W = np.array([0.0, 0.0, reference[2]])
-        p_ref = m.p_ref_xy + v_ref_W[:2] * self.dt
-        p_ref = p_WB[:2] + np.minimum(np.maximum(p_ref - p_WB[:2], -c.position_error_limit_m),
-                                      c.position_error_limit_m)
-        m.p_ref_xy = p_ref
-        yaw_ref = float(m.yaw_ref) + reference[2] * self.dt
-        yaw_ref = yaw + min(max(float(wrap_angle(yaw_ref - yaw)), -0.3), 0.3)
-        m.yaw_ref = yaw_ref
-        ground_z = float(m.ground_z)
+        v_ref_x, v_ref_y, _ = (R_yaw @ np.array([ref_x, ref_y, 0.0])).tolist()
+        px, py, pz = p_WB.tolist()
+        vx, vy, vz = v_WB.tolist()
+        limit = c.position_error_limit_m
+        p_ref_x, p_ref_y = out[_M["p_ref_xy"]].tolist()
+        p_ref_x = px + min(max((p_ref_x + v_ref_x * dt) - px, -limit), limit)
+        p_ref_y = py + min(max((p_ref_y + v_ref_y * dt) - py, -limit), limit)
+        out[_P_REF_X] = p_ref_x
+        out[_P_REF_Y] = p_ref_y
+        yaw_ref = float(out[_YAW_REF]) + ref_yaw_rate * dt
+        yaw_ref = yaw + min(max(_wrap(yaw_ref - yaw), -0.3), 0.3)
+        out[_YAW_REF] = yaw_ref
+        ground_z = float(out[_GROUND_Z])
 
         q_des = state.q_joints.reshape(4, 3).copy()
         v_des = np.zeros((4, 3))
@@ -285,13 +290,13 @@ class TrotController:
             legs = np.flatnonzero(swinging)
             time_to_touchdown = max(0.0, (1.0 - s) * c.swing_duration_s)
             footholds = raibert_footholds(
-                p_WB[:2], yaw, v_WB[:2], v_ref_W[:2], reference[2], self.nominal_B_xy[legs],
+                (px, py), yaw, (vx, vy), (v_ref_x, v_ref_y), ref_yaw_rate, self.nominal_B_xy[legs],
                 time_to_touchdown, self.timing.stance_duration_s, c.raibert_gain_s)
             # Keep footholds reachable: within 0.18 m of the nominal foothold at touchdown.
             target = np.empty((len(legs), 3))
             target[:, :2] = footholds
             target[:, 2] = ground_z + aliengo.FOOT_RADIUS_M - c.swing_target_below_ground_m
-            liftoff = m.liftoff_W.reshape(4, 3)[legs]
+            liftoff = out[_M["liftoff_W"]].reshape(4, 3)[legs]
             p_sw, v_sw = swing_trajectory(s, c.swing_duration_s, liftoff, target,
                                           c.swing_clearance_m, c.late_descent_speed_mps)
             p_des_B = (p_sw - p_WB) @ R_WB
@@ -303,14 +308,16 @@ class TrotController:
         # 4. Stance feet: trunk wrench -> foot forces -> joint torques.
         stance = ~swinging
         a = np.empty(3)
-        a[:2] = (c.position_kp * (p_ref - p_WB[:2]) + c.velocity_kd * (v_ref_W[:2] - v_WB[:2])
+        a[:2] = (c.position_kp * (np.array([p_ref_x - px, p_ref_y - py]))
+                 + c.velocity_kd * (np.array([v_ref_x - vx, v_ref_y - vy]))
                  + (R_yaw[:2, :2] @ accel_ref_B[:2]))
-        a[2] = c.height_kp * (ground_z + c.stand_height - p_WB[2]) - c.height_kd * v_WB[2]
-        force = self.mass * (a + np.array([0.0, 0.0, GRAVITY]))
+        a[2] = c.height_kp * (ground_z + c.stand_height - pz) - c.height_kd * vz
+        force = self.mass * (a + _GRAVITY_W)
         R_err = _rotz(yaw_ref) @ R_WB.T
         e_W = 0.5 * np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0],
                               R_err[1, 0] - R_err[0, 1]])
-        alpha = c.orientation_kp * e_W + c.orientation_kd * (w_ref_W - w_WB)
+        alpha = c.orientation_kp * e_W + c.orientation_kd * (np.array([0.0, 0.0, ref_yaw_rate])
+                                                             - w_WB)
         moment = R_WB @ (BODY_INERTIA_B @ (R_WB.T @ alpha))
         wrench = np.concatenate([force, moment])
         f_W = distribute_forces(p_WF - p_WB, stance, wrench, c.rotational_weight,
@@ -322,20 +329,39 @@ class TrotController:
         tau[stance] = -(f_B[stance][:, None, :] @ J[stance])[:, 0, :]
         v_joints = state.v_joints.reshape(4, 3)
         v_des[stance] = v_joints[stance]
-        q_des[stance] += 0.5 * self.dt * v_joints[stance]
+        q_des[stance] += 0.5 * dt * v_joints[stance]
 
         q_flat = np.minimum(np.maximum(q_des.ravel(), aliengo.JOINT_LOWER_LIMITS),
                             aliengo.JOINT_UPPER_LIMITS)
-        v_flat = np.minimum(np.maximum(v_des.ravel(), -aliengo.JOINT_VELOCITY_LIMITS),
+        v_flat = np.minimum(np.maximum(v_des.ravel(), _NEGATIVE_VELOCITY_LIMITS),
                             aliengo.JOINT_VELOCITY_LIMITS)
         tau_flat = tau.ravel()
         if not np.isfinite(q_flat.sum() + v_flat.sum() + tau_flat.sum()):
             # A broken state (never from a finite one): hold the stand pose, no torque.
             q_flat, v_flat, tau_flat = aliengo.STAND_JOINT_ANGLES.copy(), np.zeros(12), np.zeros(12)
-        m.q_desired = q_flat
-        m.v_desired = v_flat
-        m.tau_feedforward = tau_flat
+        out[_M["q_desired"]] = q_flat
+        out[_M["v_desired"]] = v_flat
+        out[_M["tau_feedforward"]] = tau_flat
         return out
+
+
+# The memory's fields as slices and scalar indices (the tick's fast access).
+_M = TrotMemory.slices
+_INITIALISED, _GAIT_MODE, _GAIT_DIAGONAL, _GAIT_MODE_START, _FOOTSTEPS, _YAW_REF, _GROUND_Z, \
+    _COMMAND_CLAMPED, _COMMAND_NON_FINITE, _SWING_PHASE = (
+        _M[name].start for name in (
+            "initialised", "gait_mode", "gait_diagonal", "gait_mode_start", "footsteps",
+            "yaw_ref", "ground_z", "command_clamped", "command_non_finite", "swing_phase"))
+_P_REF_X, _P_REF_Y = _M["p_ref_xy"].start, _M["p_ref_xy"].start + 1
+_NO_LEGS = np.zeros(4, dtype=bool)
+_NO_LEGS.setflags(write=False)
+_GRAVITY_W = np.array([0.0, 0.0, GRAVITY])
+_NEGATIVE_VELOCITY_LIMITS = -aliengo.JOINT_VELOCITY_LIMITS
+
+
+def _wrap(angle: float) -> float:
+    """quadstep.interfaces.wrap_angle of a Python float (the same operations)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def _cross(a, b):
