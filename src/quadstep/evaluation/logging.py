@@ -66,21 +66,28 @@ class RunLogVectorizer(LeafSystem):
         self.DeclareVectorOutputPort("log_vector", RunLogVector.size, self._calc_log_vector)
 
     def _calc_log_vector(self, context, output: BasicVector):
+        # Plain slices of one array (the RunLogVector view's per-field setters cost more
+        # than the copies themselves at 200 samples per second).
         state = self._state.Eval(context)
-        v = RunLogVector.Zero()
-        v.p_com_W = state.p_com_W
-        v.yaw = state.yaw
-        v.v_com_B = state.v_com_B
-        v.feet_rel_B = np.asarray(state.feet_rel_B).reshape(12)
-        v.R_WB = np.asarray(state.R_WB).reshape(9)
-        v.last_swing_diagonal = state.last_swing_diagonal
-        v.touchdown_count = self._touchdowns.Eval(context)[0]
-        v.full_stance = self._full_stance.Eval(context)[0]
-        v.command = self._command.Eval(context)
+        v = np.zeros(RunLogVector.size)
+        v[_L["p_com_W"]] = state.p_com_W
+        v[_L["yaw"]] = state.yaw
+        v[_L["v_com_B"]] = state.v_com_B
+        v[_L["feet_rel_B"]] = np.asarray(state.feet_rel_B).reshape(12)
+        v[_L["R_WB"]] = np.asarray(state.R_WB).reshape(9)
+        v[_L["last_swing_diagonal"]] = state.last_swing_diagonal
+        v[_L["touchdown_count"]] = self._touchdowns.Eval(context)[0]
+        v[_L["full_stance"]] = self._full_stance.Eval(context)[0]
+        v[_L["command"]] = self._command.Eval(context)
         if self._plan is not None:
-            for field, value in zip(PLAN_FIELDS, self._plan_stats(self._plan.Eval(context))):
-                setattr(v, field, value)
-        output.SetFromVector(v[:])
+            v[_PLAN_SLICE] = self._plan_stats(self._plan.Eval(context))
+        output.SetFromVector(v)
+
+
+_L = RunLogVector.slices
+# The plan's fields are contiguous, in PLAN_FIELDS order.
+_PLAN_SLICE = slice(_L[PLAN_FIELDS[0]].start, _L[PLAN_FIELDS[-1]].stop)
+assert [_L[f].start for f in PLAN_FIELDS] == list(range(_PLAN_SLICE.start, _PLAN_SLICE.stop))
 
 
 @dc.dataclass

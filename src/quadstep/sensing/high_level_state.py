@@ -34,7 +34,8 @@ Latch = BlockView("Latch", [("count", 1), ("v_com_B", 3), ("v_ref", 3),
 
 
 def rotation_from_quaternion(quaternion_wxyz) -> np.ndarray:
-    w, x, y, z = quaternion_wxyz
+    # Python floats: the same IEEE operations as on numpy scalars, several times faster.
+    w, x, y, z = np.asarray(quaternion_wxyz, dtype=float).tolist()
     n = w * w + x * x + y * y + z * z
     s = 2.0 / n
     return np.array([
@@ -59,6 +60,19 @@ def compute_high_level_state(time_s, p_WB, quaternion_wxyz, w_WB, v_WB, q_joints
         foot_forces=np.array(foot_forces, dtype=float), v_ref=np.array(v_ref, dtype=float),
         v_ref_prev=np.array(v_ref_prev, dtype=float),
         last_swing_diagonal=int(last_swing_diagonal))
+
+
+_LATCH_COUNT = Latch.slices["count"].start
+
+
+class _LatchArrays:
+    """The latch's fields as slices of its vector (a lighter read than the Latch view)."""
+    __slots__ = ("count", "v_com_B", "v_ref", "v_com_before_B", "v_ref_before")
+
+    def __init__(self, vector):
+        for name in self.__slots__:
+            block = Latch.slices[name]
+            setattr(self, name, vector[block.start] if name == "count" else vector[block])
 
 
 class HighLevelStateSystem(LeafSystem):
@@ -114,7 +128,7 @@ class HighLevelStateSystem(LeafSystem):
     def _state(self, context) -> HighLevelState:
         x = self._robot_state.Eval(context)
         i = self._indices
-        latch = Latch(context.get_discrete_state(self._latch).value())
+        latch = _LatchArrays(context.get_discrete_state(self._latch).value())
         command = self._command.Eval(context)
         v_ref = np.where(np.isfinite(command), command, 0.0)
         position_noise, velocity_noise = self._noise(context.get_time())
@@ -144,10 +158,10 @@ class HighLevelStateSystem(LeafSystem):
         output.SetFromVector(self._robot_state.Eval(context)[self._indices.position])
 
     def _update(self, context, discrete_state):
-        latch = Latch(context.get_discrete_state(self._latch).value())
         count = self._count.Eval(context)[0]
-        if count == latch.count:
+        if count == context.get_discrete_state(self._latch).value()[_LATCH_COUNT]:
             return EventStatus.DidNothing()
+        latch = Latch(context.get_discrete_state(self._latch).value())
         state = self._state(context)
         new = Latch.Zero()
         new.count = count

@@ -56,32 +56,43 @@ def initial_detector_state() -> np.ndarray:
 def detector_step(x, foot_forces, time_s, liftoff_force_n=5.0, touchdown_force_n=10.0,
                   hold_s=0.010) -> np.ndarray:
     """The detector's state after reading `foot_forces` (4,) at `time_s` (a new array)."""
+    # Scalar Python on the vector's entries (_D: the fields' indices); the same comparisons
+    # and sums as the numpy form, which cost a microsecond each on 4-vectors.
     new = np.array(x, dtype=float)
-    x = DetectorState(new)
-    forces = np.asarray(foot_forces, dtype=float)
-    was = x.foot_contact > 0.5
-    contact = np.where(forces >= touchdown_force_n, True,
-                       np.where(forces <= liftoff_force_n, False, was))
-    lifted = np.flatnonzero(was & ~contact)
-    if len(lifted):
-        x.pending_diagonal = DIAGONAL_OF_FOOT[lifted[0]]
-    x.foot_contact = contact
-    for leg in np.flatnonzero(~contact):
-        x.air_updates[DIAGONAL_OF_FOOT[leg]] += 1.0
-    candidate = float(np.all(contact))
-    if candidate != x.candidate:
-        x.candidate = candidate
-        x.candidate_since = time_s
-    if candidate != x.full_stance and time_s - x.candidate_since >= hold_s - 1e-9:
-        x.full_stance = candidate
+    forces = np.asarray(foot_forces, dtype=float).tolist()
+    contact_at = _D["foot_contact"].start
+    was = [v > 0.5 for v in new[contact_at:contact_at + 4].tolist()]
+    contact = [True if f >= touchdown_force_n else (False if f <= liftoff_force_n else w)
+               for f, w in zip(forces, was)]
+    lifted = [leg for leg in range(4) if was[leg] and not contact[leg]]
+    if lifted:
+        new[_D["pending_diagonal"].start] = DIAGONAL_OF_FOOT[lifted[0]]
+    new[contact_at:contact_at + 4] = contact
+    air_at = _D["air_updates"].start
+    for leg in range(4):
+        if not contact[leg]:
+            new[air_at + _DIAGONAL_OF_FOOT[leg]] += 1.0
+    candidate = float(all(contact))
+    candidate_at, since_at = _D["candidate"].start, _D["candidate_since"].start
+    if candidate != new[candidate_at]:
+        new[candidate_at] = candidate
+        new[since_at] = time_s
+    stance_at = _D["full_stance"].start
+    if candidate != new[stance_at] and time_s - new[since_at] >= hold_s - 1e-9:
+        new[stance_at] = candidate
         if candidate:
-            x.touchdown_count += 1
-            air = x.air_updates
-            x.last_swing_diagonal = (float(np.argmax(air)) if air[0] != air[1]
-                                     else x.pending_diagonal)
-            x.air_updates = 0.0
-            x.last_touchdown_time = time_s
+            new[_D["touchdown_count"].start] += 1
+            air_0, air_1 = new[air_at], new[air_at + 1]
+            new[_D["last_swing_diagonal"].start] = (
+                float(0 if air_0 >= air_1 else 1) if air_0 != air_1
+                else new[_D["pending_diagonal"].start])
+            new[air_at:air_at + 2] = 0.0
+            new[_D["last_touchdown_time"].start] = time_s
     return new
+
+
+_D = DetectorState.slices
+_DIAGONAL_OF_FOOT = tuple(int(d) for d in DIAGONAL_OF_FOOT)
 
 
 class StanceDetector(LeafSystem):
