@@ -31,6 +31,11 @@ def _min_jerk(u):
     return u2 * u * (10 - 15 * u + 6 * u2), 30 * u2 * (1 - u) ** 2
 
 
+def _maximum(a: float, b: float) -> float:
+    """np.maximum of two floats (NaN if either is; Python's max is not)."""
+    return a if (a >= b or a != a) else b
+
+
 def swing_apex_z(liftoff_z, target_z, clearance_m):
     """Apex height: clearance above the higher of the lift-off point and the expected ground."""
     return np.maximum(liftoff_z, target_z) + clearance_m
@@ -53,31 +58,35 @@ def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m,
         (p (n, 3), v (n, 3)).
     """
     s = float(s)
-    p0 = np.asarray(p_liftoff, dtype=float).reshape(-1, 3)
-    p1 = np.asarray(p_target, dtype=float).reshape(-1, 3)
-    delta = p1 - p0
-    p = np.empty_like(p0)
-    v = np.empty_like(p0)
-    # Horizontal travel.
+    p0 = np.asarray(p_liftoff, dtype=float).reshape(-1, 3).tolist()
+    p1 = np.asarray(p_target, dtype=float).reshape(-1, 3).tolist()
+    # Scalar math per foot (two feet swing): the same operations as the numpy form.
     width = TRAVEL_END - TRAVEL_START
     blend, dblend = _min_jerk((s - TRAVEL_START) / width)
-    p[:, :2] = p0[:, :2] + blend * delta[:, :2]
-    v[:, :2] = (dblend / width / duration_s) * delta[:, :2]
-    # Height: lift, hold, descend (then continue down below the target).
-    apex = swing_apex_z(p0[:, 2], p1[:, 2], clearance_m)
+    travel_rate = dblend / width / duration_s
     if s > 1.0:
-        p[:, 2] = p1[:, 2] - late_descent_speed * (s - 1.0) * duration_s
-        v[:, 2] = -late_descent_speed
+        late = late_descent_speed * (s - 1.0) * duration_s
     elif s < DESCEND_START:
         up, dup = _min_jerk(s / LIFT_END)
-        p[:, 2] = p0[:, 2] + up * (apex - p0[:, 2])
-        v[:, 2] = (dup / LIFT_END / duration_s) * (apex - p0[:, 2])
+        up_rate = dup / LIFT_END / duration_s
     else:
         down_width = 1.0 - DESCEND_START
         down, ddown = _min_jerk((s - DESCEND_START) / down_width)
-        p[:, 2] = apex + down * (p1[:, 2] - apex)
-        v[:, 2] = (ddown / down_width / duration_s) * (p1[:, 2] - apex)
-    return p, v
+        down_rate = ddown / down_width / duration_s
+    p, v = [], []
+    for (x0, y0, z0), (x1, y1, z1) in zip(p0, p1):
+        dx, dy = x1 - x0, y1 - y0
+        # Height: lift, hold, descend (then continue down below the target).
+        apex = _maximum(z0, z1) + clearance_m
+        if s > 1.0:
+            z, vz = z1 - late, -late_descent_speed
+        elif s < DESCEND_START:
+            z, vz = z0 + up * (apex - z0), up_rate * (apex - z0)
+        else:
+            z, vz = apex + down * (z1 - apex), down_rate * (z1 - apex)
+        p.append((x0 + blend * dx, y0 + blend * dy, z))
+        v.append((travel_rate * dx, travel_rate * dy, vz))
+    return np.array(p).reshape(-1, 3), np.array(v).reshape(-1, 3)
 
 
 def raibert_footholds(p_WB_xy, yaw, v_W_xy, v_ref_W_xy, yaw_rate_ref, nominal_B_xy,
