@@ -10,17 +10,29 @@ time is over and both swing feet are down, or after `max_swing_extension_s` more
 (late touchdown). Waiting for real contact makes every footstep produce exactly one
 full-stance phase, which is what the planner replans on.
 
-Plain numpy; the ControllerSurrogate keeps these values in its Context.
+Plain numpy; the ControllerSurrogate keeps these values in its Context. The logic is in
+numba-compiled functions on scalars (`gait_step_kernel`, `swing_phase_kernel`), which the
+controller's compiled tick calls directly; `gait_step` and `swing_phase` wrap them.
 """
 
 import dataclasses as dc
+import functools
 
+import numba
 import numpy as np
 
 from quadstep.interfaces import DIAGONAL_MASKS
 
 FULL_STANCE = 0
 SWING = 1
+
+# The controller's compiled code: cached on disk beside its module; numpy's floating-point
+# semantics (a division by zero gives inf, as numpy's does, rather than raising).
+jit = functools.partial(numba.njit, cache=True, nogil=True, error_model="numpy")
+# Diagonal 0 = FL + RR, diagonal 1 = FR + RL (quadstep.interfaces.DIAGONAL_FEET), as a
+# (2, 4) bool array the compiled code can read.
+DIAGONAL_MASK_ARRAY = np.array(DIAGONAL_MASKS)
+DIAGONAL_MASK_ARRAY.setflags(write=False)
 
 
 @dc.dataclass(frozen=True)
@@ -49,28 +61,51 @@ class GaitState:
 def gait_step(state: GaitState, time_s: float, feet_down: np.ndarray,
               timing: GaitTiming) -> GaitState:
     """The gait state at `time_s` given which feet are down (4 bools); a new GaitState."""
+    after = gait_step_kernel(state.mode, state.diagonal, float(state.mode_start_s),
+                             state.footsteps, float(time_s),
+                             np.asarray(feet_down, dtype=np.bool_).reshape(4),
+                             timing.swing_duration_s, timing.full_stance_duration_s,
+                             timing.max_swing_extension_s)
+    return state if after == (state.mode, state.diagonal, state.mode_start_s,
+                              state.footsteps) else GaitState(*after)
+
+
+@jit
+def gait_step_kernel(mode, diagonal, mode_start_s, footsteps, time_s, feet_down,
+                     swing_duration_s, full_stance_duration_s, max_swing_extension_s):
+    """gait_step on the state's fields: (mode, diagonal, mode_start_s, footsteps) after."""
     # (A tolerance, so that a period that is a whole number of ticks is not one tick late.)
-    elapsed = time_s - state.mode_start_s + 1e-9
-    if state.mode == FULL_STANCE:
+    elapsed = time_s - mode_start_s + 1e-9
+    if mode == FULL_STANCE:
         # Wait for all four feet, but not for ever (a foot over a hole: the blind robot steps on).
-        waited = elapsed >= timing.full_stance_duration_s + timing.max_swing_extension_s
-        if (elapsed >= timing.full_stance_duration_s and bool(np.all(feet_down))) or waited:
-            next_diagonal = 0 if state.diagonal != 0 else 1
-            return GaitState(SWING, next_diagonal, time_s, state.footsteps)
-        return state
-    swing_legs = DIAGONAL_MASKS[state.diagonal]
-    swing_over = elapsed >= timing.swing_duration_s
-    landed = bool(np.all(feet_down[swing_legs]))
-    if (swing_over and landed) or elapsed >= timing.swing_duration_s + timing.max_swing_extension_s:
-        return GaitState(FULL_STANCE, state.diagonal, time_s, state.footsteps + 1)
-    return state
+        waited = elapsed >= full_stance_duration_s + max_swing_extension_s
+        if (elapsed >= full_stance_duration_s and np.all(feet_down)) or waited:
+            next_diagonal = 0 if diagonal != 0 else 1
+            return SWING, next_diagonal, time_s, footsteps
+        return mode, diagonal, mode_start_s, footsteps
+    swing_over = elapsed >= swing_duration_s
+    landed = True
+    for leg in range(4):
+        if DIAGONAL_MASK_ARRAY[diagonal, leg] and not feet_down[leg]:
+            landed = False
+    if (swing_over and landed) or elapsed >= swing_duration_s + max_swing_extension_s:
+        return FULL_STANCE, diagonal, time_s, footsteps + 1
+    return mode, diagonal, mode_start_s, footsteps
 
 
 def swing_phase(state: GaitState, time_s: float, timing: GaitTiming) -> float:
     """Fraction of the swing elapsed, in [0, inf) (above 1 during a late touchdown); 0 in full stance."""
-    if state.mode != SWING:
+    return swing_phase_kernel(state.mode, float(state.mode_start_s), float(time_s),
+                              timing.swing_duration_s)
+
+
+@jit
+def swing_phase_kernel(mode, mode_start_s, time_s, swing_duration_s):
+    """swing_phase on the state's fields."""
+    if mode != SWING:
         return 0.0
-    return max(0.0, (time_s - state.mode_start_s) / timing.swing_duration_s)
+    phase = (time_s - mode_start_s) / swing_duration_s
+    return phase if phase > 0.0 else 0.0
 
 
 def swing_legs(state: GaitState) -> np.ndarray:

@@ -21,6 +21,9 @@ landed, the other two feet then push 1.6-1.8 times the robot's weight and throw 
 
 import numpy as np
 
+from quadstep.controller.gait import jit
+from quadstep.controller.swing import _maximum
+
 
 def distribute_forces(r_feet_W, in_stance, wrench_W, rotational_weight, regularisation,
                       friction_coefficient, min_normal_force, bounded=False):
@@ -36,40 +39,55 @@ def distribute_forces(r_feet_W, in_stance, wrench_W, rotational_weight, regulari
         min_normal_force: smallest normal (z) force of a stance foot.
         bounded: solve with that floor as a constraint rather than clip to it afterwards.
     """
+    return distribute_forces_kernel(
+        np.ascontiguousarray(r_feet_W, dtype=float).reshape(4, 3),
+        np.asarray(in_stance, dtype=np.bool_).reshape(4),
+        np.ascontiguousarray(wrench_W, dtype=float).reshape(6), float(rotational_weight),
+        float(regularisation), float(friction_coefficient), float(min_normal_force),
+        bool(bounded))
+
+
+@jit
+def distribute_forces_kernel(r_feet_W, in_stance, wrench_W, rotational_weight, regularisation,
+                             friction_coefficient, min_normal_force, bounded):
+    """distribute_forces on (4, 3), (4,) and (6,) arrays (compiled; the tick calls it)."""
     forces = np.zeros((4, 3))
     legs = np.flatnonzero(in_stance)
     n = len(legs)
     if n == 0:
         return forces
-    r = np.asarray(r_feet_W, dtype=float)[legs]
+    r = r_feet_W[legs]
     # A = [I ... I; [r_1]x ... [r_n]x], built in one go: (6, n, 3) then (6, 3n).
     A = np.zeros((6, n, 3))
-    A[0, :, 0] = A[1, :, 1] = A[2, :, 2] = 1.0
-    A[3, :, 1], A[3, :, 2] = -r[:, 2], r[:, 1]
-    A[4, :, 0], A[4, :, 2] = r[:, 2], -r[:, 0]
-    A[5, :, 0], A[5, :, 1] = -r[:, 1], r[:, 0]
+    for i in range(n):
+        A[0, i, 0] = A[1, i, 1] = A[2, i, 2] = 1.0
+        A[3, i, 1], A[3, i, 2] = -r[i, 2], r[i, 1]
+        A[4, i, 0], A[4, i, 2] = r[i, 2], -r[i, 0]
+        A[5, i, 0], A[5, i, 1] = -r[i, 1], r[i, 0]
     A = A.reshape(6, 3 * n)
     weights = np.array([1.0, 1.0, 1.0, rotational_weight, rotational_weight, rotational_weight])
-    Aw = A * weights[:, None]
+    Aw = A * weights.reshape(6, 1)
     H = Aw.T @ Aw
-    H.flat[::3 * n + 1] += regularisation
-    g = Aw.T @ (weights * np.asarray(wrench_W, dtype=float))
+    for i in range(3 * n):
+        H[i, i] += regularisation
+    g = Aw.T @ (weights * wrench_W)
     if bounded:
         f = _solve_with_normal_bound(H, g, n, min_normal_force)
     else:
         f = np.linalg.solve(H, g).reshape(n, 3)
     # Friction cone (a pyramid would do too): clip normal, then scale the tangential part.
-    fz = np.maximum(f[:, 2], min_normal_force)
-    tangential = np.hypot(f[:, 0], f[:, 1])
-    limit = friction_coefficient * fz
-    scale = np.where(tangential > limit, limit / np.maximum(tangential, 1e-12), 1.0)
-    f[:, 0] *= scale
-    f[:, 1] *= scale
-    f[:, 2] = fz
-    forces[legs] = f
+    for i in range(n):
+        fz = _maximum(f[i, 2], min_normal_force)
+        tangential = np.hypot(f[i, 0], f[i, 1])
+        limit = friction_coefficient * fz
+        scale = limit / _maximum(tangential, 1e-12) if tangential > limit else 1.0
+        forces[legs[i], 0] = f[i, 0] * scale
+        forces[legs[i], 1] = f[i, 1] * scale
+        forces[legs[i], 2] = fz
     return forces
 
 
+@jit
 def _solve_with_normal_bound(H, g, n, min_normal_force):
     """min 1/2 f'Hf - g'f subject to f_z >= min_normal_force per foot (active set, (n, 3)).
 
@@ -78,25 +96,29 @@ def _solve_with_normal_bound(H, g, n, min_normal_force):
     force distribution solves, rather than the unconstrained solution clipped afterwards
     (which keeps the other feet's share and so pushes the trunk up).
     """
-    # The first pass has no foot held: that is the unconstrained solution (the general
-    # step below would give the same numbers, as g - H[:, []] @ [] = g; taken apart because
-    # most ticks end here).
     x = np.linalg.solve(H, g)
-    z = x[2::3]
-    violating = z < min_normal_force - 1e-9
-    if not violating.any():
-        return x.reshape(n, 3)
-    fixed = np.zeros(3 * n, dtype=bool)
-    for _ in range(n):
-        # Hold the worst violator at the floor (one at a time keeps the set small).
-        worst = int(np.argmin(np.where(violating, z, np.inf)))
-        fixed[3 * worst + 2] = True
-        free = ~fixed
-        x[fixed] = min_normal_force
-        rhs = g[free] - H[np.ix_(free, fixed)] @ x[fixed]
-        x[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
-        z = x[2::3]
-        violating = (z < min_normal_force - 1e-9) & ~fixed[2::3]
-        if not violating.any():
+    fixed = np.zeros(3 * n, dtype=np.bool_)
+    for _ in range(n + 1):
+        # The worst free violator (the lowest normal force below the floor), if any.
+        worst, lowest = -1, np.inf
+        for i in range(n):
+            z = x[3 * i + 2]
+            if z < min_normal_force - 1e-9 and not fixed[3 * i + 2] and z < lowest:
+                worst, lowest = i, z
+        if worst < 0 or _ == n:
             break
+        # Hold it at the floor (one at a time keeps the set small) and solve the others.
+        fixed[3 * worst + 2] = True
+        free = np.flatnonzero(~fixed)
+        held = np.flatnonzero(fixed)
+        x[held] = min_normal_force
+        H_free_held = np.empty((len(free), len(held)))
+        H_free_free = np.empty((len(free), len(free)))
+        for a in range(len(free)):
+            for b in range(len(held)):
+                H_free_held[a, b] = H[free[a], held[b]]
+            for b in range(len(free)):
+                H_free_free[a, b] = H[free[a], free[b]]
+        rhs = g[free] - H_free_held @ x[held]
+        x[free] = np.linalg.solve(H_free_free, rhs)
     return x.reshape(n, 3)

@@ -18,20 +18,36 @@ import math
 
 import numpy as np
 
+from quadstep.controller.gait import jit
+
 LIFT_END = 0.40
 DESCEND_START = 0.60
 TRAVEL_START = 0.10
 TRAVEL_END = 0.85
 
 
+@jit
 def _min_jerk(u):
     """Position and d/du of the minimum-jerk blend at scalar u (clipped to [0, 1])."""
-    u = min(max(u, 0.0), 1.0)
+    u = _py_min(_py_max(u, 0.0), 1.0)
     u2 = u * u
     return u2 * u * (10 - 15 * u + 6 * u2), 30 * u2 * (1 - u) ** 2
 
 
-def _maximum(a: float, b: float) -> float:
+@jit
+def _py_max(a, b):
+    """Python's max(a, b) for floats (NaN-handling as CPython's, which numba's may not be)."""
+    return b if b > a else a
+
+
+@jit
+def _py_min(a, b):
+    """Python's min(a, b) for floats."""
+    return b if b < a else a
+
+
+@jit
+def _maximum(a, b):
     """np.maximum of two floats (NaN if either is; Python's max is not)."""
     return a if (a >= b or a != a) else b
 
@@ -57,13 +73,19 @@ def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m,
     Returns:
         (p (n, 3), v (n, 3)).
     """
-    s = float(s)
-    p0 = np.asarray(p_liftoff, dtype=float).reshape(-1, 3).tolist()
-    p1 = np.asarray(p_target, dtype=float).reshape(-1, 3).tolist()
-    # Scalar math per foot (two feet swing): the same operations as the numpy form.
+    p0 = np.ascontiguousarray(p_liftoff, dtype=float).reshape(-1, 3)
+    p1 = np.ascontiguousarray(p_target, dtype=float).reshape(-1, 3)
+    return swing_trajectory_kernel(float(s), float(duration_s), p0, p1, float(clearance_m),
+                                   float(late_descent_speed))
+
+
+@jit
+def swing_trajectory_kernel(s, duration_s, p0, p1, clearance_m, late_descent_speed):
+    """swing_trajectory on (n, 3) float arrays (compiled; the controller's tick calls it)."""
     width = TRAVEL_END - TRAVEL_START
     blend, dblend = _min_jerk((s - TRAVEL_START) / width)
     travel_rate = dblend / width / duration_s
+    late = up = up_rate = down = down_rate = 0.0
     if s > 1.0:
         late = late_descent_speed * (s - 1.0) * duration_s
     elif s < DESCEND_START:
@@ -73,8 +95,12 @@ def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m,
         down_width = 1.0 - DESCEND_START
         down, ddown = _min_jerk((s - DESCEND_START) / down_width)
         down_rate = ddown / down_width / duration_s
-    p, v = [], []
-    for (x0, y0, z0), (x1, y1, z1) in zip(p0, p1):
+    n = p0.shape[0]
+    p = np.empty((n, 3))
+    v = np.empty((n, 3))
+    for i in range(n):
+        x0, y0, z0 = p0[i, 0], p0[i, 1], p0[i, 2]
+        x1, y1, z1 = p1[i, 0], p1[i, 1], p1[i, 2]
         dx, dy = x1 - x0, y1 - y0
         # Height: lift, hold, descend (then continue down below the target).
         apex = _maximum(z0, z1) + clearance_m
@@ -84,9 +110,9 @@ def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m,
             z, vz = z0 + up * (apex - z0), up_rate * (apex - z0)
         else:
             z, vz = apex + down * (z1 - apex), down_rate * (z1 - apex)
-        p.append((x0 + blend * dx, y0 + blend * dy, z))
-        v.append((travel_rate * dx, travel_rate * dy, vz))
-    return np.array(p).reshape(-1, 3), np.array(v).reshape(-1, 3)
+        p[i, 0], p[i, 1], p[i, 2] = x0 + blend * dx, y0 + blend * dy, z
+        v[i, 0], v[i, 1], v[i, 2] = travel_rate * dx, travel_rate * dy, vz
+    return p, v
 
 
 def raibert_footholds(p_WB_xy, yaw, v_W_xy, v_ref_W_xy, yaw_rate_ref, nominal_B_xy,
@@ -108,17 +134,27 @@ def raibert_footholds(p_WB_xy, yaw, v_W_xy, v_ref_W_xy, yaw_rate_ref, nominal_B_
     Returns:
         (n, 2) world-frame footholds.
     """
-    half_stance = 0.5 * stance_duration_s
-    nominal = np.asarray(nominal_B_xy, dtype=float).reshape(-1, 2).tolist()
-    t_all = np.broadcast_to(np.asarray(time_to_touchdown_s, dtype=float),
-                            (len(nominal),)).tolist()
+    nominal = np.ascontiguousarray(nominal_B_xy, dtype=float).reshape(-1, 2)
+    t_all = np.ascontiguousarray(np.broadcast_to(np.asarray(time_to_touchdown_s, dtype=float),
+                                                 (len(nominal),)))
     px, py = (float(v) for v in p_WB_xy)
     vx, vy = (float(v) for v in v_W_xy)
     rx, ry = (float(v) for v in v_ref_W_xy)
-    out = []
-    for (nx, ny), t_td in zip(nominal, t_all):   # scalar math: two to four feet
+    return raibert_footholds_kernel(px, py, float(yaw), vx, vy, rx, ry, float(yaw_rate_ref),
+                                    nominal, t_all, float(stance_duration_s), float(gain_s))
+
+
+@jit
+def raibert_footholds_kernel(px, py, yaw, vx, vy, rx, ry, yaw_rate_ref, nominal_B_xy,
+                             time_to_touchdown_s, stance_duration_s, gain_s):
+    """raibert_footholds on floats and (n, 2), (n,) arrays (compiled)."""
+    half_stance = 0.5 * stance_duration_s
+    n = nominal_B_xy.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        nx, ny, t_td = nominal_B_xy[i, 0], nominal_B_xy[i, 1], time_to_touchdown_s[i]
         yaw_at = yaw + yaw_rate_ref * (t_td + half_stance)
         c, s = math.cos(yaw_at), math.sin(yaw_at)
-        out.append((px + c * nx - s * ny + vx * t_td + rx * half_stance + gain_s * (vx - rx),
-                    py + s * nx + c * ny + vy * t_td + ry * half_stance + gain_s * (vy - ry)))
-    return np.array(out).reshape(-1, 2)
+        out[i, 0] = px + c * nx - s * ny + vx * t_td + rx * half_stance + gain_s * (vx - rx)
+        out[i, 1] = py + s * nx + c * ny + vy * t_td + ry * half_stance + gain_s * (vy - ry)
+    return out

@@ -17,6 +17,11 @@ One tick:
     attitude and on an integrated horizontal position reference (an integral on velocity),
     mapped to joint torques by -J^T f; their PD targets only damp towards the joint rates
     that the reference twist implies.
+
+Steps 2 to 4 are numba-compiled functions on arrays (`_gait_and_swing`,
+`_stance_and_outputs`, and the kernels of gait.py, swing.py and stance.py), cached on disk
+like the planner's search: the tick runs at the rate of the plant, and in numpy it cost
+about 0.45 ms (analysis/results/closed_loop_speed.md).
 """
 
 import dataclasses as dc
@@ -27,10 +32,12 @@ import numpy as np
 from quadstep import aliengo
 from quadstep.controller import gait as gait_lib
 from quadstep.controller.response import response_step, sanitise_command
-from quadstep.controller.stance import distribute_forces
-from quadstep.controller.swing import raibert_footholds, swing_trajectory
+from quadstep.controller.gait import jit
+from quadstep.controller.stance import distribute_forces_kernel
+from quadstep.controller.swing import (_maximum, _py_max, _py_min, raibert_footholds_kernel,
+                                       swing_trajectory_kernel)
 from quadstep.drake_util import BlockView
-from quadstep.interfaces import DIAGONAL_MASKS, wrap_angle, yaw_of_rotation
+from quadstep.interfaces import yaw_of_rotation
 from quadstep.scenario import ControllerConfig
 from quadstep.sensing.high_level_state import rotation_from_quaternion
 
@@ -183,13 +190,28 @@ class TrotController:
         self.mass = aliengo.TOTAL_MASS_KG
         self.nominal_B_xy = aliengo.STAND_FEET_B[:, :2].copy()
         self.liftoff_force = min(5.0, 0.5 * config.touchdown_force_n)
+        # The compiled parts' configuration, as tuples of numbers.
+        c = config
+        self._swing_parameters = (
+            float(c.touchdown_force_n), float(self.liftoff_force), float(c.swing_duration_s),
+            float(c.full_stance_duration_s), float(c.max_swing_extension_s), float(self.dt),
+            float(c.position_error_limit_m), float(c.raibert_gain_s),
+            float(self.timing.stance_duration_s), float(c.swing_target_below_ground_m),
+            float(c.swing_clearance_m), float(c.late_descent_speed_mps))
+        self._stance_parameters = (
+            float(c.position_kp), float(c.velocity_kd), float(c.height_kp), float(c.height_kd),
+            float(c.stand_height), float(self.mass), float(c.orientation_kp),
+            float(c.orientation_kd), float(c.rotational_weight), float(c.force_regularisation),
+            float(c.friction_coefficient), float(c.min_normal_force_n),
+            bool(c.force_distribution_bounded), float(self.dt))
 
     def tick(self, memory, time_s, robot_state, foot_forces, command) -> np.ndarray:
         """The memory after one tick at `time_s` (a new array)."""
-        # Performance: the memory is read and written through plain slices (_M) rather than
-        # the TrotMemory view, and scalar work is done on Python floats; every arithmetic
-        # operation is the one the numpy version did, in the same order, so the outputs are
-        # bit for bit the same (tests/test_controller_tick.py pins them).
+        # Performance: steps 2-4 are compiled (numba, cached on disk), the rest is numpy
+        # on plain slices of the memory. Every arithmetic operation is the one the plain
+        # numpy tick did, in the same order, and the matrix products and solves go to the
+        # same BLAS/LAPACK routines, so the outputs are bit for bit the same
+        # (tests/test_controller_tick.py pins them).
         c = self.config
         dt = self.dt
         out = np.array(memory, dtype=float)
@@ -224,124 +246,18 @@ class TrotController:
         # The reference's acceleration, fed forward to the trunk (base frame, vx and vy).
         accel_ref_B = (reference - previous_reference) / dt * c.acceleration_feedforward
 
-        # 2. Contact (hysteresis) and gait.
-        down = out[_M["foot_down"]] > 0.5
-        now_down = (forces >= c.touchdown_force_n) | (down & (forces > self.liftoff_force))
-        down_since = np.where(now_down & ~down, time_s, out[_M["down_since"]])
-        out[_M["down_since"]] = down_since
-        down = now_down
-        out[_M["foot_down"]] = down
-        # Down for a while (not a bounce off an edge): what lets the next diagonal lift.
-        firmly_down = down & (time_s - down_since >= FIRM_CONTACT_S - 1e-9)
-        before = gait_lib.GaitState(int(out[_GAIT_MODE]), int(out[_GAIT_DIAGONAL]),
-                                    float(out[_GAIT_MODE_START]), int(out[_FOOTSTEPS]))
-        landed = out[_M["landed"]] > 0.5
-        if before.mode == gait_lib.SWING:
-            s_now = gait_lib.swing_phase(before, time_s, self.timing)
-            landed = landed | (down & (s_now > 0.5) & DIAGONAL_MASKS[before.diagonal])
-        # A swing foot that touched down counts as down for ending its swing, but the next
-        # diagonal lifts only once all four feet carry load now (a foot that touched a riser
-        # and slid off must get back to the ground first).
-        feet_down = (down | landed) if before.mode == gait_lib.SWING else firmly_down
-        after = gait_lib.gait_step(before, time_s, feet_down, self.timing)
-        if after.mode != before.mode:
-            legs = DIAGONAL_MASKS[after.diagonal]
-            if after.mode == gait_lib.SWING:
-                out[_M["liftoff_W"]].reshape(4, 3)[legs] = p_WF[legs]
-            else:
-                touchdown_z = out[_M["touchdown_z"]]
-                touchdown_z[legs] = p_WF[legs, 2]
-                out[_GROUND_Z] = np.mean(touchdown_z) - aliengo.FOOT_RADIUS_M
-            landed = _NO_LEGS
-        out[_GAIT_MODE] = after.mode
-        out[_GAIT_DIAGONAL] = after.diagonal
-        out[_GAIT_MODE_START] = after.mode_start_s
-        out[_FOOTSTEPS] = after.footsteps
-        out[_M["landed"]] = landed
-        swinging = gait_lib.swing_legs(after) & ~landed
-        s = gait_lib.swing_phase(after, time_s + 0.5 * dt, self.timing)
-        out[_SWING_PHASE] = s
-
-        # Reference twist and the integrated position reference (integral on velocity).
-        # (The clips in scalar math; the rotation stays a numpy product, whose summation
-        # order scalar code would not reproduce.)
-        ref_x, ref_y, ref_yaw_rate = reference.tolist()
+        # 2-3. Contact, gait, the reference's integration and the swing feet's targets
+        # (compiled); the swing legs' inverse kinematics; 4. the stance forces (compiled).
         R_yaw = _rotz(yaw)
-        v_ref_x, v_ref_y, _ = (R_yaw @ np.array([ref_x, ref_y, 0.0])).tolist()
-        px, py, pz = p_WB.tolist()
-        vx, vy, vz = v_WB.tolist()
-        limit = c.position_error_limit_m
-        p_ref_x, p_ref_y = out[_M["p_ref_xy"]].tolist()
-        p_ref_x = px + min(max((p_ref_x + v_ref_x * dt) - px, -limit), limit)
-        p_ref_y = py + min(max((p_ref_y + v_ref_y * dt) - py, -limit), limit)
-        out[_P_REF_X] = p_ref_x
-        out[_P_REF_Y] = p_ref_y
-        yaw_ref = float(out[_YAW_REF]) + ref_yaw_rate * dt
-        yaw_ref = yaw + min(max(_wrap(yaw_ref - yaw), -0.3), 0.3)
-        out[_YAW_REF] = yaw_ref
-        ground_z = float(out[_GROUND_Z])
-
-        q_des = state.q_joints.reshape(4, 3).copy()
-        v_des = np.zeros((4, 3))
-        tau = np.zeros((4, 3))
-
-        # 3. Swing feet.
-        if swinging.any():
-            legs = np.flatnonzero(swinging)
-            time_to_touchdown = max(0.0, (1.0 - s) * c.swing_duration_s)
-            footholds = raibert_footholds(
-                (px, py), yaw, (vx, vy), (v_ref_x, v_ref_y), ref_yaw_rate, self.nominal_B_xy[legs],
-                time_to_touchdown, self.timing.stance_duration_s, c.raibert_gain_s)
-            # Keep footholds reachable: within 0.18 m of the nominal foothold at touchdown.
-            target = np.empty((len(legs), 3))
-            target[:, :2] = footholds
-            target[:, 2] = ground_z + aliengo.FOOT_RADIUS_M - c.swing_target_below_ground_m
-            liftoff = out[_M["liftoff_W"]].reshape(4, 3)[legs]
-            p_sw, v_sw = swing_trajectory(s, c.swing_duration_s, liftoff, target,
-                                          c.swing_clearance_m, c.late_descent_speed_mps)
-            p_des_B = (p_sw - p_WB) @ R_WB
-            w_B = R_WB.T @ w_WB
-            v_des_B = (v_sw - v_WB) @ R_WB - _cross(w_B, p_des_B)
-            q_des[legs] = aliengo.leg_inverse_kinematics(p_des_B, legs)
-            v_des[legs] = _solve_legs(J[legs], v_des_B)
-
-        # 4. Stance feet: trunk wrench -> foot forces -> joint torques.
-        stance = ~swinging
-        a = np.empty(3)
-        a[:2] = (c.position_kp * (np.array([p_ref_x - px, p_ref_y - py]))
-                 + c.velocity_kd * (np.array([v_ref_x - vx, v_ref_y - vy]))
-                 + (R_yaw[:2, :2] @ accel_ref_B[:2]))
-        a[2] = c.height_kp * (ground_z + c.stand_height - pz) - c.height_kd * vz
-        force = self.mass * (a + _GRAVITY_W)
-        R_err = _rotz(yaw_ref) @ R_WB.T
-        e_W = 0.5 * np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0],
-                              R_err[1, 0] - R_err[0, 1]])
-        alpha = c.orientation_kp * e_W + c.orientation_kd * (np.array([0.0, 0.0, ref_yaw_rate])
-                                                             - w_WB)
-        moment = R_WB @ (BODY_INERTIA_B @ (R_WB.T @ alpha))
-        wrench = np.concatenate([force, moment])
-        f_W = distribute_forces(p_WF - p_WB, stance, wrench, c.rotational_weight,
-                                c.force_regularisation, c.friction_coefficient,
-                                c.min_normal_force_n, c.force_distribution_bounded)
-        f_B = f_W @ R_WB                       # (4, 3) forces in the trunk frame
-        # tau = -J^T f on the stance legs; their PD targets follow the measured motion (the
-        # force distribution does the work; the PD only damps within a control period).
-        tau[stance] = -(f_B[stance][:, None, :] @ J[stance])[:, 0, :]
-        v_joints = state.v_joints.reshape(4, 3)
-        v_des[stance] = v_joints[stance]
-        q_des[stance] += 0.5 * dt * v_joints[stance]
-
-        q_flat = np.minimum(np.maximum(q_des.ravel(), aliengo.JOINT_LOWER_LIMITS),
-                            aliengo.JOINT_UPPER_LIMITS)
-        v_flat = np.minimum(np.maximum(v_des.ravel(), _NEGATIVE_VELOCITY_LIMITS),
-                            aliengo.JOINT_VELOCITY_LIMITS)
-        tau_flat = tau.ravel()
-        if not np.isfinite(q_flat.sum() + v_flat.sum() + tau_flat.sum()):
-            # A broken state (never from a finite one): hold the stand pose, no torque.
-            q_flat, v_flat, tau_flat = aliengo.STAND_JOINT_ANGLES.copy(), np.zeros(12), np.zeros(12)
-        out[_M["q_desired"]] = q_flat
-        out[_M["v_desired"]] = v_flat
-        out[_M["tau_feedforward"]] = tau_flat
+        legs, p_des_B, v_des_B, swinging = _gait_and_swing(
+            out, float(time_s), forces, p_WF, p_WB, R_WB, w_WB, v_WB, yaw, reference, R_yaw,
+            self._swing_parameters)
+        q_swing = (aliengo.leg_inverse_kinematics(p_des_B, legs) if len(legs)
+                   else np.zeros((0, 3)))
+        _stance_and_outputs(out, state.q_joints, state.v_joints, J, legs, q_swing, v_des_B,
+                            swinging, p_WB, R_WB, w_WB, v_WB, p_WF, R_yaw,
+                            _rotz(float(out[_YAW_REF])), accel_ref_B, reference,
+                            self._stance_parameters)
         return out
 
 
@@ -352,33 +268,213 @@ _INITIALISED, _GAIT_MODE, _GAIT_DIAGONAL, _GAIT_MODE_START, _FOOTSTEPS, _YAW_REF
         _M[name].start for name in (
             "initialised", "gait_mode", "gait_diagonal", "gait_mode_start", "footsteps",
             "yaw_ref", "ground_z", "command_clamped", "command_non_finite", "swing_phase"))
-_P_REF_X, _P_REF_Y = _M["p_ref_xy"].start, _M["p_ref_xy"].start + 1
-_NO_LEGS = np.zeros(4, dtype=bool)
-_NO_LEGS.setflags(write=False)
+_P_REF, _FOOT_DOWN, _DOWN_SINCE, _LANDED, _LIFTOFF_W, _TOUCHDOWN_Z, _Q_DESIRED, _V_DESIRED, \
+    _TAU = (_M[name].start for name in (
+        "p_ref_xy", "foot_down", "down_since", "landed", "liftoff_W", "touchdown_z",
+        "q_desired", "v_desired", "tau_feedforward"))
+# Constants the compiled code reads (numba freezes global arrays).
+_NOMINAL_B_XY = np.ascontiguousarray(aliengo.STAND_FEET_B[:, :2])
+_JOINT_LOWER = np.asarray(aliengo.JOINT_LOWER_LIMITS, dtype=float)
+_JOINT_UPPER = np.asarray(aliengo.JOINT_UPPER_LIMITS, dtype=float)
+_JOINT_VELOCITY = np.asarray(aliengo.JOINT_VELOCITY_LIMITS, dtype=float)
+_STAND_ANGLES = np.asarray(aliengo.STAND_JOINT_ANGLES, dtype=float)
 _GRAVITY_W = np.array([0.0, 0.0, GRAVITY])
-_NEGATIVE_VELOCITY_LIMITS = -aliengo.JOINT_VELOCITY_LIMITS
 
 
-def _wrap(angle: float) -> float:
-    """quadstep.interfaces.wrap_angle of a Python float (the same operations)."""
+@jit
+def _gait_and_swing(out, time_s, forces, p_WF, p_WB, R_WB, w_WB, v_WB, yaw, reference, R_yaw,
+                    parameters):
+    """Steps 2 and 3 of the tick on `out` (the new memory, updated in place): contact
+    hysteresis, the gait, the reference twist's integration and the swing feet's targets.
+    Returns (swing legs (k,), their targets p_des_B (k, 3) and v_des_B (k, 3) in the trunk
+    frame, swinging (4,) bools)."""
+    (touchdown_force_n, liftoff_force, swing_duration_s, full_stance_duration_s,
+     max_swing_extension_s, dt, position_error_limit_m, raibert_gain_s, stance_duration_s,
+     swing_target_below_ground_m, swing_clearance_m, late_descent_speed_mps) = parameters
+    # 2. Contact (hysteresis) and gait.
+    down = np.empty(4, dtype=np.bool_)
+    firmly_down = np.empty(4, dtype=np.bool_)
+    for leg in range(4):
+        was_down = out[_FOOT_DOWN + leg] > 0.5
+        now_down = (forces[leg] >= touchdown_force_n) or (was_down and forces[leg] > liftoff_force)
+        if now_down and not was_down:
+            out[_DOWN_SINCE + leg] = time_s
+        out[_FOOT_DOWN + leg] = 1.0 if now_down else 0.0
+        down[leg] = now_down
+        # Down for a while (not a bounce off an edge): what lets the next diagonal lift.
+        firmly_down[leg] = now_down and (time_s - out[_DOWN_SINCE + leg] >= FIRM_CONTACT_S - 1e-9)
+    mode, diagonal = int(out[_GAIT_MODE]), int(out[_GAIT_DIAGONAL])
+    mode_start, footsteps = out[_GAIT_MODE_START], int(out[_FOOTSTEPS])
+    landed = np.empty(4, dtype=np.bool_)
+    for leg in range(4):
+        landed[leg] = out[_LANDED + leg] > 0.5
+    if mode == gait_lib.SWING:
+        s_now = gait_lib.swing_phase_kernel(mode, mode_start, time_s, swing_duration_s)
+        for leg in range(4):
+            landed[leg] = landed[leg] or (down[leg] and s_now > 0.5
+                                          and gait_lib.DIAGONAL_MASK_ARRAY[diagonal, leg])
+    # A swing foot that touched down counts as down for ending its swing, but the next
+    # diagonal lifts only once all four feet carry load now (a foot that touched a riser
+    # and slid off must get back to the ground first).
+    feet_down = (down | landed) if mode == gait_lib.SWING else firmly_down
+    new_mode, new_diagonal, new_start, new_footsteps = gait_lib.gait_step_kernel(
+        mode, diagonal, mode_start, footsteps, time_s, feet_down, swing_duration_s,
+        full_stance_duration_s, max_swing_extension_s)
+    if new_mode != mode:
+        for leg in range(4):
+            if gait_lib.DIAGONAL_MASK_ARRAY[new_diagonal, leg]:
+                if new_mode == gait_lib.SWING:
+                    for k in range(3):
+                        out[_LIFTOFF_W + 3 * leg + k] = p_WF[leg, k]
+                else:
+                    out[_TOUCHDOWN_Z + leg] = p_WF[leg, 2]
+        if new_mode != gait_lib.SWING:
+            out[_GROUND_Z] = np.mean(out[_TOUCHDOWN_Z:_TOUCHDOWN_Z + 4]) - aliengo.FOOT_RADIUS_M
+        landed[:] = False
+    out[_GAIT_MODE] = new_mode
+    out[_GAIT_DIAGONAL] = new_diagonal
+    out[_GAIT_MODE_START] = new_start
+    out[_FOOTSTEPS] = new_footsteps
+    swinging = np.zeros(4, dtype=np.bool_)
+    for leg in range(4):
+        out[_LANDED + leg] = 1.0 if landed[leg] else 0.0
+        if new_mode == gait_lib.SWING:
+            swinging[leg] = gait_lib.DIAGONAL_MASK_ARRAY[new_diagonal, leg] and not landed[leg]
+    s = gait_lib.swing_phase_kernel(new_mode, new_start, time_s + 0.5 * dt, swing_duration_s)
+    out[_SWING_PHASE] = s
+
+    # Reference twist and the integrated position reference (integral on velocity).
+    v_ref_W = R_yaw @ np.array([reference[0], reference[1], 0.0])
+    limit = position_error_limit_m
+    for k in range(2):
+        p_ref = out[_P_REF + k] + v_ref_W[k] * dt
+        out[_P_REF + k] = p_WB[k] + _py_min(_py_max(p_ref - p_WB[k], -limit), limit)
+    yaw_ref = out[_YAW_REF] + reference[2] * dt
+    out[_YAW_REF] = yaw + _py_min(_py_max(_wrap(yaw_ref - yaw), -0.3), 0.3)
+    ground_z = out[_GROUND_Z]
+
+    # 3. Swing feet: footholds, trajectories, and targets in the trunk frame.
+    legs = np.flatnonzero(swinging)
+    n = len(legs)
+    if n == 0:
+        return legs, np.zeros((0, 3)), np.zeros((0, 3)), swinging
+    time_to_touchdown = _py_max(0.0, (1.0 - s) * swing_duration_s)
+    footholds = raibert_footholds_kernel(
+        p_WB[0], p_WB[1], yaw, v_WB[0], v_WB[1], v_ref_W[0], v_ref_W[1], reference[2],
+        _NOMINAL_B_XY[legs], np.full(n, time_to_touchdown), stance_duration_s, raibert_gain_s)
+    target = np.empty((n, 3))
+    liftoff = np.empty((n, 3))
+    for i in range(n):
+        target[i, 0], target[i, 1] = footholds[i, 0], footholds[i, 1]
+        target[i, 2] = ground_z + aliengo.FOOT_RADIUS_M - swing_target_below_ground_m
+        for k in range(3):
+            liftoff[i, k] = out[_LIFTOFF_W + 3 * legs[i] + k]
+    p_sw, v_sw = swing_trajectory_kernel(s, swing_duration_s, liftoff, target,
+                                         swing_clearance_m, late_descent_speed_mps)
+    p_des_B = (p_sw - p_WB) @ R_WB
+    w_B = R_WB.T @ w_WB
+    v_des_B = (v_sw - v_WB) @ R_WB
+    for i in range(n):   # - w_B x p_des_B
+        a, b = w_B, p_des_B[i]
+        v_des_B[i, 0] = v_des_B[i, 0] - (a[1] * b[2] - a[2] * b[1])
+        v_des_B[i, 1] = v_des_B[i, 1] - (a[2] * b[0] - a[0] * b[2])
+        v_des_B[i, 2] = v_des_B[i, 2] - (a[0] * b[1] - a[1] * b[0])
+    return legs, p_des_B, v_des_B, swinging
+
+
+@jit
+def _stance_and_outputs(out, q_joints, v_joints, J, legs, q_swing, v_des_B, swinging, p_WB,
+                        R_WB, w_WB, v_WB, p_WF, R_yaw, R_yaw_ref, accel_ref_B, reference,
+                        parameters):
+    """Step 4 of the tick and its outputs, written into `out`: the swing legs' joint
+    targets, the stance feet's forces (the trunk wrench of the PD on height, attitude and
+    the position reference) mapped to torques, the limits."""
+    (position_kp, velocity_kd, height_kp, height_kd, stand_height, mass, orientation_kp,
+     orientation_kd, rotational_weight, force_regularisation, friction_coefficient,
+     min_normal_force_n, force_distribution_bounded, dt) = parameters
+    q_des = q_joints.copy().reshape(4, 3)
+    v_des = np.zeros((4, 3))
+    tau = np.zeros((4, 3))
+    for i in range(len(legs)):
+        q_des[legs[i]] = q_swing[i]
+    if len(legs):
+        rates = _solve_legs(J[legs], v_des_B)
+        for i in range(len(legs)):
+            v_des[legs[i]] = rates[i]
+
+    # 4. Stance feet: trunk wrench -> foot forces -> joint torques.
+    ground_z = out[_GROUND_Z]
+    accel_ff = np.ascontiguousarray(R_yaw[:2, :2]) @ accel_ref_B[:2]
+    v_ref_W = R_yaw @ np.array([reference[0], reference[1], 0.0])
+    a = np.empty(3)
+    for k in range(2):
+        a[k] = (position_kp * (out[_P_REF + k] - p_WB[k])
+                + velocity_kd * (v_ref_W[k] - v_WB[k]) + accel_ff[k])
+    a[2] = height_kp * (ground_z + stand_height - p_WB[2]) - height_kd * v_WB[2]
+    force = mass * (a + _GRAVITY_W)
+    R_err = R_yaw_ref @ R_WB.T
+    e_W = 0.5 * np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0],
+                          R_err[1, 0] - R_err[0, 1]])
+    alpha = orientation_kp * e_W + orientation_kd * (np.array([0.0, 0.0, reference[2]]) - w_WB)
+    moment = R_WB @ (BODY_INERTIA_B @ (R_WB.T @ alpha))
+    wrench = np.empty(6)
+    wrench[:3] = force
+    wrench[3:] = moment
+    stance = ~swinging
+    f_W = distribute_forces_kernel(p_WF - p_WB, stance, wrench, rotational_weight,
+                                   force_regularisation, friction_coefficient,
+                                   min_normal_force_n, force_distribution_bounded)
+    f_B = f_W @ R_WB                       # (4, 3) forces in the trunk frame
+    # tau = -J^T f on the stance legs; their PD targets follow the measured motion (the
+    # force distribution does the work; the PD only damps within a control period).
+    v_joints = v_joints.reshape(4, 3)
+    for leg in range(4):
+        if stance[leg]:
+            tau[leg] = -(f_B[leg:leg + 1] @ J[leg])[0]
+            v_des[leg] = v_joints[leg]
+            q_des[leg] = q_des[leg] + 0.5 * dt * v_joints[leg]
+
+    q_flat = q_des.reshape(12)
+    v_flat = v_des.reshape(12)
+    tau_flat = tau.reshape(12)
+    for k in range(12):
+        q_flat[k] = _minimum(_maximum(q_flat[k], _JOINT_LOWER[k]), _JOINT_UPPER[k])
+        v_flat[k] = _minimum(_maximum(v_flat[k], -_JOINT_VELOCITY[k]), _JOINT_VELOCITY[k])
+    if not np.isfinite(q_flat.sum() + v_flat.sum() + tau_flat.sum()):
+        # A broken state (never from a finite one): hold the stand pose, no torque.
+        q_flat, v_flat, tau_flat = _STAND_ANGLES.copy(), np.zeros(12), np.zeros(12)
+    out[_Q_DESIRED:_Q_DESIRED + 12] = q_flat
+    out[_V_DESIRED:_V_DESIRED + 12] = v_flat
+    out[_TAU:_TAU + 12] = tau_flat
+
+
+@jit
+def _minimum(a, b):
+    """np.minimum of two floats (NaN if either is)."""
+    return a if (a <= b or a != a) else b
+
+
+@jit
+def _wrap(angle):
+    """quadstep.interfaces.wrap_angle of a float (the same operations)."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-def _cross(a, b):
-    """a x b for a (3,) and rows b (n, 3)."""
-    out = np.empty_like(b)
-    out[:, 0] = a[1] * b[:, 2] - a[2] * b[:, 1]
-    out[:, 1] = a[2] * b[:, 0] - a[0] * b[:, 2]
-    out[:, 2] = a[0] * b[:, 1] - a[1] * b[:, 0]
-    return out
-
-
+@jit
 def _solve_legs(J, v):
     """Joint rates (n, 3) with J q_dot = v per leg (damped if a knee is straight)."""
-    try:
-        return np.linalg.solve(J, v[:, :, None])[:, :, 0]
-    except np.linalg.LinAlgError:
-        JT = np.transpose(J, (0, 2, 1))
-        A = J @ JT
-        A[:, [0, 1, 2], [0, 1, 2]] += 1e-6
-        return (JT @ np.linalg.solve(A, v[:, :, None]))[:, :, 0]
+    n = J.shape[0]
+    out = np.empty((n, 3))
+    singular = False
+    for i in range(n):
+        try:
+            out[i] = np.linalg.solve(J[i], v[i])
+        except Exception:
+            singular = True
+    if singular:
+        for i in range(n):
+            A = J[i] @ J[i].T
+            for k in range(3):
+                A[k, k] += 1e-6
+            out[i] = J[i].T @ np.linalg.solve(A, v[i])
+    return out
