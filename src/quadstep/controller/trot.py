@@ -20,7 +20,7 @@ One tick:
 
 Steps 2 to 4 are numba-compiled functions on arrays (`_gait_and_swing`,
 `_stance_and_outputs`, and the kernels of gait.py, swing.py and stance.py), cached on disk
-like the planner's search: the tick runs at the rate of the plant, and in numpy it cost
+like the planner's search: the tick runs 200 times a simulated second, and in numpy it cost
 about 0.45 ms (analysis/results/closed_loop_speed.md).
 """
 
