@@ -31,6 +31,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 BASELINE = "bb067f5"   # the commit this work started from (the branch point of rtf)
 SCENARIOS = ("scenario_1", "scenario_2", "scenario_3")
 HORIZONS = (3, 5, 7)
+# The equivalence runs' planning budget (s): far beyond any search, so that no plan
+# depends on how fast the machine was (the default, PlannerConfig.time_budget_s = 8 ms,
+# makes a loaded machine's plans differ from run to run).
+EQUIVALENCE_BUDGET_S = 100.0
 # Compared before/after: any difference here is a changed run.
 SAME_FIELDS = ("success", "reason", "footsteps", "replans", "cumulative_cost", "sim_time_s",
                "final_com_W", "unsafe_footholds", "digest")
@@ -38,6 +42,7 @@ SAME_FIELDS = ("success", "reason", "footsteps", "replans", "cumulative_cost", "
 
 def _worker():
     """Reads jobs (JSON lines) on stdin, writes results (JSON lines) on stdout."""
+    import dataclasses as dc
     import time
 
     import numpy as np
@@ -48,6 +53,9 @@ def _worker():
     for line in sys.stdin:
         job = json.loads(line)
         scenario = LoadScenario(None, job["scenario"])
+        if job.get("time_budget_s"):
+            scenario = dc.replace(scenario, planner=dc.replace(
+                scenario.planner, time_budget_s=job["time_budget_s"]))
         kwargs = dict(horizon=job["horizon"], map_source=job["map"], seed=job["seed"],
                       keep_plans=True)
         profile = None
@@ -160,7 +168,7 @@ def main():
         before_src = _baseline_tree(args.baseline, pathlib.Path(tmp))
         sides = {"before": before_src, "after": ROOT / "src"}
         workers = {side: [Worker(src), Worker(src)] for side, src in sides.items()}
-        table, changed, profiles = [], [], {}
+        table, changed, profiles, raw, equivalence = [], [], {}, [], []
         try:
             for map_source in args.maps:
                 jobs = [dict(scenario=name, horizon=h, seed=seed, map=map_source)
@@ -180,6 +188,19 @@ def main():
                             changed.append((map_source, mode, job, differ))
                     row["same"] = same
                     table.append(row)
+                    raw.append(dict(map=map_source, mode=mode, jobs=jobs, results={
+                        side: [{k: v for k, v in r.items() if k != "profile"} for r in rs]
+                        for side, rs in results.items()}))
+                # The same runs with a planning budget no search reaches: the planner is
+                # then deterministic, and every record must be the same before and after.
+                budget_jobs = [dict(job, time_budget_s=EQUIVALENCE_BUDGET_S) for job in jobs]
+                for job in budget_jobs:
+                    for side in sides:
+                        workers[side][0].send(job)
+                    b, a = (workers[side][0].receive() for side in sides)
+                    differ = [f for f in SAME_FIELDS if b.get(f) != a.get(f)]
+                    equivalence.append((map_source, job, differ))
+                print(f"  {map_source}: equivalence runs done", file=sys.stderr, flush=True)
                 # One profiled run per side (scenario_2, N = 5, seed 0), alternately.
                 job = dict(scenario="scenario_2", horizon=5, seed=0, map=map_source, profile=True)
                 for side in sides:
@@ -201,7 +222,10 @@ def main():
         "RTF: the run record's `realtime_factor` (simulated s / wall s of the simulation "
         "loop), median over the runs; CPU RTF: simulated s / the worker's CPU s for the "
         "whole run (diagram build included), less sensitive to other load on the machine. "
-        "'same' counts runs whose records are identical before and after.",
+        "'same' counts runs whose records are identical before and after; with the "
+        "default planning budget (8 ms of wall time a search) a plan can depend on how "
+        "loaded the machine was, so these runs are rerun below with a budget no search "
+        "reaches.",
         "",
         "| map | at a time | runs | RTF before | RTF after | ratio | CPU RTF before | "
         "CPU RTF after | ratio | same records |",
@@ -217,11 +241,22 @@ def main():
         "none." if not changed else "; ".join(
             f"{m} {mode} {j['scenario']} N={j['horizon']} seed {j['seed']}: {', '.join(d)}"
             for m, mode, j, d in changed)), ""]
+    same = sum(not d for _, _, d in equivalence)
+    lines += [f"With a planning budget of {EQUIVALENCE_BUDGET_S:g} s (deterministic plans), "
+              f"before against after: {same}/{len(equivalence)} runs have identical records "
+              "(success, reason, footsteps, replans, cost, simulated time, final CoM, and a "
+              "digest of every touchdown record and every plan's commands)" + (
+                  "." if same == len(equivalence) else "; differing: " + "; ".join(
+                      f"{m} {j['scenario']} N={j['horizon']} seed {j['seed']}: {', '.join(d)}"
+                      for m, j, d in equivalence if d)), ""]
     for (map_source, side), result in profiles.items():
         lines += [f"## Profile, {map_source} map, {side} (scenario_2, N = 5, seed 0; "
                   f"RTF {result['realtime_factor']:.2f} under the profiler)", "", "```",
                   _profile_top(result["profile"]), "```", ""]
     pathlib.Path(args.out).write_text("\n".join(lines))
+    pathlib.Path(args.out).with_suffix(".json").write_text(json.dumps(
+        {"table": table, "runs": raw,
+         "equivalence": [dict(map=m, job=j, differ=d) for m, j, d in equivalence]}, indent=1))
     print("\n".join(lines[:len(table) + 12]))
     print(f"wrote {args.out}")
 
