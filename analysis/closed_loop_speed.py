@@ -257,7 +257,8 @@ def main():
     pathlib.Path(args.out).with_suffix(".json").write_text(json.dumps(
         {"table": table, "runs": raw,
          "equivalence": [dict(map=m, job=j, differ=d) for m, j, d in equivalence]}, indent=1))
-    print("\n".join(lines[:len(table) + 12]))
+    print("\n".join(lines[:next((i for i, line in enumerate(lines) if line.startswith("## ")),
+                                 len(lines))]))
     print(f"wrote {args.out}")
 
 
