@@ -154,7 +154,9 @@ def main():
     parser.add_argument("--baseline", default=BASELINE, help=f"before (default {BASELINE})")
     parser.add_argument("--attempts", type=int, default=3, help="seeds per scenario and horizon")
     parser.add_argument("--maps", nargs="+", default=["truth", "camera"])
-    parser.add_argument("--modes", nargs="+", default=["one", "two"])
+    parser.add_argument("--modes", nargs="*", default=["one", "two"],
+                        help="timed modes (none: only the equivalence runs)")
+    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--out", default=str(ROOT / "analysis/results/closed_loop_speed.md"))
     args = parser.parse_args()
     if args.worker:
@@ -172,7 +174,8 @@ def main():
         try:
             for map_source in args.maps:
                 jobs = [dict(scenario=name, horizon=h, seed=seed, map=map_source)
-                        for name in SCENARIOS for h in HORIZONS for seed in range(args.attempts)]
+                        for name in args.scenarios for h in HORIZONS
+                        for seed in range(args.attempts)]
                 for mode in args.modes:
                     results = _run_side_by_side(workers, jobs, mode == "two")
                     row = {"map": map_source, "mode": mode, "runs": len(jobs)}
@@ -215,7 +218,10 @@ def main():
         "# Closed-loop speed: real-time factor before and after",
         "",
         f"Command: `python analysis/closed_loop_speed.py --baseline {args.baseline} "
-        f"--attempts {args.attempts}` (after = {head}{' + uncommitted changes' if dirty else ''}).",
+        f"--attempts {args.attempts}"
+        + (f" --modes {' '.join(args.modes)}" if args.modes != ["one", "two"] else "")
+        + (f" --scenarios {' '.join(args.scenarios)}" if list(args.scenarios) != list(SCENARIOS) else "")
+        + f"` (after = {head}{' + uncommitted changes' if dirty else ''}).",
         "",
         "Table II's runs (scenario_1..3 x N = 3, 5, 7 x seeds 0.."
         f"{args.attempts - 1}), before and after alternated run by run in one invocation. "

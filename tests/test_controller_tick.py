@@ -3,9 +3,11 @@ before it was made faster (commit bb067f5), bit for bit.
 
 tests/data/controller_ticks.npz holds 263 ticks recorded in a scenario_3 run (every fourth
 tick of a truth-map A* run, seed 1: swing, stance, late contact, the bounded force
-distribution's active set) and 60 perturbed copies (noisy states, random contact forces,
-clamped and non-finite commands, uninitialised memory), with the memory that tick
-returned and the controller configuration it ran with.
+distribution's active set), 60 perturbed copies (noisy states, random contact forces,
+clamped and non-finite commands, uninitialised memory) and 10 ticks of a scenario_2 run
+(seed 1, N = 3), two of them at the swing phase 0.8125, where Python's (1 - u) ** 2 (libm's
+pow) and the compiled x * x differ in the last bit; with the memory that tick returned and
+the controller configuration it ran with.
 """
 
 import json

@@ -27,11 +27,15 @@ TRAVEL_END = 0.85
 
 
 @jit
-def _min_jerk(u):
-    """Position and d/du of the minimum-jerk blend at scalar u (clipped to [0, 1])."""
+def _min_jerk(u, two):
+    """Position and d/du of the minimum-jerk blend at scalar u (clipped to [0, 1]).
+
+    `two` is 2.0, passed at run time: Python's x ** 2 calls libm's pow, which is not
+    always x * x to the last bit, and a constant exponent lets LLVM fold pow into x * x.
+    """
     u = _py_min(_py_max(u, 0.0), 1.0)
     u2 = u * u
-    return u2 * u * (10 - 15 * u + 6 * u2), 30 * u2 * (1 - u) ** 2
+    return u2 * u * (10 - 15 * u + 6 * u2), 30 * u2 * (1 - u) ** two
 
 
 @jit
@@ -76,24 +80,25 @@ def swing_trajectory(s, duration_s, p_liftoff, p_target, clearance_m,
     p0 = np.ascontiguousarray(p_liftoff, dtype=float).reshape(-1, 3)
     p1 = np.ascontiguousarray(p_target, dtype=float).reshape(-1, 3)
     return swing_trajectory_kernel(float(s), float(duration_s), p0, p1, float(clearance_m),
-                                   float(late_descent_speed))
+                                   float(late_descent_speed), 2.0)
 
 
 @jit
-def swing_trajectory_kernel(s, duration_s, p0, p1, clearance_m, late_descent_speed):
-    """swing_trajectory on (n, 3) float arrays (compiled; the controller's tick calls it)."""
+def swing_trajectory_kernel(s, duration_s, p0, p1, clearance_m, late_descent_speed, two):
+    """swing_trajectory on (n, 3) float arrays (compiled; the controller's tick calls it);
+    `two` = 2.0 at run time (see _min_jerk)."""
     width = TRAVEL_END - TRAVEL_START
-    blend, dblend = _min_jerk((s - TRAVEL_START) / width)
+    blend, dblend = _min_jerk((s - TRAVEL_START) / width, two)
     travel_rate = dblend / width / duration_s
     late = up = up_rate = down = down_rate = 0.0
     if s > 1.0:
         late = late_descent_speed * (s - 1.0) * duration_s
     elif s < DESCEND_START:
-        up, dup = _min_jerk(s / LIFT_END)
+        up, dup = _min_jerk(s / LIFT_END, two)
         up_rate = dup / LIFT_END / duration_s
     else:
         down_width = 1.0 - DESCEND_START
-        down, ddown = _min_jerk((s - DESCEND_START) / down_width)
+        down, ddown = _min_jerk((s - DESCEND_START) / down_width, two)
         down_rate = ddown / down_width / duration_s
     n = p0.shape[0]
     p = np.empty((n, 3))

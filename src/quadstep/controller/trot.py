@@ -197,7 +197,8 @@ class TrotController:
             float(c.full_stance_duration_s), float(c.max_swing_extension_s), float(self.dt),
             float(c.position_error_limit_m), float(c.raibert_gain_s),
             float(self.timing.stance_duration_s), float(c.swing_target_below_ground_m),
-            float(c.swing_clearance_m), float(c.late_descent_speed_mps))
+            float(c.swing_clearance_m), float(c.late_descent_speed_mps),
+            2.0)   # an exponent that must reach the compiled code at run time (swing._min_jerk)
         self._stance_parameters = (
             float(c.position_kp), float(c.velocity_kd), float(c.height_kp), float(c.height_kd),
             float(c.stand_height), float(self.mass), float(c.orientation_kp),
@@ -290,7 +291,7 @@ def _gait_and_swing(out, time_s, forces, p_WF, p_WB, R_WB, w_WB, v_WB, yaw, refe
     frame, swinging (4,) bools)."""
     (touchdown_force_n, liftoff_force, swing_duration_s, full_stance_duration_s,
      max_swing_extension_s, dt, position_error_limit_m, raibert_gain_s, stance_duration_s,
-     swing_target_below_ground_m, swing_clearance_m, late_descent_speed_mps) = parameters
+     swing_target_below_ground_m, swing_clearance_m, late_descent_speed_mps, two) = parameters
     # 2. Contact (hysteresis) and gait.
     down = np.empty(4, dtype=np.bool_)
     firmly_down = np.empty(4, dtype=np.bool_)
@@ -370,7 +371,7 @@ def _gait_and_swing(out, time_s, forces, p_WF, p_WB, R_WB, w_WB, v_WB, yaw, refe
         for k in range(3):
             liftoff[i, k] = out[_LIFTOFF_W + 3 * legs[i] + k]
     p_sw, v_sw = swing_trajectory_kernel(s, swing_duration_s, liftoff, target,
-                                         swing_clearance_m, late_descent_speed_mps)
+                                         swing_clearance_m, late_descent_speed_mps, two)
     p_des_B = (p_sw - p_WB) @ R_WB
     w_B = R_WB.T @ w_WB
     v_des_B = (v_sw - v_WB) @ R_WB
