@@ -44,6 +44,14 @@ N_COLUMNS = 48
 SESSION_GAP_S = 0.4
 DEFAULT_TURN_THRESHOLD_RAD = 0.03
 ZERO_YAW_COMMAND_RADPS = 1e-6
+# What v_com is (at t, t-1 and, as the CVM's label, t+1); data/README.md and
+# analysis/results/real_velocity_labels.md say why the default is the default.
+VELOCITY_DEFINITIONS = ("sample", "window", "odometry")
+DEFAULT_VELOCITY = "sample"
+# How many rows before a touchdown its velocity reads: v_com(t) needs rows t - k .. t.
+VELOCITY_LOOKBACK = {"sample": 0, "window": 1, "odometry": 1}
+TURN_RULES = ("span", "step")
+DEFAULT_TURN_RULE = "span"
 REASONS = ("malformed_line", "session_start", "session_break", "swing_flags_both_false",
            "turn_on_the_spot")
 CONTROLLER = {
@@ -57,6 +65,16 @@ def add_options(parser):
     parser.add_argument("--turn-threshold-rad", type=float, default=DEFAULT_TURN_THRESHOLD_RAD,
                         help="heading change per step (rad) above which a step with no yaw-rate "
                              f"command counts as a turn on the spot (default {DEFAULT_TURN_THRESHOLD_RAD})")
+    parser.add_argument("--velocity", choices=VELOCITY_DEFINITIONS, default=DEFAULT_VELOCITY,
+                        help="what the CoM velocity v_com (input at t and t-1, CVM label at t+1) is: "
+                             "sample = the robot's velocity estimate at the touchdown; "
+                             "window = the mean of that estimate at this and the previous touchdown; "
+                             "odometry = the odometry displacement over the step that ends at the "
+                             f"touchdown, divided by its duration (default {DEFAULT_VELOCITY}; data/README.md)")
+    parser.add_argument("--turn-rule", choices=TURN_RULES, default=DEFAULT_TURN_RULE,
+                        help="which steps a turn on the spot drops a sample for: span = any step between "
+                             "the rows the sample reads; step = only the step from t to t+1 whose outcome "
+                             f"it labels (default {DEFAULT_TURN_RULE})")
 
 
 def parse_line(line):
@@ -99,12 +117,53 @@ def _yaw_and_rotation(q_xyzw):
     return yaw, R
 
 
-def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD):
+def row_velocity(A, yaw, link, definition):
+    """Each row's CoM velocity (vx, vy, yaw rate) under `definition`, and where it is defined.
+
+    Args:
+        A: (n, 46) parsed rows. yaw: (n,) heading (rad). link: (n-1,) rows i, i+1 consecutive.
+        definition: one of VELOCITY_DEFINITIONS.
+    Returns:
+        ((n, 3) velocity; sample and window in the base frame, odometry in the heading frame
+        at the row), (n,) bool: defined (window and odometry need the previous row).
+    """
+    n = len(A)
+    estimate = A[:, [19, 20, 22]]
+    if definition == "sample":
+        return estimate, np.isfinite(estimate).all(axis=1)
+    velocity = np.full((n, 3), np.nan)
+    defined = np.concatenate([[False], link])
+    if n < 2:
+        return velocity, defined
+    if definition == "window":
+        velocity[1:] = 0.5 * (estimate[1:] + estimate[:-1])
+    elif definition == "odometry":
+        dt = A[1:, 0] - A[:-1, 0]
+        dp_W = A[1:, 16:18] - A[:-1, 16:18]
+        c, s = np.cos(yaw[1:]), np.sin(yaw[1:])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            velocity[1:, 0] = (c * dp_W[:, 0] + s * dp_W[:, 1]) / dt
+            velocity[1:, 1] = (-s * dp_W[:, 0] + c * dp_W[:, 1]) / dt
+            velocity[1:, 2] = wrap_angle(yaw[1:] - yaw[:-1]) / dt
+    else:
+        raise UsageError(f"unknown velocity definition {definition!r}; known: {', '.join(VELOCITY_DEFINITIONS)}")
+    velocity[~defined] = np.nan
+    return velocity, defined
+
+
+def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD, velocity=DEFAULT_VELOCITY,
+                 turn_rule=DEFAULT_TURN_RULE):
     """Imports the lines of one log file.
 
+    Args:
+        velocity: what v_com is (VELOCITY_DEFINITIONS). turn_rule: TURN_RULES.
     Returns:
         (samples column dict, dropped: reason -> count, kept count).
     """
+    if velocity not in VELOCITY_DEFINITIONS:
+        raise UsageError(f"unknown velocity definition {velocity!r}; known: {', '.join(VELOCITY_DEFINITIONS)}")
+    if turn_rule not in TURN_RULES:
+        raise UsageError(f"unknown turn rule {turn_rule!r}; known: {', '.join(TURN_RULES)}")
     parsed = [parse_line(line) for line in lines]
     n = len(parsed)
     ok = np.array([p is not None for p in parsed], dtype=bool)
@@ -120,33 +179,42 @@ def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD):
     if n > 1:
         dt = t[1:] - t[:-1]
         link = ok[:-1] & ok[1:] & (dt > 0) & (dt <= SESSION_GAP_S)
-    has_prev = np.concatenate([[False], link])
+    # chain[i]: how many consecutive rows of one session precede row i
+    chain = np.zeros(n, dtype=int)
+    for k in range(1, n):
+        chain[k] = chain[k - 1] + 1 if link[k - 1] else 0
+    lookback = VELOCITY_LOOKBACK[velocity] + 1           # v_com(t-1) reads rows t-1-k .. t-1
+    has_prev = ok & (chain >= lookback)
     has_next = np.concatenate([link, [False]])
     yaw = np.full(n, np.nan)
     R_WB = np.full((n, 3, 3), np.nan)
     if ok.any():
         yaw[ok], R_WB[ok] = _yaw_and_rotation(A[ok, 39:43])
     no_flag = ok & ~flags.any(axis=1)
-    # heading change over the step that ends at row i+1, with no yaw command at row i
+    # turn_step[i]: the step from row i to i+1 changes heading with no yaw command at row i
     turn_step = np.zeros(max(n - 1, 0), dtype=bool)
     if n > 1:
         dyaw = np.abs(wrap_angle(yaw[1:] - yaw[:-1]))
         turn_step = link & (np.abs(A[:-1, 3]) < ZERO_YAW_COMMAND_RADPS) & (dyaw > turn_threshold_rad)
-    turn_before = np.concatenate([[False], turn_step])
-    turn_after = np.concatenate([turn_step, [False]])
+    turn_labelled = np.concatenate([turn_step, [False]])  # the labelled step t -> t+1
+    turn = turn_labelled.copy()
+    if turn_rule == "span":
+        # and every step between the rows the sample reads, t-lookback .. t
+        for k in range(1, min(lookback, n) + 1):
+            turn[k:] |= turn_labelled[:-k]
     no_flag_next = np.concatenate([no_flag[1:], [False]])
 
     reason = np.full(n, "", dtype=object)
     checks = (("malformed_line", ~ok), ("session_start", ~has_prev), ("session_break", ~has_next),
               ("swing_flags_both_false", no_flag | no_flag_next),
-              ("turn_on_the_spot", turn_before | turn_after))
+              ("turn_on_the_spot", turn))
     for label, bad in checks:
         reason[(reason == "") & bad] = label
     keep = np.flatnonzero(reason == "")
     dropped = {label: int(np.sum(reason == label)) for label in REASONS}
 
     # sessions: a new one starts at every row without a link to the previous one
-    session = np.cumsum(ok & ~has_prev) - 1
+    session = np.cumsum(ok & ~np.concatenate([[False], link])) - 1
     stem = os.path.splitext(os.path.basename(name))[0]
     i, prev, nxt = keep, keep - 1, keep + 1
     p_W = A[:, 16:18]
@@ -158,20 +226,22 @@ def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD):
     feet_B = A[:, 4:16].reshape(n, 4, 3)
     feet_W = p_W[:, None, :] + np.einsum("nij,nfj->nfi", R_WB, feet_B)[:, :, :2]
     feet_d = np.einsum("kij,kfj->kfi", R_yaw_T, feet_W[nxt] - feet_W[i])
-    velocity = A[:, [19, 20, 22]]
+    v_com, _ = row_velocity(A, yaw, link, velocity)
     samples = make_samples(
         run_id=np.array([f"{stem}/s{k:03d}" for k in session[i]], dtype=str),
         time_s=t[i], dt_s=t[nxt] - t[i],
         swing_diagonal=np.where(flags[nxt, 0], 0, 1),
-        v_com_B=velocity[i], v_com_prev_B=velocity[prev],
+        v_com_B=v_com[i], v_com_prev_B=v_com[prev],
         v_ref=A[i, 1:4], v_ref_prev=A[prev, 1:4],
         feet_rel_B=feet_B[i, :, :2], com_displacement_B=com_d,
-        feet_displacement_B=feet_d, v_com_next_B=velocity[nxt])
+        feet_displacement_B=feet_d, v_com_next_B=v_com[nxt])
     return samples, dropped, int(len(keep))
 
 
 def import_files(paths, options):
     turn_threshold_rad = getattr(options, "turn_threshold_rad", DEFAULT_TURN_THRESHOLD_RAD)
+    velocity = getattr(options, "velocity", None) or DEFAULT_VELOCITY
+    turn_rule = getattr(options, "turn_rule", None) or DEFAULT_TURN_RULE
     if not turn_threshold_rad > 0:
         raise UsageError(f"--turn-threshold-rad must be positive, got {turn_threshold_rad}")
     parts, files = [], []
@@ -189,7 +259,7 @@ def import_files(paths, options):
                 lines = [line for line in f if line.strip()]
         except OSError as e:
             raise UsageError(f"{path}: cannot read ({e.strerror})") from None
-        samples, dropped, kept = import_lines(lines, path, turn_threshold_rad)
+        samples, dropped, kept = import_lines(lines, path, turn_threshold_rad, velocity, turn_rule)
         parts.append(samples)
         for label, count in dropped.items():
             total[label] += count
@@ -200,7 +270,9 @@ def import_files(paths, options):
     meta = {
         "source": {"kind": "robot-log", "format": "aliengo-footsteps", "files": files},
         "controller": dict(CONTROLLER),
-        "import": {"turn_threshold_rad": turn_threshold_rad, "session_gap_s": SESSION_GAP_S,
+        "velocity_definition": velocity,
+        "import": {"turn_threshold_rad": turn_threshold_rad, "turn_rule": turn_rule,
+                   "velocity": velocity, "session_gap_s": SESSION_GAP_S,
                    "kept": kept, "dropped": total},
         "notes": "base origin used as the CoM; only forward commands occur (vy and yaw-rate commands are 0)",
     }
