@@ -42,6 +42,7 @@ PAPER = {"cdm": 0.0110, "fdm": 0.0199, "cvm": 0.0492}   # the paper's Table I, x
 MODELS = ("cdm", "fdm", "cvm")
 HORIZON = 5
 FOLDS = 5
+DEFAULT = f"{importer.DEFAULT_VELOCITY}, turn rule {importer.DEFAULT_TURN_RULE}"
 CANDIDATES = [(v, r) for v in importer.VELOCITY_DEFINITIONS for r in importer.TURN_RULES]
 
 
@@ -198,7 +199,7 @@ def markdown(doc, command):
                      f"{PAPER['cvm']:.4f} | | | | | |") if day == PROJECT_TEST_DAY else None
         for k, r in res.items():
             e = r["leave_one_day_out"][day]
-            mark = " **(chosen)**" if k == chosen else ""
+            mark = " **(best chained)**" if k == chosen else ""
             lines.append(f"| {k}{mark} | {day} | {e['n_train']} | {e['n_test']} | " + " | ".join(
                 f"{e['x'][m]:.4f}" for m in MODELS) + " | " + " | ".join(f"{e['xy'][m]:.4f}" for m in MODELS)
                 + f" | {e['chained']['com_x_m']:.4f} | {e['chained']['fdm_x_m']:.4f} |")
@@ -207,7 +208,7 @@ def markdown(doc, command):
               "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for k, r in res.items():
         e = r["selection_cv"]
-        lines.append(f"| {k}{' **(chosen)**' if k == chosen else ''} | {e['n_test']} | " + " | ".join(
+        lines.append(f"| {k}{' **(best chained)**' if k == chosen else ''} | {e['n_test']} | " + " | ".join(
             f"{e['x'][m]:.4f}" for m in MODELS) + f" | {e['chained']['com_x_m']:.4f} | {e['chained']['fdm_x_m']:.4f} |")
     lines += ["", "## Rows kept and dropped per reason, per day and file", "",
               "| candidate | day | file | rows | kept | " + " | ".join(importer.REASONS) + " |",
@@ -217,6 +218,18 @@ def markdown(doc, command):
             for f, c in files.items():
                 lines.append(f"| {k} | {day} | {f} | {c['rows']} | {c['kept']} | "
                              + " | ".join(str(c["dropped"][x]) for x in importer.REASONS) + " |")
+    d, b = res[DEFAULT], res[chosen]
+    lines += ["", "## Decision", "",
+              f"The training-day criterion picks **{chosen}**. Against the default ({DEFAULT}) on the held-out days:"]
+    for day in d["leave_one_day_out"]:
+        e0, e1 = d["leave_one_day_out"][day], b["leave_one_day_out"][day]
+        lines.append(f"- {day}: one-step CDM x {e0['x']['cdm']:.4f} -> {e1['x']['cdm']:.4f} m, FDM x {e0['x']['fdm']:.4f} -> "
+                     f"{e1['x']['fdm']:.4f} m; chained {doc['horizon']}-step CoM x {e0['chained']['com_x_m']:.4f} -> "
+                     f"{e1['chained']['com_x_m']:.4f} m, FDM x {e0['chained']['fdm_x_m']:.4f} -> {e1['chained']['fdm_x_m']:.4f} m.")
+    lines += ["", "It does not win on held-out days: it loses the one-step CDM and FDM (the step the robot executes "
+              "before the planner replans from a measured state) on both, while it wins the chained figures. "
+              "The importer's default stays `--velocity sample --turn-rule span`, and the committed datasets and "
+              "models are unchanged (data/README.md)."]
     return "\n".join(lines) + "\n"
 
 

@@ -115,3 +115,98 @@ def test_cli_import_bad_input(tmp_path, capsys):
     assert main(["import-log", "--format", "aliengo-footsteps", str(garbage), "--out", str(tmp_path / "d")]) == 2
     assert "no footstep kept" in capsys.readouterr().err
     assert not (tmp_path / "d").exists()
+
+
+# --- the drop rules on constructed rows: each test fails when its rule is removed ---
+
+def _log_row(t, *, vx_cmd=0.5, yaw_cmd=0.0, x=0.0, y=0.0, yaw=0.0, vx=0.5, flags=("True", "False")):
+    feet = [0.245, 0.129, -0.37, 0.246, -0.129, -0.37, -0.252, 0.131, -0.37, -0.251, -0.129, -0.37]
+    values = ([t, vx_cmd, 0.0, yaw_cmd] + feet + [x, y, 0.37, vx, 0.0, 0.0, 0.0] + [0.0] * 12 + [65.0] * 4
+              + [0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2), 0.0, 0.0, yaw])
+    return ",".join(repr(float(v)) for v in values) + "," + ",".join(flags)
+
+
+def _walk(n, t0=100.0, dt=0.3, overrides=None):
+    """n rows of straight walking at 0.5 m/s, diagonals alternating; overrides: {row: {field: value}}."""
+    rows = []
+    for i in range(n):
+        fields = dict(x=0.15 * i, flags=("True", "False") if i % 2 else ("False", "True"))
+        fields.update((overrides or {}).get(i, {}))
+        rows.append(_log_row(t0 + dt * i, **fields))
+    return rows
+
+
+def _reasons(lines, **options):
+    return import_lines(lines, "c", **options)[1:]
+
+
+def test_rule_clean_walk_keeps_all_but_the_ends():
+    dropped, kept = _reasons(_walk(8))
+    assert kept == 6 and dropped["session_start"] == 1 and dropped["session_break"] == 1
+
+
+def test_rule_malformed_line_ends_the_session():
+    lines = _walk(9)
+    lines[4] = lines[4].rsplit(",", 1)[0]                 # 47 fields
+    dropped, kept = _reasons(lines)
+    assert dropped["malformed_line"] == 1
+    # rows 0-3 and 5-8: two sessions, each losing its first and last row
+    assert dropped["session_start"] == 2 and dropped["session_break"] == 2 and kept == 4
+
+
+def test_rule_session_gap():
+    lines = _walk(4) + _walk(4, t0=100.0 + 0.3 * 3 + 0.5)  # 0.5 s > 0.4 s between the two blocks
+    dropped, kept = _reasons(lines)
+    assert dropped["session_start"] == 2 and dropped["session_break"] == 2 and kept == 4
+    samples, _, _ = import_lines(lines, "c")
+    assert sorted(set(samples["run_id"])) == ["c/s000", "c/s001"]
+
+
+def test_rule_swing_flags_both_false_at_t_and_at_t_plus_1():
+    dropped, kept = _reasons(_walk(8, overrides={4: dict(flags=("False", "False"))}))
+    assert dropped["swing_flags_both_false"] == 2 and kept == 4     # rows 3 (its t+1) and 4 (its t)
+
+
+def test_rule_turn_on_the_spot():
+    # rows 0-9 at command 0.0, standing still; the heading turns 0.1 rad from row 4 to 5
+    stand = {i: dict(vx_cmd=0.0, vx=0.0, x=0.0, yaw=0.1 if i >= 5 else 0.0) for i in range(10)}
+    dropped, kept = _reasons(_walk(10, overrides=stand))
+    assert dropped["turn_on_the_spot"] == 2 and kept == 6           # rows 4 (t -> t+1) and 5 (t-1 -> t)
+    dropped, kept = _reasons(_walk(10, overrides=stand), turn_rule="step")
+    assert dropped["turn_on_the_spot"] == 1 and kept == 7           # only row 4, whose step turns
+    # below the threshold, or with a yaw-rate command, it is no turn on the spot
+    small = {i: dict(stand[i], yaw=0.02 if i >= 5 else 0.0) for i in range(10)}
+    assert _reasons(_walk(10, overrides=small))[0]["turn_on_the_spot"] == 0
+    commanded = {i: dict(stand[i], yaw_cmd=0.3) for i in range(10)}
+    assert _reasons(_walk(10, overrides=commanded))[0]["turn_on_the_spot"] == 0
+
+
+def test_velocity_definitions():
+    lines = _walk(8, overrides={3: dict(vx=0.9)})                  # one noisy estimate at row 3
+    base, _, _ = import_lines(lines, "c", velocity="sample")
+    assert_allclose(base["v_com_next_vx_mps"][1], 0.9)    # sample 1 is touchdown row 2
+    window, dropped, kept = import_lines(lines, "c", velocity="window")
+    assert dropped["session_start"] == 2 and kept == 5    # v_com(t-1) needs rows t-2 and t-1
+    assert_allclose(window["v_com_vx_mps"][:2], [0.5, 0.7])   # rows 2, 3
+    odometry, _, _ = import_lines(lines, "c", velocity="odometry")
+    assert_allclose(odometry["v_com_vx_mps"], 0.5, atol=1e-9)  # 0.15 m per 0.3 s, whatever the estimate says
+    assert_allclose(odometry["v_com_next_vx_mps"], 0.5, atol=1e-9)
+    turned = _walk(8, overrides={i: dict(yaw=0.5, x=0.15 * i * np.cos(0.5), y=0.15 * i * np.sin(0.5)) for i in range(8)})
+    assert_allclose(import_lines(turned, "c", velocity="odometry")[0]["v_com_vx_mps"], 0.5, atol=1e-9)  # heading frame
+
+
+def test_velocity_definition_recorded_and_checked(tmp_path, capsys):
+    log = tmp_path / "walk.csv"
+    varied = {i: dict(vx=0.5 + 0.01 * (i % 7), vx_cmd=0.4 + 0.1 * (i % 3)) for i in range(40)}
+    log.write_text("\n".join(_walk(40, overrides=varied) + _walk(40, t0=200.0, overrides=varied)) + "\n")
+    for velocity in ("sample", "odometry"):
+        assert main(["import-log", "--format", "aliengo-footsteps", str(log), "--velocity", velocity,
+                     "--out", str(tmp_path / velocity)]) == 0
+        assert read_dataset(str(tmp_path / velocity)).meta["velocity_definition"] == velocity
+    assert main(["fit", "--data", str(tmp_path / "sample"), "--out", str(tmp_path / "models")]) == 0
+    capsys.readouterr()
+    assert main(["score", "--models", str(tmp_path / "models"), "--data", str(tmp_path / "odometry")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "velocity definition 'sample'" in err and "'odometry'" in err
+    assert main(["fit", "--data", str(tmp_path / "sample"), "--test", str(tmp_path / "odometry"),
+                 "--out", str(tmp_path / "m2")]) == 2

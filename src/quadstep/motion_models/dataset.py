@@ -131,6 +131,23 @@ def concatenate_samples(parts):
 
 sha256_file = file_digest  # the hex sha256 of a file's bytes
 
+# What v_com (and the CVM's label) is when a dataset's meta does not say: the robot's
+# velocity estimate at the touchdown, as `collect` and the closed loop's high-level state give it.
+DEFAULT_VELOCITY_DEFINITION = "sample"
+
+
+def velocity_definition(meta):
+    """The velocity definition of a dataset's or a model set's meta (`velocity_definition`)."""
+    return (meta or {}).get("velocity_definition") or DEFAULT_VELOCITY_DEFINITION
+
+
+def check_velocity_definition(models_meta, data_meta, models_what, data_what):
+    """UsageError unless the models and the data define the CoM velocity the same way."""
+    a, b = velocity_definition(models_meta), velocity_definition(data_meta)
+    if a != b:
+        raise UsageError(f"{models_what} use velocity definition {a!r} but {data_what} uses {b!r}: "
+                         f"re-import it with --velocity {a}")
+
 
 def _format_value(name, value):
     if name == "run_id":

@@ -15,7 +15,8 @@ feet with one shared prediction); CVM the CoM velocity at the next touchdown.
 import numpy as np
 
 from quadstep.errors import UsageError
-from quadstep.motion_models.dataset import FEET, UNITS, FootstepDataset
+from quadstep.motion_models.dataset import (FEET, UNITS, FootstepDataset, check_velocity_definition,
+                                            velocity_definition)
 from quadstep.motion_models.features import INPUT_NAMES, constant_columns, poly2_expand, variant_inputs
 from quadstep.motion_models.model_set import MODELS, MotionModelSet
 from quadstep.motion_models.score import score
@@ -134,6 +135,7 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
         a, b = train.meta.get("controller", {}).get("id"), test.meta.get("controller", {}).get("id")
         if a != b:
             raise UsageError(f"test dataset {test.path} comes from controller {b!r}, the training data from {a!r}")
+        check_velocity_definition(train.meta, test.meta, f"the training data {train.path}", f"test dataset {test.path}")
     if len(train_data) < MIN_SAMPLES:
         raise UsageError(f"dataset {train.path}: {len(train_data)} training samples, at least {MIN_SAMPLES} needed")
     n_train = len(train_data)
@@ -170,10 +172,12 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
     meta = {"format": "quadstep-motion-models", "format_version": 1,
             "dataset_sha256": train.sha256, "test_dataset_sha256": (test.sha256 if test is not None else train.sha256),
             "controller": train.meta.get("controller"), "source": train.meta.get("source"),
+            "velocity_definition": velocity_definition(train.meta),
             "variants": list(variants), "default_variant": "full", "input_names": INPUT_NAMES,
             "input_range": input_range, "report": report}
     for name in MODELS:
         documents[name]["dataset_sha256"] = train.sha256
         documents[name]["controller"] = train.meta.get("controller")
+        documents[name]["velocity_definition"] = velocity_definition(train.meta)
     documents["meta"] = meta
     return documents, report

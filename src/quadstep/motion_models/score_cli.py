@@ -13,13 +13,14 @@ def add_arguments(parser):
 
 def run(args: argparse.Namespace) -> int:
     from quadstep.files import JsonOutput, check_output_file, write_outputs
-    from quadstep.motion_models.dataset import read_dataset
+    from quadstep.motion_models.dataset import check_velocity_definition, read_dataset
     from quadstep.motion_models.model_set import MotionModelSet
     from quadstep.motion_models.score import score
     if args.json:
         check_output_file(args.json, "--json")
     models = MotionModelSet.load(args.models, args.variant)
     data = read_dataset(args.data)
+    check_velocity_definition(models.meta, data.meta, f"models {args.models}", f"dataset {args.data}")
     result = score(models, data)
     controller = (models.meta.get("controller") or {}).get("id")
     if controller and controller != (data.meta.get("controller") or {}).get("id"):
