@@ -12,15 +12,21 @@ for the first of these reasons that applies:
 - ``malformed_line``: not 48 comma-separated fields, a field that is not a finite
   number, swing flags that are not True/False, or both flags True. It also ends the
   session: no sample is learned across it.
-- ``session_start``: the first row of a session (no row t-1 within 0.4 s before it).
+- ``session_start``: the row lacks the history its velocity needs: row t-1 in the same session
+  (within 0.4 s), and for ``window``/``odometry`` also row t-2 (v_com(t-1) reads it).
 - ``session_break``: the last row of a session: the next row is more than 0.4 s later,
   malformed, not later at all, or missing (end of file), so there is no next touchdown.
 - ``swing_flags_both_false``: row t or row t+1 has both swing flags False
   (the first step of a session; the swinging diagonal is unknown).
 - ``turn_on_the_spot``: the yaw-rate command is zero (|w| < 1e-6 rad/s) but the
-  heading changed by more than `turn_threshold_rad` (default 0.03 rad) from t-1 to t
-  or from t to t+1. Forward trotting in these logs changes heading by at most
+  heading changed by more than `turn_threshold_rad` (default 0.03 rad) over a step the
+  sample reads (turn rule ``span``: from the first history row to t+1; ``step``: only
+  from t to t+1). Forward trotting in these logs changes heading by at most
   0.016 rad per step; the operator's 180-degree turns in the 0.0 blocks by 0.1-0.4 rad.
+
+Velocity (``velocity``, data/README.md): ``sample`` the logged estimate at the touchdown;
+``window`` its mean at t-1 and t; ``odometry`` the odometry displacement from t-1 to t over
+the time between them, in the heading frame at t.
 
 Positions: CoM x-y from the odometry's x-y differences between consecutive rows (its z
 drifts and is not used); heading from the IMU quaternion in x, y, z, w order. Feet
