@@ -39,6 +39,10 @@ CANDIDATES = {
         "{" + TURN_AND_BACK + ", lateral_speeds_mps: [-0.1, 0.1], lateral_max_forward_speed_mps: 0.3}",
     "the defaults, clearance growing with the speed change as the models' foothold error does (0.066 m per m/s)":
         "{foothold_rules: {clearance_per_speed_change_s: 0.066}}",
+    "the defaults, half that clearance growth (0.033 m per m/s)":
+        "{foothold_rules: {clearance_per_speed_change_s: 0.033}}",
+    "the defaults at N = 7, clearance growing 0.066 m per m/s":
+        "{horizon: 7, foothold_rules: {clearance_per_speed_change_s: 0.066}}",
     "the paper's action set at N = 7": "{forward_speed_min_mps: 0.0, yaw_rates_radps: [], horizon: 7}",
     "yaw rates and backward speeds, error margin k = 0.5":
         "{" + TURN_AND_BACK + ", foothold_rules: {error_margin_sigmas: 0.5}}",
