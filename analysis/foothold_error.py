@@ -3,9 +3,10 @@ analysis/results/foothold_error.{md,json}.
 
     .venv/bin/python analysis/foothold_error.py [--walks 120] [--workers 2]
 
-Closed-loop walks (A* at N = 5, ground-truth map, scenarios/paper.yaml's planner block)
-over random terrains of the paper's kind (analysis/terrain_correction.py's generator at
-seeds 3000 + k: none of its training or held-out walks, none of random_terrains.py's).
+Closed-loop walks (A* at N = 5, ground-truth map, PlannerConfig's defaults: scenario_1's
+planner, which has no block) over random terrains of the paper's kind
+(analysis/terrain_correction.py's generator at seeds 3000 + k: none of its training or
+held-out walks, none of random_terrains.py's).
 For every swing foot of every footstep, the error of the FDM's foothold (the foot's measured
 minus the predicted swing-foot displacement, metres, its norm over x and y) beside what the
 planner knows when it predicts it: the forward speed change (command minus CoM forward
@@ -148,7 +149,7 @@ def main(argv=None) -> int:
         "source": "analysis/foothold_error.py", "walks": len(walks),
         "seeds": [seeds[0], seeds[-1]], "swing_feet": int(len(rows)),
         "generator": "analysis/terrain_correction.py training_scenario",
-        "planner": "scenarios/paper.yaml scenario_1's block, N = 5, truth map"})
+        "planner": "PlannerConfig defaults (scenario_1), N = 5, truth map"})
     result["model_coef"] = model.coef.tolist()
     lines += ["", "Written to the model set (fitted on every walk): "
               + ", ".join(f"{c:.4f} x {f}" for c, f in zip(model.coef, FEATURES)) + "."]

@@ -102,12 +102,7 @@ def _yaml(path, value):
     return f"bad: {text}\n" if sections else f"bad: {{{leaf}: {value}}}\n"
 
 
-def _error_of(text, name="bad"):
-    with pytest.raises(UsageError) as info:
-        LoadScenarioFromString(text, name)
-    message = str(info.value)
-    assert "\n" not in message
-    return message
+from test_scenario import _error_of  # noqa: E402  (one helper for both files)
 
 
 def test_every_field_of_every_section_has_a_rule_and_a_case():
