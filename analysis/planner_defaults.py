@@ -43,6 +43,10 @@ CANDIDATES = {
         "{foothold_rules: {clearance_per_speed_change_s: 0.033}}",
     "the defaults at N = 7, clearance growing 0.066 m per m/s":
         "{horizon: 7, foothold_rules: {clearance_per_speed_change_s: 0.066}}",
+    "the defaults, error margin k = 0.5 (error model refitted on the new surrogate)":
+        "{foothold_rules: {error_margin_sigmas: 0.5}}",
+    "the defaults, error margin k = 1 (error model refitted on the new surrogate)":
+        "{foothold_rules: {error_margin_sigmas: 1.0}}",
     "the paper's action set at N = 7": "{forward_speed_min_mps: 0.0, yaw_rates_radps: [], horizon: 7}",
     "yaw rates and backward speeds, error margin k = 0.5":
         "{" + TURN_AND_BACK + ", foothold_rules: {error_margin_sigmas: 0.5}}",
