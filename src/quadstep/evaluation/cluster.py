@@ -150,12 +150,15 @@ def _interrupts_ignored():
 
 def LocalSweepCluster(workers: int = 0, dashboard: bool = False):
     """The embedded cluster: `workers` processes of one thread each, on 127.0.0.1, whose
-    scheduler forgives ALLOWED_FAILURES worker deaths per task (more: `scale`)."""
+    scheduler forgives ALLOWED_FAILURES worker deaths per task (more: `scale`) and gives a
+    worker a task only when its thread is free (worker-saturation 1.0), so that a worker
+    that dies takes only the run it was running with it, not the next one queued on it."""
     import warnings
 
     import dask
     from distributed import LocalCluster
-    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}), \
+    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+                          "distributed.scheduler.worker-saturation": 1.0}), \
             warnings.catch_warnings():
         # Its internal HTTP server moves to a free port when 8787 is taken: nothing to say.
         warnings.filterwarnings("ignore", message="Port .* is already in use")
