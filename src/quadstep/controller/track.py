@@ -231,14 +231,7 @@ def run(args) -> int:
     for flag, path in (("--json", args.json), ("--log", args.log)):
         if path is not None:
             check_output_file(path, flag)
-    scenario = LoadTrackScenario(args.scenario_file, args.scenario)
-    from quadstep.controller.trot import ValidateControllerConfig
-    problems = ValidateControllerConfig(scenario.controller)
-    if problems:
-        from quadstep.scenario import default_scenario_file
-        where = (f"{args.scenario_file or default_scenario_file()}: scenario "
-                 f"'{args.scenario or 'scenario_1'}': ") if (args.scenario_file or args.scenario) else ""
-        raise UsageError(where + problems[0])
+    scenario = LoadTrackScenario(args.scenario_file, args.scenario)  # validated as it loads
     if args.time_step is not None:
         if not (math.isfinite(args.time_step) and 0 < args.time_step <= 0.01):
             raise UsageError(f"--time-step must be in (0, 0.01] s, got {args.time_step}")
