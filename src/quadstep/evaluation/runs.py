@@ -90,8 +90,8 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
             progress(t)
         X_WB = trunk.EvalPoseInWorld(plant_context)
         p = X_WB.translation()
-        if keep_plans and planner == "astar":
-            plan = traversal.planner.GetOutputPort("plan").Eval(planner_context)
+        plan = plan_port.Eval(planner_context) if plan_port is not None else None
+        if keep_plans and plan is not None:
             if plan.replan_index > last_replan:
                 plans.append(plan)
                 last_replan = plan.replan_index
@@ -104,7 +104,7 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
         if np.linalg.norm(p[:2] - goal) <= scenario.goal_tolerance:
             reason, reached = "reached the goal", True
             break
-        if plan_port is not None and plan_port.Eval(planner_context).status == "no_progress":
+        if plan is not None and plan.status == "no_progress":
             reason = (f"no progress: {scenario.planner.no_progress_distance_m:g} m nearer the "
                       f"goal in {scenario.planner.no_progress_timeout_s:g} s; the planner stopped")
             break
