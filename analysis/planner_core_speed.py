@@ -6,8 +6,8 @@ analysis/results/planner_core_speed.{md,json}.
 The old core (src/quadstep/planning/astar.py at --old-commit, the numpy search with its
 affine fast path) is read from git and imported beside the current one. Every problem of
 `quadstep bench planner` (bench.make_problems) is planned by both, alternately, `--repeats`
-times each, with PlannerConfig's defaults (the paper's 11 forward speeds) and with
-scenarios/paper.yaml's planner block (39 actions and the optional foothold rules), at
+times each, with the paper's 11 forward speeds (PlannerConfig's defaults until issue 14) and
+with scenarios/paper.yaml's planner block of then (39 actions and two foothold rules), at
 N = 3, 5 and 7, each as PlannerSystem calls it (the old core: astar_plan per replan; the
 new one: an AStarPlanner set up once, then plan per replan). Reported per core: median and
 p99 of the wall time per plan and of the time per expansion (a plan's time over its
@@ -31,7 +31,7 @@ import numpy as np
 from quadstep.motion_models import MotionModelSet, default_model_set_dir
 from quadstep.planning import astar
 from quadstep.planning.bench import make_problems
-from quadstep.scenario import LoadScenario, PlannerConfig
+from quadstep.scenario import PlannerConfig
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -110,8 +110,15 @@ def main(argv=None) -> int:
     old_models = old.fast_models(models)
     problems = make_problems(None, ("scenario_1", "scenario_2", "scenario_3"),
                              (0.0, 0.3, 0.6, 0.9), 0.05)
-    settings = {"defaults (11 actions)": PlannerConfig(),
-                "paper.yaml (39 actions)": LoadScenario(None, "scenario_1").planner}
+    # The two settings this comparison was first made with, spelled out: PlannerConfig's
+    # defaults then (the paper's 11 forward speeds) and scenarios/paper.yaml's planner block
+    # then (39 actions and two foothold rules); both files have changed since.
+    paper = PlannerConfig(forward_speed_min_mps=0.0, lateral_speeds_mps=[])
+    settings = {"the paper's action set (11 actions)": paper,
+                "paper.yaml's former block (39 actions)": dc.replace(
+                    paper, yaw_rates_radps=[-0.1, 0.1], forward_speed_min_mps=-0.2,
+                    foothold_rules=dc.replace(paper.foothold_rules, step_up_margin_m=0.05,
+                                              level_change_max_speed_change_mps=0.7))}
     # Untimed, as in `quadstep bench planner`: one pass over every problem (compilation,
     # memo tables, each costmap's first look-up).
     time_both(old, problems, models, old_models, PlannerConfig(horizon=3), 1)
