@@ -19,6 +19,7 @@ flushed and synced as it is written; a last line cut short by a crash is dropped
 
 import json
 import os
+import signal
 import typing
 
 from quadstep.errors import UsageError
@@ -104,11 +105,18 @@ class ResultStream:
                              f"; delete it to start afresh, or write the output elsewhere")
 
     def add(self, key: str, record: dict) -> None:
-        """Appends one finished record, on disk before this returns."""
-        self._file.write(json.dumps({"job": key, "record": record}) + "\n")
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self._records[key] = record
+        """Appends one finished record, on disk before this returns. Ctrl-C and SIGTERM are
+        held until both the file and the count (`len`) have it, so that an interrupted
+        sweep reports exactly what it kept."""
+        held = {signal.SIGINT, signal.SIGTERM}
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+        try:
+            self._file.write(json.dumps({"job": key, "record": record}) + "\n")
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._records[key] = record
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
     def close(self) -> None:
         if self._file is not None:
