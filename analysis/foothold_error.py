@@ -14,6 +14,15 @@ speed), the foot's level change (up or down, from the ground truth at the predic
 foothold) and the lateral and yaw-rate commands. It reports the error's quantiles per condition and fits
 a linear model of its mean absolute value (a heteroscedastic error model: sigma as a
 function of those features) on the even-seeded walks, checked on the odd-seeded ones.
+
+    .venv/bin/python analysis/foothold_error.py --source benchmark --first-seed 6000 \
+        --walks 60 --models DIR --walk-set "{terrain_correction: true}" --name NAME
+
+walks instead over the random-terrain benchmark's distribution (analysis/terrain_correction.py's
+`benchmark_training_scenario`, seeds 6000 on: none of the tuning, test or correction
+walks), with PlannerConfig's defaults and --walk-set's overrides, the model set DIR; with
+the terrain correction on, the error is that of the corrected prediction (what the planner
+uses), and the model is written to DIR.
 """
 
 import argparse
@@ -32,17 +41,26 @@ sys.path.insert(0, HERE)
 FEATURES = ("1", "|dv| (m/s)", "up (m)", "down (m)", "|vy| (m/s)", "|yaw rate| (rad/s)")
 
 
-def _walk(seed):
+def _walk(job):
     import dataclasses as dc
 
     from quadstep.evaluation.runs import RunTraversal
+    from quadstep.motion_models.terrain import terrain_features
     from quadstep.motion_models.touchdowns import samples_from_touchdowns
     from quadstep.motion_models.dataset import FootstepDataset, DIAGONAL_FEET
     from quadstep.scenario import LoadScenario
-    from terrain_correction import training_scenario
+    from terrain_correction import benchmark_training_scenario, training_scenario
 
-    scenario = dc.replace(training_scenario(seed), planner=LoadScenario(None, "scenario_1").planner)
-    outcome = RunTraversal(scenario, f"walk{seed}", map_source="truth", seed=seed % 3)
+    seed, source, walk_set, model_dir = job
+    if source == "benchmark":
+        scenario, run_seed = benchmark_training_scenario(seed, walk_set), 0
+    else:
+        scenario = dc.replace(training_scenario(seed),
+                              planner=LoadScenario(None, "scenario_1").planner)
+        run_seed = seed % 3
+    outcome = RunTraversal(scenario, f"walk{seed}", map_source="truth", seed=run_seed,
+                           models=model_dir)
+    correction = outcome.traversal.models.terrain if scenario.planner.terrain_correction else None
     records, terrain = outcome.records, outcome.traversal.world.terrain
     if not outcome.result["reason"].startswith("reached"):
         records = records[:max(0, len(records) - 3)]     # not the steps that led to a fall
@@ -51,7 +69,7 @@ def _walk(seed):
     if len(data) == 0:
         return seed, outcome.result["reason"], np.zeros((0, 8))
     models = outcome.traversal.models
-    predicted = models.predict_inputs(data.inputs)
+    predicted = np.array(models.predict_inputs(data.inputs), float)
     index = {float(r.time_s): k for k, r in enumerate(records)}
     rows = []      # one per swing foot: its error (x, y), dv, its level change, vy, yaw rate
     for row, t in enumerate(data.time_s):
@@ -61,6 +79,18 @@ def _walk(seed):
         c, s = np.cos(record.yaw), np.sin(record.yaw)
         dx, dy = predicted[row, 3:5]
         target = feet_W[swing] + np.array([c * dx - s * dy, s * dx + c * dy])
+        if correction is not None:
+            # The planner's prediction: the flat one bent by the level changes under it.
+            stance = list(DIAGONAL_FEET[1 - int(data.swing_diagonal[row])])
+            features = terrain_features(
+                terrain.height_at(feet_W[swing, 0], feet_W[swing, 1])[None],
+                terrain.height_at(target[:, 0], target[:, 1])[None],
+                terrain.height_at(feet_W[stance, 0], feet_W[stance, 1])[None],
+                np.array([1.0 if data.swing_diagonal[row] == 0 else -1.0]),
+                data.v_ref[row:row + 1, 0])
+            predicted[row] = predicted[row] + correction.correction(features)[0]
+            dx, dy = predicted[row, 3:5]
+            target = feet_W[swing] + np.array([c * dx - s * dy, s * dx + c * dy])
         dh = (terrain.height_at(target[:, 0], target[:, 1])
               - terrain.height_at(feet_W[swing, 0], feet_W[swing, 1]))
         dh = np.where(np.abs(dh) < 0.12, dh, 0.0)          # beyond: into a gap, not a level
@@ -82,18 +112,31 @@ def main(argv=None) -> int:
     parser.add_argument("--walks", type=int, default=120)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--cache", default=None, help="reuse (or save) the walks' rows (npz)")
+    parser.add_argument("--source", choices=["paper", "benchmark"], default="paper",
+                        help="walk terrains: the paper's kind (default) or the benchmark's")
+    parser.add_argument("--first-seed", type=int, default=None,
+                        help=f"first walk seed (default {FIRST_SEED}; 6000 with --source benchmark)")
+    parser.add_argument("--walk-set", default=None, metavar="YAML",
+                        help="with --source benchmark: the walks' planner overrides")
+    parser.add_argument("--models", default=None, metavar="DIR",
+                        help="the model set walked with and written to (default: the surrogate's)")
+    parser.add_argument("--name", default="foothold_error",
+                        help="results file name under analysis/results")
     parser.add_argument("--no-write", action="store_true",
                         help="report only; do not write models/motion/surrogate/foothold_error.json")
     args = parser.parse_args(argv)
     from scipy.optimize import nnls
 
-    seeds = [FIRST_SEED + k for k in range(args.walks)]
+    first = args.first_seed if args.first_seed is not None else (
+        6000 if args.source == "benchmark" else FIRST_SEED)
+    seeds = [first + k for k in range(args.walks)]
     if args.cache and os.path.isfile(args.cache):
         cached = np.load(args.cache)
         walks = [(int(s), str(r), cached[f"w{s}"]) for s, r in zip(cached["seeds"], cached["reasons"])]
     else:
         with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-            walks = pool.map(_walk, seeds)
+            walks = pool.map(_walk, [(seed, args.source, args.walk_set, args.models)
+                                     for seed in seeds], chunksize=1)
         if args.cache:
             np.savez(args.cache, seeds=[w[0] for w in walks], reasons=[w[1] for w in walks],
                      **{f"w{w[0]}": w[2] for w in walks})
@@ -128,7 +171,8 @@ def main(argv=None) -> int:
                            "ratio_quantiles": {q: float(np.percentile(ratio[test_mask], q))
                                                for q in (50, 90, 95, 99)}}}
     lines = ["# Foothold error of the motion models in closed loop, and what it depends on", "",
-             f"Produced by `.venv/bin/python analysis/foothold_error.py --walks {args.walks}`: "
+             "Produced by `.venv/bin/python analysis/foothold_error.py "
+             + " ".join(argv or sys.argv[1:]) + "`: "
              f"{len(walks)} walks (seeds {seeds[0]}-{seeds[-1]}), {len(rows)} swing feet; "
              "error = |measured - predicted swing-foot displacement| (m).", "",
              "| condition | swing feet | median | 90 % | 99 % |", "| --- | --- | --- | --- | --- |"]
@@ -148,17 +192,21 @@ def main(argv=None) -> int:
     model = FootholdErrorModel.fit(X, norm, {
         "source": "analysis/foothold_error.py", "walks": len(walks),
         "seeds": [seeds[0], seeds[-1]], "swing_feet": int(len(rows)),
-        "generator": "analysis/terrain_correction.py training_scenario",
-        "planner": "PlannerConfig defaults (scenario_1), N = 5, truth map"})
+        "generator": ("analysis/terrain_correction.py benchmark_training_scenario"
+                      if args.source == "benchmark" else
+                      "analysis/terrain_correction.py training_scenario"),
+        "planner": (f"PlannerConfig defaults with {args.walk_set or 'no overrides'}"
+                    if args.source == "benchmark" else "PlannerConfig defaults (scenario_1)")
+        + ", N = 5, truth map"})
     result["model_coef"] = model.coef.tolist()
     lines += ["", "Written to the model set (fitted on every walk): "
               + ", ".join(f"{c:.4f} x {f}" for c, f in zip(model.coef, FEATURES)) + "."]
     if not args.no_write:
-        print("wrote", model.save(default_model_set_dir()))
+        print("wrote", model.save(args.models or default_model_set_dir()))
     os.makedirs(RESULTS, exist_ok=True)
-    with open(os.path.join(RESULTS, "foothold_error.json"), "w") as f:
+    with open(os.path.join(RESULTS, f"{args.name}.json"), "w") as f:
         json.dump(result, f, indent=1)
-    with open(os.path.join(RESULTS, "foothold_error.md"), "w") as f:
+    with open(os.path.join(RESULTS, f"{args.name}.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -14,6 +14,7 @@ import argparse
 import datetime
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -55,12 +56,28 @@ CANDIDATES = {
     "yaw rates and backward speeds, clearance 0.03 m, error margin k = 1":
         "{" + TURN_AND_BACK + ", min_foot_clearance_m: 0.03, "
         "foothold_rules: {error_margin_sigmas: 1.0}}",
+    "the defaults with the terrain correction (the models' level-change terms, fitted on "
+    "walks over the benchmark distribution's training seeds)": "{terrain_correction: true}",
+    "the same, clearance growing 0.066 m per m/s of speed change":
+        "{terrain_correction: true, foothold_rules: {clearance_per_speed_change_s: 0.066}}",
+    "the same, error margin k = 0.5":
+        "{terrain_correction: true, foothold_rules: {error_margin_sigmas: 0.5}}",
+    "the defaults, the risk of an unsafe foothold priced at 50":
+        "{unsafe_risk_weight: 50.0}",
+    "the defaults, the risk of an unsafe foothold priced at 200":
+        "{unsafe_risk_weight: 200.0}",
+    "the terrain correction, the risk priced at 50":
+        "{terrain_correction: true, unsafe_risk_weight: 50.0}",
+    "the terrain correction, the risk priced at 200":
+        "{terrain_correction: true, unsafe_risk_weight: 200.0}",
 }
 
 
-def run_candidate(block, terrains, first_seed, maps, workers, folder, controller=None):
+def run_candidate(block, terrains, first_seed, maps, workers, folder, controller=None,
+                  models=None, keep=None):
     """`quadstep benchmark` with `block` as the base scenario's planner (and `controller`
-    as its controller section, if given); its summary rows."""
+    as its controller section, `models` as the model set, if given); its summary rows. With
+    `keep`, the benchmark's whole JSON is copied there."""
     base = os.path.join(folder, "base.yaml")
     with open(base, "w") as f:
         f.write(f"tune:\n  planner: {block}\n")
@@ -75,8 +92,10 @@ def run_candidate(block, terrains, first_seed, maps, workers, folder, controller
     command = [sys.executable, "-m", "quadstep", "benchmark", "--distribution", distribution,
                "--terrains", str(terrains), "--first-seed", str(first_seed), "--maps", *maps,
                "--planner", "astar", "--workers", str(workers), "--json", out,
-               "--tag", "tuning"]
+               "--tag", "tuning"] + (["--models", models] if models else [])
     subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    if keep:
+        shutil.copyfile(out, keep)
     with open(out) as f:
         return json.load(f)["summary"]["by_planner_map"]
 
@@ -91,6 +110,10 @@ def main(argv=None) -> int:
     parser.add_argument("--controller", default=None, metavar="YAML",
                         help="the base scenario's controller section, e.g. "
                         "\"{force_distribution_bounded: true}\" (default: the defaults)")
+    parser.add_argument("--models", default=None, metavar="DIR",
+                        help="the planner's model set (default: models/motion/surrogate)")
+    parser.add_argument("--keep", default=None, metavar="DIR",
+                        help="keep each candidate's benchmark JSON in DIR (<label>.json)")
     parser.add_argument("--name", default="planner_defaults",
                         help="results file name under analysis/results (default: planner_defaults)")
     args = parser.parse_args(argv)
@@ -105,9 +128,14 @@ def main(argv=None) -> int:
         if args.only and label not in args.only:
             continue
         with tempfile.TemporaryDirectory() as folder:
+            keep = None
+            if args.keep:
+                os.makedirs(args.keep, exist_ok=True)
+                keep = os.path.join(args.keep, "".join(
+                    c if c.isalnum() else "_" for c in label)[:80] + ".json")
             rows = run_candidate(block, args.terrains, args.first_seed, args.maps, args.workers,
-                                 folder, args.controller)
-        results[label] = {"planner": block, "by_map": {
+                                 folder, args.controller, args.models, keep)
+        results[label] = {"planner": block, "models": args.models, "by_map": {
             row["map"]: {"successes": row["successes"], "runs": row["runs"],
                          "failures": row["failures"]} for row in rows}}
         print(label, {m: f"{v['successes']}/{v['runs']}" for m, v in results[label]["by_map"].items()},
@@ -134,7 +162,9 @@ def main(argv=None) -> int:
         failures = "; ".join(
             ", ".join(f"{k} {n}" for k, n in result["by_map"][m]["failures"].items() if n)
             or "none" for m in ("truth", "camera") if m in result["by_map"])
-        lines.append(f"| {label}: `{result['planner']}` | {cells[0]} | {cells[1]} | {failures} |")
+        models = f" (models: {result['models']})" if result.get("models") else ""
+        lines.append(f"| {label}: `{result['planner']}`{models} | {cells[0]} | {cells[1]} | "
+                     f"{failures} |")
     os.makedirs(RESULTS, exist_ok=True)
     with open(path, "w") as f:
         json.dump(document, f, indent=1)

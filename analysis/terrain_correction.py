@@ -2,6 +2,15 @@
 
     .venv/bin/python analysis/terrain_correction.py            # 96 walks, writes terrain.json
     .venv/bin/python analysis/terrain_correction.py --walks 8 --no-write   # a quick look
+    .venv/bin/python analysis/terrain_correction.py --source benchmark --first-seed 5000 \
+        --walks 60 --models /tmp/m --skip-closed-loop       # walks on the benchmark's terrains
+
+With `--source benchmark` the training terrains are drawn from the random-terrain
+benchmark's distribution (scenarios/random_terrain.yaml) at seeds --first-seed, +1, ...
+(5000 on: disjoint from the tuning seeds 0-29 and the test seeds 1000-1099), walked with
+PlannerConfig's defaults, or with `--walk-set`'s overrides: `--walk-set "{terrain_correction:
+true}" --models DIR` walks with DIR's own correction on, one DAgger iteration (the states
+the corrected planner visits, the residuals still those of the flat-ground models).
 
 The planner (A*, horizon 5, ground-truth map, the flat-ground models without correction)
 walks over random training terrains of the paper's kind: 3-5 features 0.45-0.75 m apart,
@@ -64,11 +73,31 @@ def training_scenario(seed):
                       time_limit=3.0 * goal.x + 4.0)
 
 
-def _walk(seed):
+def benchmark_training_scenario(seed, walk_set=None):
+    """Terrain `seed` of the benchmark's packaged distribution, with PlannerConfig's
+    defaults (and walk_set's overrides, a planner: block's YAML)."""
+    from pydrake.common.yaml import yaml_load_typed
+
+    from quadstep.evaluation.terrain_suite import GenerateTerrain, LoadTerrainDistribution
+    from quadstep.scenario import PlannerConfig
+    scenario = GenerateTerrain(LoadTerrainDistribution(), seed, f"train{seed}").scenario
+    if walk_set:
+        scenario = dc.replace(scenario, planner=yaml_load_typed(
+            schema=PlannerConfig, data=walk_set, defaults=scenario.planner,
+            allow_yaml_with_no_schema=False))
+    return scenario
+
+
+def _walk(job):
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.motion_models.terrain import terrain_samples
-    scenario = training_scenario(seed)
-    outcome = RunTraversal(scenario, f"train{seed}", map_source="truth", seed=seed % 3)
+    seed, source, walk_set, models = job
+    if source == "benchmark":
+        scenario, run_seed = benchmark_training_scenario(seed, walk_set), 0
+    else:
+        scenario, run_seed = training_scenario(seed), seed % 3
+    outcome = RunTraversal(scenario, f"train{seed}", map_source="truth", seed=run_seed,
+                           models=models)
     terrain = outcome.traversal.world.terrain
     records = outcome.records
     if not outcome.result["reason"].startswith("reached"):
@@ -87,11 +116,26 @@ def _kind(dh, threshold=0.02):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--walks", type=int, default=96)
+    parser.add_argument("--source", choices=["paper", "benchmark"], default="paper",
+                        help="training terrains: random steps and gaps of the paper's kind "
+                        "(default), or the random-terrain benchmark's distribution")
+    parser.add_argument("--first-seed", type=int, default=5000,
+                        help="with --source benchmark: the first terrain seed (default 5000)")
+    parser.add_argument("--walk-set", default=None, metavar="YAML",
+                        help="with --source benchmark: the walks' planner overrides")
+    parser.add_argument("--models", default=None, metavar="DIR",
+                        help="the model set walked with and written to (default: the "
+                        "surrogate's, models/motion/surrogate)")
+    parser.add_argument("--name", default="terrain_correction",
+                        help="results file name under analysis/results")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--features", nargs="+", default=list(BASE_FEATURES_DEFAULT),
                         help="the base features that may act (motion_models/terrain.py)")
     parser.add_argument("--cache", default=None, metavar="NPZ",
                         help="reuse (or save) the walks' samples in this file")
+    parser.add_argument("--add-walks", nargs="+", default=[], metavar="NPZ",
+                        help="earlier walks' samples (files of --cache) added to the training "
+                        "walks and to the final fit: a DAgger aggregate")
     parser.add_argument("--skip-closed-loop", action="store_true",
                         help="do not run the paper's scenarios with and without it")
     parser.add_argument("--no-write", action="store_true",
@@ -107,10 +151,14 @@ def main(argv=None):
                   cached[f"dh{seed}"]) for seed, reason in zip(cached["seeds"],
                                                                cached["reasons"])]
         walks = walks[:args.walks]
+        seeds = [w[0] for w in walks]
         wall = float(cached["wall_s"])
     else:
+        seeds = (range(args.first_seed, args.first_seed + args.walks)
+                 if args.source == "benchmark" else range(args.walks))
+        jobs = [(seed, args.source, args.walk_set, args.models) for seed in seeds]
         with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-            walks = pool.map(_walk, range(args.walks))
+            walks = pool.map(_walk, jobs, chunksize=1)
         wall = time.perf_counter() - t0
         if args.cache:
             np.savez(args.cache, wall_s=wall, seeds=[w[0] for w in walks],
@@ -118,8 +166,14 @@ def main(argv=None):
                      **{f"{k}{w[0]}": w[i] for w in walks
                         for k, i in (("X", 2), ("R", 3), ("dh", 4))})
     reasons = [w[1] for w in walks]
-    held_out = [w for w in walks if w[0] % 4 == 3]
-    training = [w for w in walks if w[0] % 4 != 3]
+    added = []
+    for name in args.add_walks:
+        cached = np.load(name, allow_pickle=False)
+        added += [(int(seed), str(reason), cached[f"X{seed}"], cached[f"R{seed}"],
+                   cached[f"dh{seed}"]) for seed, reason in zip(cached["seeds"],
+                                                                cached["reasons"])]
+    held_out = [w for i, w in enumerate(walks) if i % 4 == 3]
+    training = [w for i, w in enumerate(walks) if i % 4 != 3] + added
 
     def stack(ws, i):
         return np.concatenate([w[i] for w in ws]) if ws else np.zeros((0, 1))
@@ -136,19 +190,25 @@ def main(argv=None):
                      "mae_after": np.abs(after[m]).mean(axis=0).round(4).tolist(),
                      "bias_before": R_test[m].mean(axis=0).round(4).tolist(),
                      "bias_after": after[m].mean(axis=0).round(4).tolist()})
-    final = fit_terrain_correction(stack(walks, 2), stack(walks, 3), ALPHA, args.features)
-    final.meta.update({"walks": args.walks, "source": "analysis/terrain_correction.py",
+    final = fit_terrain_correction(stack(walks + added, 2), stack(walks + added, 3), ALPHA,
+                                   args.features)
+    final.meta.update({"walks": args.walks, "added_walks": len(added),
+                       "added_from": [os.path.basename(n) for n in args.add_walks], "source": "analysis/terrain_correction.py",
+                       "terrains": (f"benchmark distribution seeds {seeds[0]}-{seeds[-1]}"
+                                    if args.source == "benchmark" else "paper-like steps"),
+                       "walk_set": args.walk_set,
                        "falls_or_timeouts": int(sum(not r.startswith("reached")
                                                     for r in reasons))})
     report = {"walks": args.walks, "wall_s": round(wall, 1), "reasons": reasons,
               "held_out_walks": [w[0] for w in held_out], "outputs": list(OUTPUTS),
               "per_kind": rows, "alpha": ALPHA, "meta": final.meta}
     os.makedirs(RESULTS, exist_ok=True)
-    with open(os.path.join(RESULTS, "terrain_correction.json"), "w") as f:
+    with open(os.path.join(RESULTS, f"{args.name}.json"), "w") as f:
         json.dump(report, f, indent=1)
+    command = " ".join(["analysis/terrain_correction.py"] + (argv or sys.argv[1:]))
     lines = ["# The motion models' terrain correction", "",
-             "Made by `.venv/bin/python analysis/terrain_correction.py` "
-             f"({args.walks} closed-loop walks over random step terrains, simulated in {wall:.0f} s "
+             f"Made by `.venv/bin/python {command}` "
+             f"({args.walks} closed-loop walks over {final.meta['terrains']}, simulated in {wall:.0f} s "
              "wall; "
              f"{final.meta['falls_or_timeouts']} did not reach their goal, their last 3 "
              "footsteps dropped). Held out: every fourth walk "
@@ -166,12 +226,12 @@ def main(argv=None):
                      f"{b[1]:.4f} → {a[1]:.4f} | {b[3]:.4f} → {a[3]:.4f} | "
                      f"{b[4]:.4f} → {a[4]:.4f} | {b[5]:.4f} → {a[5]:.4f} | "
                      f"{r['bias_before'][3]:+.4f} → {r['bias_after'][3]:+.4f} |")
-    with open(os.path.join(RESULTS, "terrain_correction.md"), "w") as f:
+    with open(os.path.join(RESULTS, f"{args.name}.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     print("\n".join(lines))
     if args.no_write:
         return 0
-    path = final.save(default_model_set_dir())
+    path = final.save(args.models or default_model_set_dir())
     print(f"wrote {os.path.relpath(path, ROOT)} ({final.meta['samples']} footsteps, "
           f"{final.meta['terrain_samples']} with a level change)")
     if args.skip_closed_loop:
@@ -199,9 +259,9 @@ def main(argv=None):
     report["closed_loop"] = {k: {m: [{key: r[key] for key in ("scenario", "seed", "success",
                                                                "reason")} for r in v]
                                  for m, v in maps.items()} for k, maps in closed_loop.items()}
-    with open(os.path.join(RESULTS, "terrain_correction.json"), "w") as f:
+    with open(os.path.join(RESULTS, f"{args.name}.json"), "w") as f:
         json.dump(report, f, indent=1)
-    with open(os.path.join(RESULTS, "terrain_correction.md"), "w") as f:
+    with open(os.path.join(RESULTS, f"{args.name}.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     print("\n".join(lines[-len(CLOSED_LOOP_SETTINGS) - 2:]))
     return 0

@@ -669,3 +669,48 @@ def test_error_margin_needs_an_error_model():
     with pytest.raises(ValueError, match="foothold error model"):
         astar_plan(start_state(), (3.0, 0.0), linear_models(), costmap(corridor),
                    with_rules(Config(), error_margin_sigmas=1.0))
+
+
+def test_unsafe_risk_is_the_gaussian_tail_of_the_error_model_and_is_in_the_step_cost():
+    # A constant foothold error (mean norm 0.02 m: per-axis spread 0.02 / sqrt(pi / 2)); each
+    # planned step's cost is step_cost + weight * sum over its pair of Q(d / spread), d the
+    # foothold's distance to the nearest unsafe cell: computed here by hand from the plan.
+    from scipy.stats import norm
+
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
+    models = linear_models()
+    models.foothold_error = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
+    weight = 40.0
+    plan = astar_plan(start_state(), (3.0, 0.0), models, cm,
+                      Config(horizon=5, foot_weight_per_m=0.0, unsafe_risk_weight=weight))
+    assert plan.depth == 5
+    spread = 0.02 / math.sqrt(math.pi / 2.0)
+    d = clearance_of(cm, plan.footholds_W).reshape(-1, 2)
+    expected = 1.0 + weight * norm.sf(d / spread).sum(axis=1)
+    np.testing.assert_allclose(plan.step_costs, expected, rtol=1e-9, atol=1e-12)
+    assert np.any(expected > 1.0 + 1e-6)      # some foothold is near enough to the gap to count
+
+
+def test_unsafe_risk_keeps_the_feet_further_from_a_gap():
+    # With a 2 cm clearance the cheapest plan past the gap puts a foot 2-3 cm from it; pricing
+    # the risk (a 3 cm error) slows down a little more and keeps every foot >= 6 cm clear.
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    models = linear_models()
+    models.foothold_error = FootholdErrorModel([0.03, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for start in (0.75, 0.80, 0.85):
+        cm = costmap(lambda x, y: corridor(x, y) | ((x >= start) & (x <= start + 0.1)))
+        nearest = {}
+        for weight in (0.0, 100.0):
+            plan = astar_plan(start_state(), (3.0, 0.0), models, cm,
+                              Config(horizon=5, min_foot_clearance_m=0.02, foot_weight_per_m=0.0,
+                                     unsafe_risk_weight=weight))
+            assert plan.depth == 5
+            nearest[weight] = clearance_of(cm, plan.footholds_W).min()
+        assert nearest[0.0] <= 0.03 + 1e-9 and nearest[100.0] >= 0.06 - 1e-9
+
+
+def test_unsafe_risk_needs_an_error_model():
+    with pytest.raises(ValueError, match="unsafe_risk_weight"):
+        astar_plan(start_state(), (3.0, 0.0), linear_models(), costmap(corridor),
+                   Config(unsafe_risk_weight=10.0))

@@ -355,6 +355,10 @@ class PlannerConfig:
     goal_weight_per_m: float = 100.0
     # Cost g per swing foot of max(0, d_max - d), d its distance to an unsafe cell (1/m).
     foot_weight_per_m: float = 5.0
+    # Cost g per footstep of its probability of an unsafe foothold: each swing foot's error,
+    # Gaussian with the model set's foothold error (foothold_error.json) there, reaching the
+    # nearest unsafe cell (-); 0: off.
+    unsafe_risk_weight: float = 0.0
     # With yaw-rate actions, h adds this times |bearing to the goal - heading| (1/rad); 0: off.
     heading_weight_per_rad: float = 20.0
     # Distance before the goal over which that heading term fades in (m).

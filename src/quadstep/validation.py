@@ -308,6 +308,7 @@ FIELD_RULES = {
     "planner.step_cost": NON_NEGATIVE,
     "planner.goal_weight_per_m": NON_NEGATIVE,
     "planner.foot_weight_per_m": NON_NEGATIVE,
+    "planner.unsafe_risk_weight": NON_NEGATIVE,
     "planner.heading_weight_per_rad": NON_NEGATIVE,
     "planner.heading_ramp_m": NON_NEGATIVE,
     "planner.steer_cost": NON_NEGATIVE,

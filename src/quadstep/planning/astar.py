@@ -48,9 +48,9 @@ import numpy as np
 from quadstep.motion_models.terrain import HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.compiled import grow, jit, monotonic_s
-from quadstep.planning.footholds import cell, foothold_ok
+from quadstep.planning.footholds import cell, foothold_ok, unsafe_risk
 from quadstep.planning.layout import (B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
-                                      C_GOAL, C_HEIGHT, C_POSE, C_USABLE, C_V, DEADLINE, D_MAX,
+                                      C_GOAL, C_HEIGHT, C_POSE, C_RISK, C_USABLE, C_V, DEADLINE, D_MAX,
                                       FEET_OF_DIAGONAL, GOAL_TOL, GOAL_X, GOAL_Y, HEADING_RAMP,
                                       HORIZON, INV_COM, INV_GRID, INV_YAW, LATERAL_TOL,
                                       N_BATCH, N_BATCH_INFO, N_COLUMNS, N_DEPTH, N_FEET, N_G,
@@ -58,7 +58,7 @@ from quadstep.planning.layout import (B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING,
                                       N_SWING, N_V, N_VPREV, N_VREF, ORIGIN_X, ORIGIN_Y,
                                       P_COMMAND, P_F, P_FEET, P_POSE, P_STEP, P_SWING, P_V,
                                       STEER, STEP_COST, TERRAIN, W_FOOT, W_GOAL, W_HEADING,
-                                      XY_OFFSET, YAW_OFFSET)
+                                      W_RISK, XY_OFFSET, YAW_OFFSET)
 from quadstep.planning.plan import STATUSES, Plan
 from quadstep.planning.state import PlannerState
 
@@ -195,6 +195,11 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
              + (_goal_h(t, r, p) + (g + foot_cost_zero)))
         if turning[r]:
             f += p[STEER]
+        t[r, C_RISK] = 0.0
+        if p[W_RISK] > 0.0 and safe[r]:
+            t[r, C_RISK] = unsafe_risk(t, r, h_a, h_b, commands[r, 0] - v_com_x, commands[r, 1],
+                                       commands[r, 2], p)
+            f += p[W_RISK] * t[r, C_RISK]
         t[r, C_F] = f + _heading_h(t, r, p)
         keys[r] = _key(t[r, C_POSE], t[r, C_POSE + 1], t[r, C_POSE + 2], r, p)
 
@@ -350,7 +355,8 @@ def _walk_back(batch, r, tables, batch_info, nodes, commands, turning, p):
         plan[k, P_COMMAND:P_COMMAND + 3] = commands[r]
         plan[k, P_STEP] = ((p[STEP_COST] + (p[STEER] if turning[r] else 0.0)) + p[W_FOOT]
                            * (max(0.0, p[D_MAX] - row[C_USABLE])
-                              + max(0.0, p[D_MAX] - row[C_USABLE + 1])))
+                              + max(0.0, p[D_MAX] - row[C_USABLE + 1]))
+                           + p[W_RISK] * row[C_RISK])
         plan[k, P_SWING], plan[k, P_F] = batch_info[batch, B_SWING], row[C_F]
         parent = nodes[batch_info[batch, B_PARENT]]
         batch, r = int(parent[N_BATCH]), int(parent[N_ROW])
@@ -446,17 +452,21 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         rules.step_up_height_m, rules.step_up_margin_m, rules.step_up_margin_feet == "both",
         rules.level_change_max_speed_change_mps,
         config.limit_start_from_rest, config.reverse_max_speed_mps, terrain is not None,
-        config.steer_cost, math.inf, rules.error_margin_sigmas,
-        *_error_coefficients(rules.error_margin_sigmas, foothold_error)), float)
+        config.steer_cost, math.inf, rules.error_margin_sigmas, config.unsafe_risk_weight,
+        *_error_coefficients(rules.error_margin_sigmas, config.unsafe_risk_weight,
+                             foothold_error)), float)
 
 
-def _error_coefficients(sigmas, foothold_error):
-    """The foothold error model's coefficients (zeros where the margin is off)."""
-    if sigmas <= 0:
+def _error_coefficients(sigmas, risk_weight, foothold_error):
+    """The foothold error model's coefficients (zeros where neither the margin nor the risk
+    cost uses them)."""
+    if sigmas <= 0 and risk_weight <= 0:
         return (0.0,) * 6
     if foothold_error is None:
-        raise ValueError("planner.foothold_rules.error_margin_sigmas > 0 needs a model set "
-                         "with a foothold error model (foothold_error.json)")
+        setting = ("foothold_rules.error_margin_sigmas" if sigmas > 0
+                   else "unsafe_risk_weight")
+        raise ValueError(f"planner.{setting} > 0 needs a model set with a foothold error "
+                         "model (foothold_error.json)")
     return foothold_error.coef
 
 

@@ -15,6 +15,10 @@ from quadstep.planning.layout import (C_A, C_B, C_HEIGHT, C_USABLE, CLEARANCE, C
                                       MAX_DH, ORIGIN_X, ORIGIN_Y, REVERSE_SPEED, STEP_UP_BOTH,
                                       STEP_UP_H, STEP_UP_MARGIN)
 
+# The foothold error model gives the error's mean norm; for an isotropic 2-D Gaussian error of
+# spread s per axis that mean is s * sqrt(pi / 2).
+MEAN_NORM_PER_AXIS_SIGMA = math.sqrt(math.pi / 2.0)
+
 
 @jit
 def cell(x, y, p, grid):
@@ -56,6 +60,24 @@ def _clear(t, r, h_a, h_b, dv, vy, wz, p):
         if not t[r, C_USABLE + k] >= needed + margin:
             return False
     return True
+
+
+@jit
+def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, p):
+    """The probability that either swing foot of successor r lands on an unsafe cell: each
+    foot's error across its distance d to the nearest unsafe cell is Gaussian with the
+    per-axis spread that the foothold error model gives there (sigma / sqrt(pi / 2)), so a
+    foot misses by more than d with probability Q(d / s) (the normal tail). The feet count
+    as independent: the sum of the two (small) probabilities."""
+    risk = 0.0
+    for k, h_old in ((0, h_a), (1, h_b)):
+        spread = _error_sigma(t[r, C_HEIGHT + k] - h_old, dv, vy, wz, p) / MEAN_NORM_PER_AXIS_SIGMA
+        d = t[r, C_USABLE + k]
+        if spread > 0.0:
+            risk += 0.5 * math.erfc(d / (spread * math.sqrt(2.0)))
+        elif not d > 0.0:
+            risk += 1.0
+    return risk
 
 
 @jit

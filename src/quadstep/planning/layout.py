@@ -9,15 +9,16 @@ from quadstep.interfaces import DIAGONAL_FEET
 (GOAL_X, GOAL_Y, HORIZON, GOAL_TOL, LATERAL_TOL, INV_COM, INV_YAW, ORIGIN_X, ORIGIN_Y,
  INV_GRID, STEP_COST, W_GOAL, W_FOOT, D_MAX, W_HEADING, HEADING_RAMP, CLEARANCE,
  CLEARANCE_PER_MPS, MAX_DH, STEP_UP_H, STEP_UP_MARGIN, STEP_UP_BOTH, LEVEL_DV, FROM_REST,
- REVERSE_SPEED, TERRAIN, STEER, DEADLINE, ERROR_SIGMAS, ERROR_COEF, N_PARAMS) = (
-    *range(30), 36)   # ERROR_COEF: 6 slots, the foothold error model's coefficients
+ REVERSE_SPEED, TERRAIN, STEER, DEADLINE, ERROR_SIGMAS, W_RISK, ERROR_COEF, N_PARAMS) = (
+    *range(31), 37)   # ERROR_COEF: 6 slots, the foothold error model's coefficients
 # a node (expanded: its state, g, and where it came from; the start is node 0),
 (N_POSE, N_FEET, N_HEIGHTS, N_V, N_VPREV, N_VREF, N_SWING, N_DEPTH, N_G, N_BATCH, N_ROW,
  N_NODE) = 0, 3, 11, 15, 18, 21, 24, 25, 26, 27, 28, 29
 # a successor (one row per action in its expansion's batch): CoM pose; the swing pair's
 # footholds A, B; CoM velocity; CoM minus goal (times the goal weight); the pair's usable
-# distances and heights; f,
-C_POSE, C_A, C_B, C_V, C_GOAL, C_USABLE, C_HEIGHT, C_F, N_COLUMNS = 0, 3, 5, 7, 10, 12, 14, 16, 17
+# distances and heights; f; the pair's risk of an unsafe foothold (footholds.unsafe_risk),
+(C_POSE, C_A, C_B, C_V, C_GOAL, C_USABLE, C_HEIGHT, C_F, C_RISK,
+ N_COLUMNS) = 0, 3, 5, 7, 10, 12, 14, 16, 17, 18
 # a batch (one expansion): safe successors, parent node, depth, diagonal that swung, parent key,
 B_SAFE, B_PARENT, B_DEPTH, B_SWING, B_KEY, N_BATCH_INFO = range(6)
 # and a plan's footstep: CoM pose; footholds A, B; CoM velocity; command; step cost; swing; f.
