@@ -26,6 +26,8 @@ def main(argv=None):
     parser.add_argument("--planner-set", default=None, metavar="YAML",
                         help="PlannerConfig fields to override, as in a scenario's planner: "
                              "block, e.g. \"{horizon: 7, foothold_rules: {step_up_margin_m: 0}}\"")
+    parser.add_argument("--models", default=None, metavar="DIR",
+                        help="the planner's model set (default: models/motion/surrogate)")
     args = parser.parse_args(argv)
 
     from pydrake.common.yaml import yaml_load_typed
@@ -43,7 +45,7 @@ def main(argv=None):
         if problems:
             parser.error(problems[0])
     outcome = RunTraversal(scenario, args.scenario, horizon=args.horizon, map_source=args.map,
-                           seed=args.seed, keep_plans=True)
+                           seed=args.seed, keep_plans=True, models=args.models)
     result = outcome.result
     print(f"{args.scenario} {args.map} seed {args.seed} N={args.horizon}: {result['reason']}; "
           f"{result['footsteps']} footsteps; model MAE {result['model_mae']}")

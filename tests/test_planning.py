@@ -381,6 +381,28 @@ def test_planner_state_from_high_level_state():
     assert_allclose(state.feet_rel_B, FEET.ravel(), atol=1e-12)
 
 
+def test_planner_state_places_the_feet_with_the_trunks_tilt():
+    # The trunk rolled 0.2 rad and pitched -0.1 rad, heading 0.3 rad: the feet, given in the
+    # tilted base frame, land in the world where R_WB puts them (not where the yaw alone
+    # would: centimetres off for a foot 0.38 m below the trunk).
+    from scipy.spatial.transform import Rotation
+    R_WB = Rotation.from_euler("ZYX", [0.3, -0.1, 0.2]).as_matrix()
+
+    class HLS:
+        p_com_W = np.array([1.0, 2.0, 0.4])
+        yaw = 0.3
+        v_com_B = v_com_prev_B = v_ref = v_ref_prev = np.zeros(3)
+        feet_rel_B = np.c_[FEET, -0.38 * np.ones(4)]
+        last_swing_diagonal = 1
+    HLS.R_WB = R_WB
+    state = PlannerState.from_high_level_state(HLS())
+    expected = HLS.p_com_W[:2] + (R_WB @ HLS.feet_rel_B.T).T[:, :2]
+    assert_allclose(state.feet_W, expected, atol=1e-12)
+    yaw_only = HLS.p_com_W[:2] + FEET @ np.array([[math.cos(0.3), -math.sin(0.3)],
+                                                  [math.sin(0.3), math.cos(0.3)]]).T
+    assert np.abs(state.feet_W - yaw_only).max() > 0.05
+
+
 @pytest.mark.parametrize("outside", [(-2.0, 0.0), (10.0, 0.0), (0.5, 5.0), (0.5, -5.0)])
 def test_footholds_outside_the_map_are_unsafe(outside):
     # A tiny map around the start only, with nothing unsafe on it: every step that leaves it

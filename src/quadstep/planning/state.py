@@ -75,9 +75,21 @@ class PlannerState:
     def from_high_level_state(cls, state) -> "PlannerState":
         """From a HighLevelState (duck-typed: p_com_W, yaw, v_com_B, v_com_prev_B, v_ref,
         v_ref_prev, feet_rel_B (4, 3), last_swing_diagonal (0/1, or -1 unknown: then 0
-        swings next))."""
+        swings next), and R_WB (3, 3) if it has one).
+
+        The feet are placed in the world with the base's whole orientation R_WB: feet_rel_B
+        is in the tilted base frame, and a trunk rolled or pitched by a few degrees moves a
+        foot 0.37 m below it by centimetres across or along (0.37 m * sin(tilt)), which a
+        rotation by the yaw alone would put into every predicted foothold. Without R_WB the
+        base counts as level."""
         last = int(getattr(state, "last_swing_diagonal", -1))
+        feet_rel_B = np.asarray(state.feet_rel_B, float).reshape(4, -1)
+        R_WB = getattr(state, "R_WB", None)
+        if R_WB is not None and feet_rel_B.shape[1] == 3:
+            # The feet's true horizontal offsets from the CoM, in the heading frame.
+            offsets_W = (np.asarray(R_WB, float).reshape(3, 3) @ feet_rel_B.T).T[:, :2]
+            feet_rel_B = offsets_W @ rotation_2d(float(state.yaw))
         return cls.from_feet_rel_B(
-            p_com_W=state.p_com_W, yaw=state.yaw, feet_rel_B=state.feet_rel_B,
+            p_com_W=state.p_com_W, yaw=state.yaw, feet_rel_B=feet_rel_B,
             v_com_B=state.v_com_B, v_com_prev_B=state.v_com_prev_B, v_ref=state.v_ref,
             v_ref_prev=state.v_ref_prev, next_swing_diagonal=1 - last if last in (0, 1) else 0)
