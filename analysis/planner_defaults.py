@@ -69,6 +69,7 @@ CANDIDATES = {
         "{unsafe_risk_weight: 200.0}",
     "the 2nd-order models (Table I's lowest held-out error)": "{model_variant: poly2}",
     "the defaults, the risk priced at 20": "{unsafe_risk_weight: 20.0}",
+    "the defaults, the risk of an unsafe foothold priced at 100": "{unsafe_risk_weight: 100.0}",
     "the defaults, clearance 0.07 m": "{min_foot_clearance_m: 0.07}",
     "the terrain correction, the risk priced at 50":
         "{terrain_correction: true, unsafe_risk_weight: 50.0}",

@@ -732,7 +732,11 @@ def test_unsafe_risk_keeps_the_feet_further_from_a_gap():
         assert nearest[0.0] <= 0.03 + 1e-9 and nearest[100.0] >= 0.06 - 1e-9
 
 
-def test_unsafe_risk_needs_an_error_model():
-    with pytest.raises(ValueError, match="unsafe_risk_weight"):
-        astar_plan(start_state(), (3.0, 0.0), linear_models(), costmap(corridor),
-                   Config(unsafe_risk_weight=10.0))
+def test_unsafe_risk_is_off_without_an_error_model():
+    # A model set without a foothold error model has no risk to price: the same plan as
+    # with the price at zero.
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
+    plans = [astar_plan(start_state(), (3.0, 0.0), linear_models(), cm,
+                        Config(horizon=5, unsafe_risk_weight=w)) for w in (0.0, 50.0)]
+    assert_allclose(plans[0].commands, plans[1].commands)
+    assert_allclose(plans[0].step_costs, plans[1].step_costs)

@@ -357,8 +357,10 @@ class PlannerConfig:
     foot_weight_per_m: float = 5.0
     # Cost g per footstep of its probability of an unsafe foothold: each swing foot's error,
     # Gaussian with the model set's foothold error (foothold_error.json) there, reaching the
-    # nearest unsafe cell (-); 0: off.
-    unsafe_risk_weight: float = 0.0
+    # nearest unsafe cell (-); 0: off. A model set without a foothold error model has no
+    # risk to price: the term is then off. (Chosen on the random-terrain benchmark's tuning
+    # seeds 0-29: analysis/results/planner_defaults_tilt.md.)
+    unsafe_risk_weight: float = 50.0
     # With yaw-rate actions, h adds this times |bearing to the goal - heading| (1/rad); 0: off.
     heading_weight_per_rad: float = 20.0
     # Distance before the goal over which that heading term fades in (m).

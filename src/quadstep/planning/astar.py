@@ -452,21 +452,21 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         rules.step_up_height_m, rules.step_up_margin_m, rules.step_up_margin_feet == "both",
         rules.level_change_max_speed_change_mps,
         config.limit_start_from_rest, config.reverse_max_speed_mps, terrain is not None,
-        config.steer_cost, math.inf, rules.error_margin_sigmas, config.unsafe_risk_weight,
+        config.steer_cost, math.inf, rules.error_margin_sigmas,
+        # The risk's price: only with a foothold error model to give the risk.
+        config.unsafe_risk_weight if foothold_error is not None else 0.0,
         *_error_coefficients(rules.error_margin_sigmas, config.unsafe_risk_weight,
                              foothold_error)), float)
 
 
 def _error_coefficients(sigmas, risk_weight, foothold_error):
     """The foothold error model's coefficients (zeros where neither the margin nor the risk
-    cost uses them)."""
-    if sigmas <= 0 and risk_weight <= 0:
+    cost uses them). The margin needs the model; the risk cost is off without one."""
+    if sigmas > 0 and foothold_error is None:
+        raise ValueError("planner.foothold_rules.error_margin_sigmas > 0 needs a model set "
+                         "with a foothold error model (foothold_error.json)")
+    if (sigmas <= 0 and risk_weight <= 0) or foothold_error is None:
         return (0.0,) * 6
-    if foothold_error is None:
-        setting = ("foothold_rules.error_margin_sigmas" if sigmas > 0
-                   else "unsafe_risk_weight")
-        raise ValueError(f"planner.{setting} > 0 needs a model set with a foothold error "
-                         "model (foothold_error.json)")
     return foothold_error.coef
 
 
