@@ -29,6 +29,9 @@ COMMANDS = {
     "import-log": ("quadstep.motion_models.import_cli", "turn a robot's footstep log into a quadstep dataset"),
     "fit": ("quadstep.motion_models.fit_cli", "fit the motion models and their ablations; write coefficients and a Table I report"),
     "score": ("quadstep.motion_models.score_cli", "one-step prediction error of a model set on a dataset"),
+    "calibrate": ("quadstep.controller.calibrate_cli",
+                  "fit the controller surrogate's parameters to a robot's footstep dataset; "
+                  "write a calibrated controller configuration and a report"),
     "map": ("quadstep.evaluation.map_run", "build the elevation map and foot costmap during a short blind walk; compare a camera map with the ground truth"),
     "bench": ("quadstep.planning.bench", "benchmarks: `bench planner` times the planner alone on problems from the paper's scenarios"),
 }

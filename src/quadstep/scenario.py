@@ -137,6 +137,15 @@ class ControllerConfig:
     swing_target_below_ground_m: float = 0.03
     # Raibert foothold feedback gain on the velocity error (s).
     raibert_gain_s: float = 0.10
+    # How far ahead the footholds lead the hips by the reference velocity (s); None: half the
+    # stance (the swing plus two full stances, halved: 0.18 s with the defaults).
+    raibert_feedforward_s: typing.Optional[float] = None
+    # Nominal footholds moved, in the trunk frame: [along x (all feet), front feet outward,
+    # rear feet outward] (m); zeros: under the stand pose's feet.
+    foothold_offset_m: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # The same offsets per m/s of the reference's forward speed |vx| (m per m/s = s).
+    foothold_offset_per_speed_s: typing.List[float] = dc.field(
+        default_factory=lambda: [0.0, 0.0, 0.0])
     # Normal force at or above which a swing foot counts as down after half its swing (N).
     touchdown_force_n: float = 10.0
     # Whether the command passes the response model (lag and acceleration limit, as sport mode).
@@ -148,6 +157,12 @@ class ControllerConfig:
         default_factory=lambda: [3.0, 1.5, 3.0])
     # Steady-state gain on the clamped command (vx, vy, yaw_rate) (-); 1 tracks the command.
     command_gain: typing.List[float] = dc.field(default_factory=lambda: [1.0, 1.0, 1.0])
+    # Forward gain by speed: |vx| command points (m/s, increasing) of a piecewise-linear
+    # factor on command_gain's vx (held beyond the ends), as the real robot's steady speed is
+    # 0.84-0.96 of the command depending on speed (`quadstep calibrate`); empty: no factor.
+    forward_gain_speeds_mps: typing.List[float] = dc.field(default_factory=list)
+    # That factor at each of forward_gain_speeds_mps (-), as many values as speeds.
+    forward_gain_values: typing.List[float] = dc.field(default_factory=list)
     # Lower end of the command range (vx m/s, vy m/s, yaw_rate rad/s); beyond it: clamped.
     command_lower: typing.List[float] = dc.field(default_factory=lambda: [-0.5, -0.3, -0.6])
     # Upper end of the command range (vx m/s, vy m/s, yaw_rate rad/s); beyond it: clamped.

@@ -217,11 +217,16 @@ FIELD_RULES = {
     "controller.swing_clearance_m": Number(0.0, 0.5, low_open=True),
     "controller.swing_target_below_ground_m": Number(-0.2, 0.2),
     "controller.raibert_gain_s": NON_NEGATIVE,
+    "controller.raibert_feedforward_s": Nullable(Number(0.0, 2.0), ": half the stance"),
+    "controller.foothold_offset_m": Vector(3, Number(-0.2, 0.2)),
+    "controller.foothold_offset_per_speed_s": Vector(3, Number(-0.5, 0.5)),
     "controller.touchdown_force_n": NON_NEGATIVE,
     "controller.response_model": Flag(),
     "controller.response_time_constant_s": _period(10.0),
     "controller.response_acceleration_limit": Vector(3, POSITIVE),
     "controller.command_gain": Vector(3, NON_NEGATIVE),
+    "controller.forward_gain_speeds_mps": NumberList(Number(0.0, 10.0)),
+    "controller.forward_gain_values": NumberList(Number(0.0, 2.0)),
     "controller.command_lower": Vector(3),
     "controller.command_upper": Vector(3),
     "controller.position_kp": NON_NEGATIVE,
@@ -397,6 +402,18 @@ def _control_period_fits(scenario) -> typing.Optional[str]:
             f"{_show(c.control_period_s)} and {_show(c.swing_duration_s)}")
 
 
+def _forward_gain_table_fits(scenario) -> typing.Optional[str]:
+    c = scenario.controller
+    speeds, values = c.forward_gain_speeds_mps, c.forward_gain_values
+    if len(speeds) != len(values):
+        return (f"controller.forward_gain_values must have one value per "
+                f"controller.forward_gain_speeds_mps, got {len(values)} values and "
+                f"{len(speeds)} speeds")
+    if any(b <= a for a, b in zip(speeds, speeds[1:])):
+        return (f"controller.forward_gain_speeds_mps must be increasing, got {_show(speeds)}")
+    return None
+
+
 # Rules between fields: (the fields they read, the check). Each check runs only when every
 # field it reads passed its own rule.
 RELATIONS = (
@@ -408,6 +425,8 @@ RELATIONS = (
     (("controller.command_lower", "controller.command_upper"),
      lambda s: _ordered(s, "controller.command_lower", "controller.command_upper")),
     (("controller.control_period_s", "controller.swing_duration_s"), _control_period_fits),
+    (("controller.forward_gain_speeds_mps", "controller.forward_gain_values"),
+     _forward_gain_table_fits),
     (("sensing.liftoff_force_n", "sensing.touchdown_force_n"),
      lambda s: _ordered(s, "sensing.liftoff_force_n", "sensing.touchdown_force_n")),
     (("camera.depth_range",),

@@ -187,6 +187,16 @@ class TrotController:
         self.upper = np.asarray(config.command_upper, dtype=float)
         self.accel = np.asarray(config.response_acceleration_limit, dtype=float)
         self.gain = np.asarray(config.command_gain, dtype=float)
+        # The forward gain by speed (a factor on gain[0]) and the nominal footholds' offsets:
+        # None when not configured, so the tick does exactly what it did before they existed.
+        self._gain_table = None
+        if len(config.forward_gain_speeds_mps):
+            self._gain_table = (np.asarray(config.forward_gain_speeds_mps, dtype=float),
+                                np.asarray(config.forward_gain_values, dtype=float))
+        self._foothold_offsets = None
+        if any(config.foothold_offset_m) or any(config.foothold_offset_per_speed_s):
+            self._foothold_offsets = (np.asarray(config.foothold_offset_m, dtype=float),
+                                      np.asarray(config.foothold_offset_per_speed_s, dtype=float))
         self.mass = aliengo.TOTAL_MASS_KG
         self.nominal_B_xy = aliengo.STAND_FEET_B[:, :2].copy()
         self.liftoff_force = min(5.0, 0.5 * config.touchdown_force_n)
@@ -196,7 +206,10 @@ class TrotController:
             float(c.touchdown_force_n), float(self.liftoff_force), float(c.swing_duration_s),
             float(c.full_stance_duration_s), float(c.max_swing_extension_s), float(self.dt),
             float(c.position_error_limit_m), float(c.raibert_gain_s),
-            float(self.timing.stance_duration_s), float(c.swing_target_below_ground_m),
+            # (The footholds lead the hips by half this times the reference velocity.)
+            float(self.timing.stance_duration_s if c.raibert_feedforward_s is None
+                  else 2.0 * c.raibert_feedforward_s),
+            float(c.swing_target_below_ground_m),
             float(c.swing_clearance_m), float(c.late_descent_speed_mps),
             2.0)   # an exponent that must reach the compiled code at run time (swing._min_jerk)
         self._stance_parameters = (
@@ -241,7 +254,11 @@ class TrotController:
         out[_COMMAND_CLAMPED] = float(clamped)
         out[_COMMAND_NON_FINITE] = float(non_finite)
         previous_reference = out[_M["reference"]].copy()
-        reference = response_step(previous_reference, used * self.gain, dt,
+        gain = self.gain
+        if self._gain_table is not None:
+            gain = gain.copy()
+            gain[0] *= float(np.interp(abs(used[0]), *self._gain_table))
+        reference = response_step(previous_reference, used * gain, dt,
                                   c.response_time_constant_s, self.accel, c.response_model)
         out[_M["reference"]] = reference
         # The reference's acceleration, fed forward to the trunk (base frame, vx and vy).
@@ -252,7 +269,7 @@ class TrotController:
         R_yaw = _rotz(yaw)
         legs, p_des_B, v_des_B, swinging = _gait_and_swing(
             out, float(time_s), forces, p_WF, p_WB, R_WB, w_WB, v_WB, yaw, reference, R_yaw,
-            self._swing_parameters)
+            self._nominal_footholds(reference), self._swing_parameters)
         q_swing = (aliengo.leg_inverse_kinematics(p_des_B, legs) if len(legs)
                    else np.zeros((0, 3)))
         _stance_and_outputs(out, state.q_joints, state.v_joints, J, legs, q_swing, v_des_B,
@@ -260,6 +277,19 @@ class TrotController:
                             _rotz(float(out[_YAW_REF])), accel_ref_B, reference,
                             self._stance_parameters)
         return out
+
+    def _nominal_footholds(self, reference) -> np.ndarray:
+        """The nominal footholds (4, 2) in the trunk frame, moved by the configured offsets
+        at the reference's forward speed."""
+        if self._foothold_offsets is None:
+            return _NOMINAL_B_XY
+        offset, per_speed = self._foothold_offsets
+        shift = offset + per_speed * abs(float(reference[0]))
+        nominal = _NOMINAL_B_XY.copy()
+        nominal[:, 0] += shift[0]
+        front = aliengo.FRONT_HIND > 0
+        nominal[:, 1] += np.where(front, shift[1], shift[2]) * aliengo.MIRROR
+        return nominal
 
 
 # The memory's fields as slices and scalar indices (the tick's fast access).
@@ -284,9 +314,10 @@ _GRAVITY_W = np.array([0.0, 0.0, GRAVITY])
 
 @jit
 def _gait_and_swing(out, time_s, forces, p_WF, p_WB, R_WB, w_WB, v_WB, yaw, reference, R_yaw,
-                    parameters):
+                    nominal_B_xy, parameters):
     """Steps 2 and 3 of the tick on `out` (the new memory, updated in place): contact
-    hysteresis, the gait, the reference twist's integration and the swing feet's targets.
+    hysteresis, the gait, the reference twist's integration and the swing feet's targets
+    (Raibert footholds about `nominal_B_xy` (4, 2), trunk frame).
     Returns (swing legs (k,), their targets p_des_B (k, 3) and v_des_B (k, 3) in the trunk
     frame, swinging (4,) bools)."""
     (touchdown_force_n, liftoff_force, swing_duration_s, full_stance_duration_s,
@@ -362,7 +393,7 @@ def _gait_and_swing(out, time_s, forces, p_WF, p_WB, R_WB, w_WB, v_WB, yaw, refe
     time_to_touchdown = _py_max(0.0, (1.0 - s) * swing_duration_s)
     footholds = raibert_footholds_kernel(
         p_WB[0], p_WB[1], yaw, v_WB[0], v_WB[1], v_ref_W[0], v_ref_W[1], reference[2],
-        _NOMINAL_B_XY[legs], np.full(n, time_to_touchdown), stance_duration_s, raibert_gain_s)
+        nominal_B_xy[legs], np.full(n, time_to_touchdown), stance_duration_s, raibert_gain_s)
     target = np.empty((n, 3))
     liftoff = np.empty((n, 3))
     for i in range(n):

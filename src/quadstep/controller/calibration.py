@@ -1,0 +1,449 @@
+"""Calibration of the controller surrogate to a robot's footstep dataset (`quadstep calibrate`).
+
+Each parameter of the surrogate is fitted from its own statistic of the dataset, measured in
+the same way on the robot's data (the target) and on data of the surrogate with a known
+configuration (the baseline, by default the committed data/surrogate): the difference
+between the two says how far to move the baseline's parameter. Statistics (plain numpy on a
+FootstepDataset; forward commands only, as the robot's logs hold):
+
+- step period: the median time between full-stance touchdowns; the swing takes the change
+  (the full stance is kept);
+- steady-state gain by speed: step-average speed (CoM displacement over the step's time)
+  over the command, in steps whose command equals the one before; a factor on the baseline's
+  by speed (`forward_gain_speeds_mps`, `forward_gain_values`);
+- response lag and acceleration limit: the surrogate's command path (response.py) replayed
+  on every command change and its step-average speed compared with the measured one over the
+  three steps after the change, on a grid of (tau, a_max): the best pair on the target minus
+  the best pair on the baseline moves the baseline's pair;
+- foot placement: where the diagonal that just touched down lands relative to the CoM, in
+  the trunk frame: along x, offset from its nominal foothold = c + T_ff v (v the command);
+  across, each front and rear foot's |y| = w + w_v v. These set `foothold_offset_m`,
+  `foothold_offset_per_speed_s` and `raibert_feedforward_s`. The surrogate's lateral sway
+  couples into where its feet land (its Raibert feedback on the lateral velocity), so these
+  are refined by a few short steady simulations (`iterations`): each moves the parameters by
+  the remaining difference (half of it across, where the coupling doubles the effect).
+
+Reported, not fitted: the Raibert gain on the velocity error (the slope of the landing
+offset on v_com - v_ref), the lateral sway (the lateral velocity and yaw rate at touchdown,
+alternating with the diagonal) and the scatter of the velocity at touchdown. The swing height
+does not show in a footstep dataset (it holds no foot heights).
+"""
+
+import dataclasses as dc
+import math
+import typing
+
+import numpy as np
+
+from quadstep import aliengo
+from quadstep.interfaces import DIAGONAL_FEET
+
+# A command component this close to 0 is zero; two commands this close are the same.
+_ZERO = 1e-6
+# Steady statistics need at least this many samples at a speed.
+MIN_SAMPLES = 8
+# Two samples are consecutive footsteps when the second starts where the first ends (s).
+_CONTIGUOUS_S = 2e-3
+# The response is compared over this many steps after a command change.
+RESPONSE_STEPS = 3
+TAU_GRID_S = tuple(np.round(np.arange(0.02, 0.401, 0.02), 3))
+ACCELERATION_GRID = tuple(np.round(np.concatenate([np.arange(0.5, 3.0, 0.25),
+                                                   np.arange(3.0, 8.01, 0.5)]), 3))
+# The verification runs' speeds (m/s), hold (s) and the start they leave out (s).
+VERIFY_SPEEDS = (0.3, 0.6, 1.0)
+VERIFY_HOLD_S = 5.0
+VERIFY_SETTLE_S = 1.5
+_FRONT = aliengo.FRONT_HIND > 0
+_NOMINAL_B = aliengo.STAND_FEET_B[:, :2]
+
+
+def forward_only(data) -> np.ndarray:
+    """Samples whose commands (at t and t-1) have no lateral or yaw-rate component."""
+    return ((np.abs(data.v_ref[:, 1:]) < _ZERO).all(axis=1)
+            & (np.abs(data.v_ref_prev[:, 1:]) < _ZERO).all(axis=1))
+
+
+def steady_forward(data) -> np.ndarray:
+    """Forward-only samples whose command is the one of the step before."""
+    return forward_only(data) & (np.abs(data.v_ref[:, 0] - data.v_ref_prev[:, 0]) < _ZERO)
+
+
+def step_speed(data) -> np.ndarray:
+    """Each step's mean forward speed: CoM displacement over the step's time (m/s)."""
+    return data.com_displacement_B[:, 0] / data.dt_s
+
+
+def step_period_s(data) -> float:
+    """The median time between two full-stance touchdowns in forward trotting (s)."""
+    mask = forward_only(data)
+    return float(np.median(data.dt_s[mask])) if mask.any() else float("nan")
+
+
+def _speeds(data, mask):
+    """The commanded forward speeds (rounded to 1 mm/s) with at least MIN_SAMPLES samples."""
+    speeds = np.round(data.v_ref[:, 0], 3)
+    values, counts = np.unique(speeds[mask], return_counts=True)
+    return [(float(v), speeds) for v, c in zip(values, counts) if c >= MIN_SAMPLES]
+
+
+def steady_gain_by_speed(data) -> typing.Dict[float, dict]:
+    """{speed: {"gain", "n"}}: steady step-average speed over the command, per speed > 0."""
+    mask = steady_forward(data)
+    out = {}
+    for v, speeds in _speeds(data, mask):
+        if v <= 0.05:
+            continue
+        m = mask & (speeds == v)
+        out[v] = {"gain": float(data.com_displacement_B[m, 0].sum() / data.dt_s[m].sum() / v),
+                  "n": int(m.sum())}
+    return out
+
+
+def _order(data):
+    """Sample indices sorted by run and time, and whether each is followed by the next
+    footstep of the same run (its successor in that order)."""
+    order = np.lexsort((data.time_s, data.run_id))
+    run, t, dt = data.run_id[order], data.time_s[order], data.dt_s[order]
+    follows = np.zeros(len(order), dtype=bool)
+    follows[:-1] = ((run[1:] == run[:-1]) & (np.abs(t[1:] - (t[:-1] + dt[:-1])) < _CONTIGUOUS_S))
+    return order, follows
+
+
+@dc.dataclass
+class CommandChanges:
+    """Every forward command change with a steady step before it and RESPONSE_STEPS steps
+    of the new command after it (m changes)."""
+    speed_before: np.ndarray   # (m,) step-average speed of the step before the change
+    command_before: np.ndarray  # (m,)
+    command: np.ndarray         # (m,) the new command
+    dt_s: np.ndarray            # (m, RESPONSE_STEPS) the steps' durations
+    speed: np.ndarray           # (m, RESPONSE_STEPS) their step-average speeds
+
+    def __len__(self):
+        return len(self.command)
+
+
+def command_changes(data) -> CommandChanges:
+    order, follows = _order(data)
+    fwd = forward_only(data)[order]
+    vref = data.v_ref[order, 0]
+    vprev = data.v_ref_prev[order, 0]
+    speed = step_speed(data)[order]
+    dt = data.dt_s[order]
+    rows = []
+    for k in range(1, len(order) - RESPONSE_STEPS + 1):
+        if not (fwd[k] and abs(vref[k] - vprev[k]) > _ZERO and follows[k - 1]
+                and fwd[k - 1] and abs(vref[k - 1] - vprev[k - 1]) < _ZERO):
+            continue
+        steps = range(k, k + RESPONSE_STEPS)
+        if not all(follows[j] for j in steps[:-1]):
+            continue
+        if not all(fwd[j] and abs(vref[j] - vref[k]) < _ZERO for j in steps):
+            continue
+        rows.append((speed[k - 1], vprev[k], vref[k], dt[list(steps)], speed[list(steps)]))
+    if not rows:
+        empty = np.zeros(0)
+        return CommandChanges(empty, empty, empty, np.zeros((0, RESPONSE_STEPS)),
+                              np.zeros((0, RESPONSE_STEPS)))
+    a, b, c, d, e = zip(*rows)
+    return CommandChanges(np.array(a), np.array(b), np.array(c), np.array(d), np.array(e))
+
+
+def gain_function(gains: typing.Dict[float, dict]):
+    """g(v): the steady gains interpolated by speed (held beyond the ends; 1 with none)."""
+    if not gains:
+        return lambda v: np.ones_like(np.asarray(v, dtype=float))
+    speeds = np.array(sorted(gains))
+    values = np.array([gains[v]["gain"] for v in speeds])
+    return lambda v: np.interp(np.abs(v), speeds, values)
+
+
+def predicted_step_speeds(changes: CommandChanges, gain, tau_s: float, acceleration: float,
+                          tick_s: float = 0.005) -> np.ndarray:
+    """(m, RESPONSE_STEPS) step-average speeds of the command path (response.py's lag and
+    limit) after each change, from the steady reference gain(before) * before."""
+    reference = gain(changes.command_before) * changes.command_before
+    target = gain(changes.command) * changes.command
+    alpha = 1.0 - math.exp(-tick_s / tau_s)
+    limit = acceleration * tick_s
+    out = np.zeros(changes.dt_s.shape)
+    for j in range(RESPONSE_STEPS):
+        ticks = np.maximum(1, np.round(changes.dt_s[:, j] / tick_s).astype(int))
+        total = np.zeros(len(changes))
+        for i in range(int(ticks.max())):
+            live = i < ticks
+            reference = np.where(live, reference + np.clip(alpha * (target - reference),
+                                                           -limit, limit), reference)
+            total += np.where(live, reference, 0.0)
+        out[:, j] = total / ticks
+    return out
+
+
+def fit_response(data, gains=None) -> dict:
+    """The (tau, a_max) of the grid whose replayed step speeds best match the dataset's,
+    with the RMSE and the number of command changes; None values when there are none."""
+    changes = command_changes(data)
+    if len(changes) == 0:
+        return {"time_constant_s": None, "acceleration_limit": None, "rmse_mps": None,
+                "changes": 0}
+    gain = gain_function(steady_gain_by_speed(data) if gains is None else gains)
+    best = None
+    for tau in TAU_GRID_S:
+        for a in ACCELERATION_GRID:
+            e = predicted_step_speeds(changes, gain, tau, a) - changes.speed
+            rmse = float(np.sqrt(np.mean(e ** 2)))
+            if best is None or rmse < best[0]:
+                best = (rmse, float(tau), float(a))
+    # The mean fraction of the change covered at each step (as response_model_real.md).
+    size = gain(changes.command) * changes.command - changes.speed_before
+    big = np.abs(size) > 0.15
+    fractions = ((changes.speed[big] - changes.speed_before[big, None]) / size[big, None]).mean(0)
+    return {"time_constant_s": best[1], "acceleration_limit": best[2], "rmse_mps": best[0],
+            "changes": int(len(changes)), "fraction_of_change_by_step": fractions.tolist()}
+
+
+def _landed(data):
+    """Per sample: the feet (2,) of the diagonal that touched down at t, their positions
+    (2, 2) relative to the CoM (trunk frame) and whether each is a front foot."""
+    n = len(data)
+    pair = np.array(DIAGONAL_FEET)[1 - data.swing_diagonal]   # diagonals alternate
+    feet = data.feet_rel_B.reshape(n, 4, 2)[np.arange(n)[:, None], pair]
+    return pair, feet
+
+
+def _line(x, y):
+    """Least-squares intercept and slope of y on x (NaN with fewer than 2 distinct x)."""
+    if len(x) < 2 or np.ptp(x) < 1e-6:
+        return float(np.mean(y)) if len(y) else float("nan"), float("nan")
+    slope, intercept = np.polyfit(x, y, 1)
+    return float(intercept), float(slope)
+
+
+def foot_placement(data) -> dict:
+    """Where the feet land (steady forward trotting, relative to the CoM, trunk frame).
+
+    x: offset of each landing foot from its nominal foothold = c + T_ff v over the command
+    v; the Raibert gain, the slope on v_com - command over all forward steps; front and rear
+    |y| = w + w_v v.
+    """
+    pair, feet = _landed(data)
+    nominal = _NOMINAL_B[pair]
+    front = _FRONT[pair]
+    v = data.v_ref_prev[:, 0]   # the command of the swing that ended at t
+    steady = steady_forward(data) & (np.abs(data.v_ref_prev[:, 0] - data.v_ref[:, 0]) < _ZERO)
+    x_offset = feet[..., 0] - nominal[..., 0]
+    out = {}
+    c, t_ff = _line(np.repeat(v[steady], 2), x_offset[steady].ravel())
+    out["x_offset_m"], out["feedforward_s"] = c, t_ff
+    for name, where in (("front", front), ("rear", ~front)):
+        m = where & steady[:, None]
+        w, w_v = _line(np.broadcast_to(v[:, None], where.shape)[m], np.abs(feet[..., 1])[m])
+        out[f"{name}_width_m"], out[f"{name}_width_per_speed_s"] = w, w_v
+    # The Raibert gain: the landing offset's remaining slope on the velocity error.
+    fwd = forward_only(data)
+    if fwd.sum() > 10:
+        error = data.v_com_B[fwd, 0] - v[fwd]
+        X = np.stack([np.ones(fwd.sum()), v[fwd], error], axis=1)
+        y = x_offset[fwd].mean(axis=1)
+        coef = np.linalg.lstsq(X, y, rcond=None)[0]
+        out["raibert_gain_s"] = float(coef[2])
+    else:
+        out["raibert_gain_s"] = float("nan")
+    out["n"] = int(steady.sum())
+    return out
+
+
+def sway(data) -> typing.Dict[float, dict]:
+    """{speed: ...} in steady forward trotting: the lateral velocity and yaw rate at the
+    touchdowns, as half the difference of their means between the two diagonals (the
+    alternation) and their scatter; the scatter of the forward velocity at touchdown."""
+    mask = steady_forward(data)
+    out = {}
+    for v, speeds in _speeds(data, mask):
+        m = mask & (speeds == v)
+        d0, d1 = m & (data.swing_diagonal == 0), m & (data.swing_diagonal == 1)
+        if d0.sum() < 2 or d1.sum() < 2:
+            continue
+        half = lambda a: 0.5 * float(a[d0].mean() - a[d1].mean())  # noqa: E731
+        out[v] = {"vy_alternation_mps": half(data.v_com_B[:, 1]),
+                  "yaw_rate_alternation_radps": half(data.v_com_B[:, 2]),
+                  "dy_alternation_m": half(data.com_displacement_B[:, 1]),
+                  "vy_std_mps": float(data.v_com_B[m, 1].std()),
+                  "vx_touchdown_std_mps": float(data.v_com_B[m, 0].std()),
+                  "n": int(m.sum())}
+    return out
+
+
+def statistics(data, response=True) -> dict:
+    """Every statistic of a dataset that the calibration reads or reports (JSON-able)."""
+    gains = steady_gain_by_speed(data)
+    out = {"n": int(len(data)), "n_forward": int(forward_only(data).sum()),
+           "step_period_s": step_period_s(data),
+           "gain_by_speed": {f"{v:g}": g for v, g in gains.items()},
+           "foot_placement": foot_placement(data),
+           "sway": {f"{v:g}": s for v, s in sway(data).items()}}
+    if response:
+        out["response"] = fit_response(data, gains)
+    return out
+
+
+def _gain_table(config, target_gains, baseline_gains):
+    """(speeds, values): the baseline's factor times target / baseline gain at every target
+    speed (the baseline's gain interpolated where it has no such speed)."""
+    from quadstep.scenario import ControllerConfig  # noqa: F401  (the config's type)
+    base = gain_function(baseline_gains)
+    if config.forward_gain_speeds_mps:
+        base_factor = lambda v: np.interp(v, config.forward_gain_speeds_mps,  # noqa: E731
+                                          config.forward_gain_values)
+    else:
+        base_factor = lambda v: 1.0  # noqa: E731
+    speeds = sorted(target_gains)
+    values = [float(base_factor(v) * target_gains[v]["gain"] / float(base(v))) for v in speeds]
+    return [float(v) for v in speeds], [round(v, 4) for v in values]
+
+
+def SimulateSteady(config, speeds=VERIFY_SPEEDS, hold_s=VERIFY_HOLD_S, seed=0):
+    """A dataset (FootstepDataset) of steady forward trotting with `config` on open ground:
+    one run per speed, from standing, the first VERIFY_SETTLE_S left out."""
+    from quadstep.evaluation.collect import Episode, RunEpisode
+    from quadstep.motion_models.dataset import FootstepDataset, concatenate_samples
+    from quadstep.scenario import Scenario
+    scenario = Scenario(controller=config)
+    parts = []
+    for i, v in enumerate(speeds):
+        episode = Episode(f"calibration_{v:g}", "steady", np.array([[v, 0.0, 0.0]]),
+                          np.array([hold_s]), seed=seed + i)
+        samples, _ = RunEpisode(episode, scenario)
+        keep = np.asarray(samples["time_s"]) >= VERIFY_SETTLE_S
+        parts.append({k: np.asarray(c)[keep] for k, c in samples.items()})
+    return FootstepDataset(concatenate_samples(parts), {})
+
+
+# The foot-placement parameters refined by simulation: (statistic, its parameter, the share
+# of the remaining difference each iteration moves it by).
+_PLACEMENT = (("x_offset_m", ("foothold_offset_m", 0), 1.0),
+              ("feedforward_s", ("raibert_feedforward_s", None), 1.0),
+              ("front_width_m", ("foothold_offset_m", 1), 0.5),
+              ("front_width_per_speed_s", ("foothold_offset_per_speed_s", 1), 0.5),
+              ("rear_width_m", ("foothold_offset_m", 2), 0.5),
+              ("rear_width_per_speed_s", ("foothold_offset_per_speed_s", 2), 0.5))
+
+
+def _stance_duration_s(config) -> float:
+    return config.swing_duration_s + 2 * config.full_stance_duration_s
+
+
+def _move_placement(config, target, measured, share_scale=1.0):
+    """A copy of `config` with each foot-placement parameter moved by its share of
+    (target - measured)."""
+    offset = list(config.foothold_offset_m)
+    per_speed = list(config.foothold_offset_per_speed_s)
+    feedforward = (config.raibert_feedforward_s if config.raibert_feedforward_s is not None
+                   else 0.5 * _stance_duration_s(config))
+    for stat, (field, index), share in _PLACEMENT:
+        delta = target[stat] - measured[stat]
+        if not math.isfinite(delta):
+            continue
+        delta *= share * share_scale
+        if field == "raibert_feedforward_s":
+            feedforward = min(max(feedforward + delta, 0.0), 2.0)
+        elif field == "foothold_offset_m":
+            offset[index] = float(np.clip(offset[index] + delta, -0.2, 0.2))
+        else:
+            per_speed[index] = float(np.clip(per_speed[index] + delta, -0.5, 0.5))
+    return dc.replace(config, foothold_offset_m=[round(v, 4) for v in offset],
+                      foothold_offset_per_speed_s=[round(v, 4) for v in per_speed],
+                      raibert_feedforward_s=round(float(feedforward), 4))
+
+
+def Calibrate(target, baseline, baseline_config, iterations: int = 3,
+              simulate=SimulateSteady, progress=None):
+    """The calibrated ControllerConfig and the report (a JSON-able dict).
+
+    Args:
+        target: the robot's FootstepDataset.
+        baseline: a FootstepDataset of the surrogate running `baseline_config`.
+        baseline_config: the ControllerConfig that produced `baseline` (the starting point;
+            every parameter the calibration does not fit stays as it is there).
+        iterations: short steady simulations refining the foot placement, then one more
+            that verifies the result (0: none, the direct fit alone).
+        simulate: simulate(config) -> FootstepDataset (tests may pass a smaller one).
+        progress: progress(text) for each step, or None.
+    """
+    say = progress or (lambda text: None)
+    target_stats = statistics(target)
+    base_stats = statistics(baseline)
+    config = dc.replace(baseline_config)
+    notes = []
+    # Step period: the swing takes the difference.
+    delta_t = target_stats["step_period_s"] - base_stats["step_period_s"]
+    if math.isfinite(delta_t):
+        config.swing_duration_s = round(max(4 * config.control_period_s,
+                                            config.swing_duration_s + delta_t), 4)
+    # Steady-state gain by speed.
+    target_gains = steady_gain_by_speed(target)
+    if target_gains:
+        speeds, values = _gain_table(baseline_config, target_gains,
+                                     steady_gain_by_speed(baseline))
+        config.forward_gain_speeds_mps, config.forward_gain_values = speeds, values
+    else:
+        notes.append("no steady forward command with enough samples: gain not fitted")
+    # Response: the grid fits' difference.
+    rt, rb = target_stats["response"], base_stats["response"]
+    if rt["time_constant_s"] is not None and rb["time_constant_s"] is not None:
+        tau = baseline_config.response_time_constant_s + rt["time_constant_s"] - rb["time_constant_s"]
+        config.response_time_constant_s = round(max(0.01, tau), 4)
+        accel = list(config.response_acceleration_limit)
+        accel[0] = round(accel[0] * rt["acceleration_limit"] / rb["acceleration_limit"], 4)
+        config.response_acceleration_limit = accel
+    else:
+        notes.append("no command change with three steps after it: response not fitted")
+    # Foot placement: first the difference to the baseline data, then the simulations.
+    base_config_for_placement = dc.replace(
+        baseline_config, raibert_feedforward_s=(
+            baseline_config.raibert_feedforward_s if baseline_config.raibert_feedforward_s
+            is not None else 0.5 * _stance_duration_s(baseline_config)))
+    placed = _move_placement(base_config_for_placement, target_stats["foot_placement"],
+                             base_stats["foot_placement"])
+    config.foothold_offset_m = placed.foothold_offset_m
+    config.foothold_offset_per_speed_s = placed.foothold_offset_per_speed_s
+    config.raibert_feedforward_s = placed.raibert_feedforward_s
+    history = []
+    verification = None
+    for i in range(iterations + (1 if iterations else 0)):
+        last = i == iterations
+        say(("verification" if last else f"iteration {i + 1} of {iterations}")
+            + f": steady runs at {', '.join(f'{v:g}' for v in VERIFY_SPEEDS)} m/s")
+        simulated = simulate(config)
+        measured = foot_placement(simulated)
+        history.append({"config": _placement_fields(config), "measured": measured})
+        if last:
+            verification = statistics(simulated, response=False)
+        else:
+            config = _move_placement(config, target_stats["foot_placement"], measured)
+    report = {
+        "target": {"n": len(target)}, "baseline": {"n": len(baseline)},
+        "parameters": {"before": _fitted_fields(baseline_config), "after": _fitted_fields(config)},
+        "statistics": {"target": target_stats, "baseline": base_stats},
+        "iterations": history, "verification": verification, "notes": notes,
+        "not_fitted": {
+            "raibert_gain_s": "reported (foot_placement.raibert_gain_s), kept at the baseline's",
+            "lateral_sway": "reported (sway); it follows from the foot placement",
+            "swing_clearance_m": "a footstep dataset holds no foot heights"},
+    }
+    return config, report
+
+
+FITTED_FIELDS = ("swing_duration_s", "full_stance_duration_s", "response_time_constant_s",
+                 "response_acceleration_limit", "command_gain", "forward_gain_speeds_mps",
+                 "forward_gain_values", "raibert_gain_s", "raibert_feedforward_s",
+                 "foothold_offset_m", "foothold_offset_per_speed_s", "swing_clearance_m")
+
+
+def _fitted_fields(config) -> dict:
+    return {name: getattr(config, name) for name in FITTED_FIELDS}
+
+
+def _placement_fields(config) -> dict:
+    return {name: getattr(config, name) for name in
+            ("raibert_feedforward_s", "foothold_offset_m", "foothold_offset_per_speed_s")}
