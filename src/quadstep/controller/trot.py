@@ -279,17 +279,21 @@ class TrotController:
         return out
 
     def _nominal_footholds(self, reference) -> np.ndarray:
-        """The nominal footholds (4, 2) in the trunk frame, moved by the configured offsets
-        at the reference's forward speed."""
         if self._foothold_offsets is None:
             return _NOMINAL_B_XY
-        offset, per_speed = self._foothold_offsets
-        shift = offset + per_speed * abs(float(reference[0]))
-        nominal = _NOMINAL_B_XY.copy()
-        nominal[:, 0] += shift[0]
-        front = aliengo.FRONT_HIND > 0
-        nominal[:, 1] += np.where(front, shift[1], shift[2]) * aliengo.MIRROR
-        return nominal
+        return nominal_footholds_B(*self._foothold_offsets, float(reference[0]))
+
+
+def nominal_footholds_B(offset_m, per_speed_s, forward_speed_mps) -> np.ndarray:
+    """The nominal footholds (4, 2) in the trunk frame, moved by ControllerConfig's
+    `foothold_offset_m` + `foothold_offset_per_speed_s` * |forward speed|: [along x, front
+    feet outward, rear feet outward]."""
+    shift = np.asarray(offset_m, dtype=float) + np.asarray(per_speed_s, dtype=float) * abs(
+        forward_speed_mps)
+    nominal = _NOMINAL_B_XY.copy()
+    nominal[:, 0] += shift[0]
+    nominal[:, 1] += np.where(aliengo.FRONT_HIND > 0, shift[1], shift[2]) * aliengo.MIRROR
+    return nominal
 
 
 # The memory's fields as slices and scalar indices (the tick's fast access).
