@@ -49,8 +49,8 @@ def test_step_period_and_gain_by_speed_from_constructed_steps():
     assert sorted(gains) == [0.2, 0.5, 0.8]
     assert gains[0.2]["gain"] == pytest.approx(0.8)
     assert gains[0.5]["gain"] == pytest.approx(0.88)
-    # The first step of each new command is not steady.
-    assert gains[0.5]["n"] == 11
+    # The first two steps of each new command are not steady.
+    assert gains[0.5]["n"] == 10
 
 
 def test_response_fit_recovers_the_lag_and_limit_that_made_the_steps():
@@ -172,10 +172,11 @@ def test_calibration_recovers_known_parameters_from_the_surrogates_own_data():
     from quadstep.scenario import Scenario
     truth = dc.replace(ControllerConfig(), **TRUTH)
     scenario = Scenario(controller=truth)
-    # About 25 s simulated: steady at two speeds, then changes held three steps or more.
+    # About 25 s simulated: steady at two speeds, then changes held three steps or more;
+    # the calibration's own runs simulate about 20 s more.
     episodes = [Episode(f"steady_{v}", "steady", np.array([[v, 0.0, 0.0]]), np.array([4.0]),
                         seed=i) for i, v in enumerate((0.3, 0.9))]
-    changes = [0.2, 0.7, 0.3, 0.9, 0.4, 0.8, 0.2, 0.6, 0.1, 0.7, 0.3]
+    changes = [0.2, 0.7, 0.3, 0.9, 0.4, 0.8, 0.2, 0.6, 0.1, 0.7, 0.3, 1.0, 0.5, 0.0, 0.6]
     episodes.append(Episode("changes", "transitions",
                             np.array([[v, 0.0, 0.0] for v in changes]),
                             np.full(len(changes), 0.95), seed=7))
@@ -186,7 +187,10 @@ def test_calibration_recovers_known_parameters_from_the_surrogates_own_data():
             part[k] = part[k][keep]
     target = FootstepDataset(concatenate_samples(parts), {})
     baseline = read_dataset(SURROGATE)
-    config, report = cal.Calibrate(target, baseline, ControllerConfig(), iterations=0)
+    # One refining round and the verification: two steady runs each.
+    config, report = cal.Calibrate(
+        target, baseline, ControllerConfig(), iterations=1, speeds=(0.3, 0.9),
+        simulate=lambda config, speeds: cal.SimulateSteady(config, speeds, hold_s=4.0))
     assert config.swing_duration_s == pytest.approx(0.24, abs=0.005)
     np.testing.assert_allclose(np.interp([0.3, 0.9], config.forward_gain_speeds_mps,
                                          config.forward_gain_values), [0.85, 0.95], atol=0.02)
@@ -197,6 +201,7 @@ def test_calibration_recovers_known_parameters_from_the_surrogates_own_data():
     assert config.swing_clearance_m == ControllerConfig().swing_clearance_m
     assert config.raibert_gain_s == ControllerConfig().raibert_gain_s
     assert report["parameters"]["before"]["swing_duration_s"] == 0.28
+    assert len(report["iterations"]) == 2 and report["verification"]["n"] > 10
 
 
 # The command line.

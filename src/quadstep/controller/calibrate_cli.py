@@ -27,9 +27,9 @@ def add_arguments(parser):
                         help="the surrogate's own dataset, whose meta.json names the controller "
                              f"configuration it ran (default: <project>/{DEFAULT_BASELINE})")
     parser.add_argument("--iterations", type=int, default=3, metavar="N",
-                        help="short steady simulations (3 runs of 5 s each) refining the foot "
-                             "placement, then one that verifies the result; 0: the direct fit "
-                             "alone (default 3)")
+                        help="rounds of short steady simulations (4 runs of 5 s each) refining "
+                             "the foot placement and the gain, then one that verifies the "
+                             "result; 0: the direct fit alone (default 3)")
     parser.add_argument("--force", action="store_true",
                         help="replace --out and --report when they exist")
 

@@ -9,19 +9,23 @@ FootstepDataset; forward commands only, as the robot's logs hold):
 - step period: the median time between full-stance touchdowns; the swing takes the change
   (the full stance is kept);
 - steady-state gain by speed: step-average speed (CoM displacement over the step's time)
-  over the command, in steps whose command equals the one before; a factor on the baseline's
-  by speed (`forward_gain_speeds_mps`, `forward_gain_values`);
+  over the command, in steps whose command has been held for two steps before; a factor on
+  the baseline's by speed (`forward_gain_speeds_mps`, `forward_gain_values`), refined by the
+  simulations below (the surrogate's own speed under a lower reference depends on its other
+  parameters by a few per cent);
 - response lag and acceleration limit: the surrogate's command path (response.py) replayed
-  on every command change and its step-average speed compared with the measured one over the
-  three steps after the change, on a grid of (tau, a_max): the best pair on the target minus
-  the best pair on the baseline moves the baseline's pair;
+  on every command change, followed by a first-order lag of the trunk behind its reference,
+  and its step-average speed compared with the measured one over the three steps after the
+  change. The trunk's lag is fitted on the baseline, whose (tau, a_max) are known; then
+  (tau, a_max) on the target, through that lag, on a grid;
 - foot placement: where the diagonal that just touched down lands relative to the CoM, in
   the trunk frame: along x, offset from its nominal foothold = c + T_ff v (v the command);
   across, each front and rear foot's |y| = w + w_v v. These set `foothold_offset_m`,
   `foothold_offset_per_speed_s` and `raibert_feedforward_s`. The surrogate's lateral sway
   couples into where its feet land (its Raibert feedback on the lateral velocity), so these
   are refined by a few short steady simulations (`iterations`): each moves the parameters by
-  the remaining difference (half of it across, where the coupling doubles the effect).
+  the remaining difference (half of it across, where the coupling doubles the effect), and
+  the gain factors by the ratio of the robot's gain to the simulated one.
 
 Reported, not fitted: the Raibert gain on the velocity error (the slope of the landing
 offset on v_com - v_ref), the lateral sway (the lateral velocity and yaw rate at touchdown,
@@ -49,10 +53,11 @@ RESPONSE_STEPS = 3
 TAU_GRID_S = tuple(np.round(np.arange(0.02, 0.401, 0.02), 3))
 ACCELERATION_GRID = tuple(np.round(np.concatenate([np.arange(0.5, 3.0, 0.25),
                                                    np.arange(3.0, 8.01, 0.5)]), 3))
+TRUNK_LAG_GRID_S = tuple(np.round(np.arange(0.0, 0.201, 0.01), 3))
 # The verification runs' speeds (m/s), hold (s) and the start they leave out (s).
-VERIFY_SPEEDS = (0.3, 0.6, 1.0)
+VERIFY_SPEEDS = (0.1, 0.3, 0.6, 1.0)
 VERIFY_HOLD_S = 5.0
-VERIFY_SETTLE_S = 1.5
+VERIFY_SETTLE_S = 1.0
 _FRONT = aliengo.FRONT_HIND > 0
 _NOMINAL_B = aliengo.STAND_FEET_B[:, :2]
 
@@ -66,6 +71,23 @@ def forward_only(data) -> np.ndarray:
 def steady_forward(data) -> np.ndarray:
     """Forward-only samples whose command is the one of the step before."""
     return forward_only(data) & (np.abs(data.v_ref[:, 0] - data.v_ref_prev[:, 0]) < _ZERO)
+
+
+def held_forward(data, steps: int = 2) -> np.ndarray:
+    """Forward-only samples whose command has been held for at least `steps` footsteps
+    before this one (consecutive footsteps of the same run): steady trotting, not the
+    response to a change."""
+    order, follows = _order(data)
+    fwd = forward_only(data)
+    held = np.zeros(len(data), dtype=int)
+    count = 0
+    for i, k in enumerate(order):
+        previous = order[i - 1] if i else -1
+        same = (i > 0 and follows[i - 1] and fwd[k] and fwd[previous]
+                and abs(data.v_ref[k, 0] - data.v_ref[previous, 0]) < _ZERO)
+        count = count + 1 if same else 0
+        held[k] = count
+    return fwd & (held >= steps)
 
 
 def step_speed(data) -> np.ndarray:
@@ -87,8 +109,9 @@ def _speeds(data, mask):
 
 
 def steady_gain_by_speed(data) -> typing.Dict[float, dict]:
-    """{speed: {"gain", "n"}}: steady step-average speed over the command, per speed > 0."""
-    mask = steady_forward(data)
+    """{speed: {"gain", "n"}}: step-average speed over the command, per speed > 0, in steps
+    whose command has been held for two steps before (`held_forward`)."""
+    mask = held_forward(data)
     out = {}
     for v, speeds in _speeds(data, mask):
         if v <= 0.05:
@@ -159,12 +182,15 @@ def gain_function(gains: typing.Dict[float, dict]):
 
 
 def predicted_step_speeds(changes: CommandChanges, gain, tau_s: float, acceleration: float,
-                          tick_s: float = 0.005) -> np.ndarray:
-    """(m, RESPONSE_STEPS) step-average speeds of the command path (response.py's lag and
-    limit) after each change, from the steady reference gain(before) * before."""
+                          trunk_lag_s: float = 0.0, tick_s: float = 0.005) -> np.ndarray:
+    """(m, RESPONSE_STEPS) step-average speeds after each change: the command path
+    (response.py's lag and limit) from the steady reference gain(before) * before, followed
+    by the trunk through a first-order lag of `trunk_lag_s` (0: the trunk is the reference)."""
     reference = gain(changes.command_before) * changes.command_before
+    trunk = reference.copy()
     target = gain(changes.command) * changes.command
     alpha = 1.0 - math.exp(-tick_s / tau_s)
+    beta = 1.0 - math.exp(-tick_s / trunk_lag_s) if trunk_lag_s > 0 else 1.0
     limit = acceleration * tick_s
     out = np.zeros(changes.dt_s.shape)
     for j in range(RESPONSE_STEPS):
@@ -174,32 +200,46 @@ def predicted_step_speeds(changes: CommandChanges, gain, tau_s: float, accelerat
             live = i < ticks
             reference = np.where(live, reference + np.clip(alpha * (target - reference),
                                                            -limit, limit), reference)
-            total += np.where(live, reference, 0.0)
+            trunk = np.where(live, trunk + beta * (reference - trunk), trunk)
+            total += np.where(live, trunk, 0.0)
         out[:, j] = total / ticks
     return out
 
 
-def fit_response(data, gains=None) -> dict:
-    """The (tau, a_max) of the grid whose replayed step speeds best match the dataset's,
-    with the RMSE and the number of command changes; None values when there are none."""
+def _response_rmse(changes, gain, tau_s, acceleration, trunk_lag_s):
+    e = predicted_step_speeds(changes, gain, tau_s, acceleration, trunk_lag_s) - changes.speed
+    return float(np.sqrt(np.mean(e ** 2)))
+
+
+def fit_response(data, gains=None, trunk_lag_s: float = 0.0) -> dict:
+    """The (tau, a_max) of the grid whose replayed step speeds (with the trunk's lag
+    `trunk_lag_s`) best match the dataset's, with the RMSE, the number of command changes
+    and the mean fraction of the change covered at each step; None values with no change."""
     changes = command_changes(data)
     if len(changes) == 0:
         return {"time_constant_s": None, "acceleration_limit": None, "rmse_mps": None,
-                "changes": 0}
+                "changes": 0, "trunk_lag_s": trunk_lag_s}
     gain = gain_function(steady_gain_by_speed(data) if gains is None else gains)
-    best = None
-    for tau in TAU_GRID_S:
-        for a in ACCELERATION_GRID:
-            e = predicted_step_speeds(changes, gain, tau, a) - changes.speed
-            rmse = float(np.sqrt(np.mean(e ** 2)))
-            if best is None or rmse < best[0]:
-                best = (rmse, float(tau), float(a))
+    best = min((_response_rmse(changes, gain, tau, a, trunk_lag_s), float(tau), float(a))
+               for tau in TAU_GRID_S for a in ACCELERATION_GRID)
     # The mean fraction of the change covered at each step (as response_model_real.md).
     size = gain(changes.command) * changes.command - changes.speed_before
     big = np.abs(size) > 0.15
     fractions = ((changes.speed[big] - changes.speed_before[big, None]) / size[big, None]).mean(0)
     return {"time_constant_s": best[1], "acceleration_limit": best[2], "rmse_mps": best[0],
-            "changes": int(len(changes)), "fraction_of_change_by_step": fractions.tolist()}
+            "changes": int(len(changes)), "trunk_lag_s": trunk_lag_s,
+            "fraction_of_change_by_step": fractions.tolist()}
+
+
+def fit_trunk_lag(data, tau_s: float, acceleration: float, gains=None) -> typing.Optional[float]:
+    """The trunk's lag behind the reference (s, on TRUNK_LAG_GRID_S) that best explains a
+    surrogate dataset whose command path (tau, a_max) is known; None with no change."""
+    changes = command_changes(data)
+    if len(changes) == 0:
+        return None
+    gain = gain_function(steady_gain_by_speed(data) if gains is None else gains)
+    return min((_response_rmse(changes, gain, tau_s, acceleration, lag), float(lag))
+               for lag in TRUNK_LAG_GRID_S)[1]
 
 
 def _landed(data):
@@ -230,7 +270,7 @@ def foot_placement(data) -> dict:
     nominal = _NOMINAL_B[pair]
     front = _FRONT[pair]
     v = data.v_ref_prev[:, 0]   # the command of the swing that ended at t
-    steady = steady_forward(data) & (np.abs(data.v_ref_prev[:, 0] - data.v_ref[:, 0]) < _ZERO)
+    steady = held_forward(data)   # that command held for the two steps before it too
     x_offset = feet[..., 0] - nominal[..., 0]
     out = {}
     c, t_ff = _line(np.repeat(v[steady], 2), x_offset[steady].ravel())
@@ -256,8 +296,9 @@ def foot_placement(data) -> dict:
 def sway(data) -> typing.Dict[float, dict]:
     """{speed: ...} in steady forward trotting: the lateral velocity and yaw rate at the
     touchdowns, as half the difference of their means between the two diagonals (the
-    alternation) and their scatter; the scatter of the forward velocity at touchdown."""
-    mask = steady_forward(data)
+    alternation) and their scatter; the scatter of the forward velocity at touchdown
+    (commands held for two steps before, `held_forward`)."""
+    mask = held_forward(data)
     out = {}
     for v, speeds in _speeds(data, mask):
         m = mask & (speeds == v)
@@ -329,6 +370,19 @@ _PLACEMENT = (("x_offset_m", ("foothold_offset_m", 0), 1.0),
               ("rear_width_per_speed_s", ("foothold_offset_per_speed_s", 2), 0.5))
 
 
+def _move_gain(config, target_gains, measured_gains):
+    """A copy of `config` whose forward gain factors are multiplied by target / measured
+    gain, interpolated between the measured speeds (held beyond them)."""
+    speeds = sorted(v for v in measured_gains if v > 0.05)
+    if not speeds or not config.forward_gain_speeds_mps:
+        return config
+    target = gain_function(target_gains)
+    correction = [float(target(v)) / measured_gains[v]["gain"] for v in speeds]
+    values = [round(float(value * np.interp(v, speeds, correction)), 4) for v, value in
+              zip(config.forward_gain_speeds_mps, config.forward_gain_values)]
+    return dc.replace(config, forward_gain_values=values)
+
+
 def _stance_duration_s(config) -> float:
     return config.swing_duration_s + 2 * config.full_stance_duration_s
 
@@ -357,7 +411,7 @@ def _move_placement(config, target, measured, share_scale=1.0):
 
 
 def Calibrate(target, baseline, baseline_config, iterations: int = 3,
-              simulate=SimulateSteady, progress=None):
+              simulate=SimulateSteady, speeds=VERIFY_SPEEDS, progress=None):
     """The calibrated ControllerConfig and the report (a JSON-able dict).
 
     Args:
@@ -367,7 +421,8 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
             every parameter the calibration does not fit stays as it is there).
         iterations: short steady simulations refining the foot placement, then one more
             that verifies the result (0: none, the direct fit alone).
-        simulate: simulate(config) -> FootstepDataset (tests may pass a smaller one).
+        simulate: simulate(config, speeds) -> FootstepDataset of steady trotting.
+        speeds: the forward speeds (m/s) of those simulations.
         progress: progress(text) for each step, or None.
     """
     say = progress or (lambda text: None)
@@ -388,13 +443,16 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
         config.forward_gain_speeds_mps, config.forward_gain_values = speeds, values
     else:
         notes.append("no steady forward command with enough samples: gain not fitted")
-    # Response: the grid fits' difference.
-    rt, rb = target_stats["response"], base_stats["response"]
-    if rt["time_constant_s"] is not None and rb["time_constant_s"] is not None:
-        tau = baseline_config.response_time_constant_s + rt["time_constant_s"] - rb["time_constant_s"]
-        config.response_time_constant_s = round(max(0.01, tau), 4)
+    # Response: the surrogate's trunk lag from the baseline (whose command path is known),
+    # then the robot's command path through that lag.
+    trunk_lag = fit_trunk_lag(baseline, baseline_config.response_time_constant_s,
+                              baseline_config.response_acceleration_limit[0])
+    response = None
+    if trunk_lag is not None and target_stats["response"]["changes"]:
+        response = fit_response(target, trunk_lag_s=trunk_lag)
+        config.response_time_constant_s = response["time_constant_s"]
         accel = list(config.response_acceleration_limit)
-        accel[0] = round(accel[0] * rt["acceleration_limit"] / rb["acceleration_limit"], 4)
+        accel[0] = response["acceleration_limit"]
         config.response_acceleration_limit = accel
     else:
         notes.append("no command change with three steps after it: response not fitted")
@@ -413,18 +471,22 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
     for i in range(iterations + (1 if iterations else 0)):
         last = i == iterations
         say(("verification" if last else f"iteration {i + 1} of {iterations}")
-            + f": steady runs at {', '.join(f'{v:g}' for v in VERIFY_SPEEDS)} m/s")
-        simulated = simulate(config)
+            + f": steady runs at {', '.join(f'{v:g}' for v in speeds)} m/s")
+        simulated = simulate(config, speeds)
         measured = foot_placement(simulated)
-        history.append({"config": _placement_fields(config), "measured": measured})
+        measured_gains = steady_gain_by_speed(simulated)
+        history.append({"config": _placement_fields(config), "measured": measured,
+                        "gain_by_speed": {f"{v:g}": g["gain"] for v, g in measured_gains.items()}})
         if last:
             verification = statistics(simulated, response=False)
         else:
             config = _move_placement(config, target_stats["foot_placement"], measured)
+            config = _move_gain(config, target_gains, measured_gains)
     report = {
         "target": {"n": len(target)}, "baseline": {"n": len(baseline)},
         "parameters": {"before": _fitted_fields(baseline_config), "after": _fitted_fields(config)},
         "statistics": {"target": target_stats, "baseline": base_stats},
+        "response": {"baseline_trunk_lag_s": trunk_lag, "target_fit": response},
         "iterations": history, "verification": verification, "notes": notes,
         "not_fitted": {
             "raibert_gain_s": "reported (foot_placement.raibert_gain_s), kept at the baseline's",
@@ -446,4 +508,5 @@ def _fitted_fields(config) -> dict:
 
 def _placement_fields(config) -> dict:
     return {name: getattr(config, name) for name in
-            ("raibert_feedforward_s", "foothold_offset_m", "foothold_offset_per_speed_s")}
+            ("raibert_feedforward_s", "foothold_offset_m", "foothold_offset_per_speed_s",
+             "forward_gain_values")}
