@@ -79,10 +79,10 @@ def collect(name, config, episodes, steady_hold_s):
     return read_dataset(path)
 
 
-def scores(models_dir, data):
+def scores(models_dir, data, variant="full"):
     from quadstep.motion_models.model_set import MotionModelSet
     from quadstep.motion_models.score import score
-    result = score(MotionModelSet.load(models_dir), data)
+    result = score(MotionModelSet.load(models_dir, variant), data)
     return {"n": result["n"], **result["rmse"]}
 
 
@@ -100,21 +100,24 @@ def forward_subset(data):
     return data.subset(cal.forward_only(data))
 
 
-def landing_by_speed(data):
-    """{speed: (x offset, front |y|, rear |y|)} of the landing feet in steady trotting."""
-    pair, feet = cal._landed(data)
-    nominal = cal._NOMINAL_B[pair]
-    front = cal._FRONT[pair]
-    steady = cal.steady_forward(data)
+def feet_by_speed(data):
+    """{speed: (mean x offset of the four feet, of the landing pair, front |y|, rear |y|)}
+    at the touchdowns of held steps."""
+    n = len(data)
+    feet = data.feet_rel_B.reshape(n, 4, 2)
+    pair, landed = cal._landed(data)
+    held = cal.held_forward(data)
     speeds = np.round(data.v_ref_prev[:, 0], 3)
     out = {}
-    for v in np.unique(speeds[steady]):
-        m = steady & (speeds == v)
+    for v in np.unique(speeds[held]):
+        m = held & (speeds == v)
         if m.sum() < cal.MIN_SAMPLES or v > 1.01:
             continue
-        x = (feet[m, :, 0] - nominal[m, :, 0]).mean()
+        x = (feet[m, :, 0] - cal._NOMINAL_B[None, :, 0]).mean()
+        landing = (landed[m, :, 0] - cal._NOMINAL_B[pair[m]][..., 0]).mean()
         y = np.abs(feet[m, :, 1])
-        out[float(v)] = (float(x), float(y[front[m]].mean()), float(y[~front[m]].mean()))
+        out[float(v)] = (float(x), float(landing), float(y[:, cal._FRONT].mean()),
+                         float(y[:, ~cal._FRONT].mean()))
     return out
 
 
@@ -157,13 +160,14 @@ def figures(sets, paths):
     fig.savefig(paths["step_response"], dpi=120)
     plt.close(fig)
     # Foot placement.
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
     for name, data in sets.items():
-        land = landing_by_speed(data)
-        v = sorted(land)
+        feet = feet_by_speed(data)
+        v = sorted(feet)
         for k, ax in enumerate(axes):
-            ax.plot(v, [land[s][k] for s in v], label=name, **style[name])
-    for ax, title in zip(axes, ("landing foot x - nominal (m)", "front feet |y| (m)",
+            ax.plot(v, [feet[s][k] for s in v], label=name, **style[name])
+    for ax, title in zip(axes, ("four feet: mean x - nominal (m)",
+                                "landing pair: x - nominal (m)", "front feet |y| (m)",
                                 "rear feet |y| (m)")):
         ax.set_title(title)
         ax.set_xlabel("forward command (m/s)")
@@ -220,6 +224,13 @@ def main(argv=None):
         models, own = fit_and_write(name, data)
         result["surrogate_models_own_test"][name] = own
         result["surrogate_models_on_real_test"][name] = scores(models, test)
+        # Without the feet inputs: the surrogate's feet follow its speed and phase so closely
+        # that their fitted coefficients are large, and a few mm of difference in where the
+        # robot's feet are shifts every prediction.
+        result["surrogate_models_on_real_test"][f"{name}, no_feet variant"] = scores(
+            models, test, "no_feet")
+        result.setdefault("real_models_no_feet_on", {})[f"surrogate, {name}"] = scores(
+            real_models, data, "no_feet")
     # The committed surrogate models (full protocol, today's controller), for reference.
     committed = os.path.join(ROOT, "models", "motion", "surrogate")
     result["surrogate_models_on_real_test"]["committed models/motion/surrogate"] = \
@@ -229,6 +240,9 @@ def main(argv=None):
     sets = {"robot 2023-02-05": train, "robot 2023-01-31": test,
             "surrogate, default": sim["default"], "surrogate, calibrated": sim["calibrated"]}
     result["statistics"] = {name: cal.statistics(data) for name, data in sets.items()}
+    # Foot placement at the calibration runs' speeds, as the calibration compares it.
+    for name, data in sets.items():
+        result["statistics"][name]["foot_placement"] = cal.foot_placement(data, cal.VERIFY_SPEEDS)
     paths = {k: os.path.join(FIGURES, f"{k}.png")
              for k in ("step_response", "foot_placement", "gain_sway")}
     figures(sets, paths)
@@ -275,14 +289,21 @@ def markdown(r, paths):
     for name, s in r["real_models_on"].items():
         lines.append(f"| {name} | {s['n']} | {s['cdm']:.4f} | {s['fdm']:.4f} | {s['cvm']:.4f} |")
     lines.append(f"| goal (1.5x the real test day) | | {GOAL['cdm']} | {GOAL['fdm']} | {GOAL['cvm']} |")
+    for name, s in r.get("real_models_no_feet_on", {}).items():
+        lines.append(f"| {name}, the real models' no_feet variant | {s['n']} | {s['cdm']:.4f} | "
+                     f"{s['fdm']:.4f} | {s['cvm']:.4f} |")
     real = r["real_models_on"]["real test day"]
     lines += ["", "Models fitted on the surrogate's data scoring the real test day (2023-01-31):", "",
               "| models | CDM | FDM | CVM | their own held-out runs: CDM / FDM / CVM |",
               "| --- | ---: | ---: | ---: | --- |"]
     for name, s in r["surrogate_models_on_real_test"].items():
-        own = r["surrogate_models_own_test"].get(name)
+        own = r["surrogate_models_own_test"].get(name.replace(", no_feet variant", ""))
+        if name.endswith("no_feet variant"):
+            own = None
         own_text = " / ".join(f"{own[k]:.4f}" for k in ("cdm", "fdm", "cvm")) if own else "-"
-        label = f"fitted on the {name} surrogate's data" if own else name
+        label = (name if name.startswith("committed") else
+                 f"fitted on the {name.split(',')[0]} surrogate's data" + (
+                     " (no_feet variant)" if name.endswith("no_feet variant") else ""))
         lines.append(f"| {label} | {s['cdm']:.4f} | {s['fdm']:.4f} | {s['cvm']:.4f} | {own_text} |")
     lines.append(f"| goal (1.5x the real models' {real['cdm']:.4f} / {real['fdm']:.4f} / "
                  f"{real['cvm']:.4f}) | {1.5 * real['cdm']:.4f} | {1.5 * real['fdm']:.4f} | "
@@ -308,8 +329,11 @@ def markdown(r, paths):
     for k in range(3):
         row(f"response: fraction of the change at step {k}",
             lambda s, k=k: s["response"]["fraction_of_change_by_step"][k])
-    fp = [("x_offset_m", "landing x offset from nominal, at 0 (m)"),
-          ("feedforward_s", "landing x offset per m/s (s)"),
+    fp = [("x_offset_m", "four feet's mean x offset from nominal, at 0 (m)"),
+          ("feedforward_s", "four feet's mean x offset per m/s (s)"),
+          ("stance_length_m", "stance length offset (front - rear)/2 (m)"),
+          ("landing_x_offset_m", "landing pair's x offset, at 0 (m)"),
+          ("landing_x_per_speed_s", "landing pair's x offset per m/s (s)"),
           ("raibert_gain_s", "landing x per m/s of velocity error (s)"),
           ("front_width_m", "front |y| at 0 (m)"), ("front_width_per_speed_s", "front |y| per m/s (s)"),
           ("rear_width_m", "rear |y| at 0 (m)"), ("rear_width_per_speed_s", "rear |y| per m/s (s)")]

@@ -76,31 +76,45 @@ def test_response_fit_recovers_the_lag_and_limit_that_made_the_steps():
     assert fit["rmse_mps"] < 1e-9
 
 
-def _landing_feet(commands, offset_m, feedforward_s, width_front, width_rear):
-    """Feet (n, 8) where the diagonal that just landed is at nominal + offset + T v in x
-    and at the given |y|; the other pair where the stand pose puts it."""
+def _feet(commands, offset_m, feedforward_s, length_m, width_front, width_front_per_speed,
+          width_rear):
+    """Feet (n, 8) at the touchdowns: x = nominal + offset + T v + the stance length (front
+    forward, rear back), the pair that just landed 0.15 v ahead of that and the stance pair
+    0.15 v behind; |y| as given."""
     n = len(commands)
     nominal = aliengo.STAND_FEET_B[:, :2]
     feet = np.tile(nominal, (n, 1, 1))
-    front = aliengo.FRONT_HIND > 0
     diag = np.arange(n) % 2
     for i in range(n):
-        for leg in DIAGONAL_FEET[1 - diag[i]]:
-            feet[i, leg, 0] = nominal[leg, 0] + offset_m + feedforward_s * commands[i]
-            feet[i, leg, 1] = np.sign(nominal[leg, 1]) * (width_front if front[leg] else width_rear)
+        v = commands[i]
+        landed = DIAGONAL_FEET[1 - diag[i]]
+        for leg in range(4):
+            front = aliengo.FRONT_HIND[leg] > 0
+            feet[i, leg, 0] = (nominal[leg, 0] + offset_m + feedforward_s * v
+                               + length_m * aliengo.FRONT_HIND[leg]
+                               + (0.15 if leg in landed else -0.15) * v)
+            width = width_front + width_front_per_speed * v if front else width_rear
+            feet[i, leg, 1] = np.sign(nominal[leg, 1]) * width
     return feet.reshape(n, 8)
 
 
-def test_foot_placement_from_constructed_landings():
+def test_foot_placement_from_constructed_feet():
     commands = np.repeat([0.2, 0.5, 1.0], 10)
-    feet = _landing_feet(commands, -0.01, 0.15, 0.12, 0.135)
+    feet = _feet(commands, -0.01, 0.02, 0.004, 0.12, 0.01, 0.135)
     stats = cal.foot_placement(_dataset(commands, commands, 0.3, feet_rel=feet))
-    # The first step of each command lands under the previous one's: steady steps only.
+    assert stats["speeds_mps"] == [0.2, 0.5, 1.0]
     assert stats["x_offset_m"] == pytest.approx(-0.01, abs=1e-9)
-    assert stats["feedforward_s"] == pytest.approx(0.15, abs=1e-9)
+    assert stats["feedforward_s"] == pytest.approx(0.02, abs=1e-9)
+    assert stats["stance_length_m"] == pytest.approx(0.004, abs=1e-9)
     assert stats["front_width_m"] == pytest.approx(0.12, abs=1e-9)
+    assert stats["front_width_per_speed_s"] == pytest.approx(0.01, abs=1e-9)
     assert stats["rear_width_m"] == pytest.approx(0.135, abs=1e-9)
-    assert stats["front_width_per_speed_s"] == pytest.approx(0.0, abs=1e-9)
+    assert stats["rear_width_per_speed_s"] == pytest.approx(0.0, abs=1e-9)
+    # The landing pair alone leads by 0.15 v more.
+    assert stats["landing_x_per_speed_s"] == pytest.approx(0.17, abs=1e-9)
+    # At the given speeds only.
+    assert cal.foot_placement(_dataset(commands, commands, 0.3, feet_rel=feet),
+                              speeds=(0.2, 1.0))["speeds_mps"] == [0.2, 1.0]
 
 
 def test_sway_is_the_alternation_of_the_lateral_velocity_by_diagonal():
@@ -139,8 +153,9 @@ def test_forward_gain_by_speed_scales_the_reference():
 def test_nominal_footholds_move_by_the_offsets():
     from quadstep.controller.trot import nominal_footholds_B
     nominal = aliengo.STAND_FEET_B[:, :2]
-    moved = nominal_footholds_B([0.01, 0.02, -0.03], [0.0, 0.01, 0.0], -0.5)
-    np.testing.assert_allclose(moved[:, 0], nominal[:, 0] + 0.01)
+    moved = nominal_footholds_B([0.01, 0.02, -0.03], [0.0, 0.01, 0.0], 0.005, -0.5)
+    # Front feet forward by the stance length's 0.005, rear feet back by it.
+    np.testing.assert_allclose(moved[:, 0], nominal[:, 0] + 0.01 + [0.005, 0.005, -0.005, -0.005])
     # FL, FR, RL, RR: front outward by 0.02 + 0.01 * 0.5, rear inward by 0.03.
     np.testing.assert_allclose(np.abs(moved[:, 1]) - np.abs(nominal[:, 1]),
                                [0.025, 0.025, -0.03, -0.03])
@@ -153,7 +168,8 @@ def test_the_footholds_knobs_reach_the_swing_and_their_neutral_values_change_not
     same = _ticks(ControllerConfig(raibert_feedforward_s=half_stance), [0.5, 0.0, 0.0], n=30)
     np.testing.assert_array_equal(same[:], default[:])
     for knob in ({"raibert_feedforward_s": 0.1}, {"foothold_offset_m": [0.02, 0.0, 0.0]},
-                 {"foothold_offset_per_speed_s": [0.0, 0.03, 0.0]}):
+                 {"foothold_offset_per_speed_s": [0.0, 0.03, 0.0]},
+                 {"stance_length_offset_m": 0.01}):
         moved = _ticks(ControllerConfig(**knob), [0.5, 0.0, 0.0], n=30)
         assert not np.array_equal(moved.q_desired, default.q_desired), knob
 

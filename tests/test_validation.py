@@ -30,7 +30,7 @@ BAD_VALUES = {
     "controller.max_swing_extension_s": "-1", "controller.late_descent_speed_mps": "-0.5", "controller.swing_clearance_m": "0",
     "controller.swing_target_below_ground_m": "1.0", "controller.raibert_gain_s": "-0.1",
     "controller.raibert_feedforward_s": "-0.1", "controller.foothold_offset_m": "[0.0, 0.5, 0.0]",
-    "controller.foothold_offset_per_speed_s": "[0.0, .nan, 0.0]",
+    "controller.foothold_offset_per_speed_s": "[0.0, .nan, 0.0]", "controller.stance_length_offset_m": "0.2",
     "controller.forward_gain_speeds_mps": "[0.1, -1.0]", "controller.forward_gain_values": "[0.9, 3.0]",
     "controller.touchdown_force_n": "-1", "controller.response_model": None,
     "controller.response_time_constant_s": "0",

@@ -146,6 +146,8 @@ class ControllerConfig:
     # The same offsets per m/s of the reference's forward speed |vx| (m per m/s = s).
     foothold_offset_per_speed_s: typing.List[float] = dc.field(
         default_factory=lambda: [0.0, 0.0, 0.0])
+    # Nominal footholds moved apart along x: front feet forward, rear feet back, by this (m).
+    stance_length_offset_m: float = 0.0
     # Normal force at or above which a swing foot counts as down after half its swing (N).
     touchdown_force_n: float = 10.0
     # Whether the command passes the response model (lag and acceleration limit, as sport mode).

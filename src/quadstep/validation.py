@@ -220,6 +220,7 @@ FIELD_RULES = {
     "controller.raibert_feedforward_s": Nullable(Number(0.0, 2.0), ": half the stance"),
     "controller.foothold_offset_m": Vector(3, Number(-0.2, 0.2)),
     "controller.foothold_offset_per_speed_s": Vector(3, Number(-0.5, 0.5)),
+    "controller.stance_length_offset_m": Number(-0.1, 0.1),
     "controller.touchdown_force_n": NON_NEGATIVE,
     "controller.response_model": Flag(),
     "controller.response_time_constant_s": _period(10.0),

@@ -18,10 +18,14 @@ FootstepDataset; forward commands only, as the robot's logs hold):
   and its step-average speed compared with the measured one over the three steps after the
   change. The trunk's lag is fitted on the baseline, whose (tau, a_max) are known; then
   (tau, a_max) on the target, through that lag, on a grid;
-- foot placement: where the diagonal that just touched down lands relative to the CoM, in
-  the trunk frame: along x, offset from its nominal foothold = c + T_ff v (v the command);
-  across, each front and rear foot's |y| = w + w_v v. These set `foothold_offset_m`,
-  `foothold_offset_per_speed_s` and `raibert_feedforward_s`. The surrogate's lateral sway
+- foot placement: where the four feet are at the touchdowns relative to the CoM, in the
+  trunk frame: along x, their mean offset from the nominal footholds = c + T_ff v (v the
+  command) and half the front feet's minus the rear feet's; across, the front and rear feet's
+  |y| = w + w_v v. These set `foothold_offset_m`, `foothold_offset_per_speed_s`,
+  `raibert_feedforward_s` and `stance_length_offset_m`. (All four feet, not only the pair
+  that lands: on the real robot the stance pair trails by more than the odometry's step,
+  3.5 cm more at 1 m/s, which a surrogate whose feet do not slip cannot reproduce; matching
+  the mean shares that difference between the two pairs.) The surrogate's lateral sway
   couples into where its feet land (its Raibert feedback on the lateral velocity), so these
   are refined by a few short steady simulations (`iterations`): each moves the parameters by
   the remaining difference (half of it across, where the coupling doubles the effect), and
@@ -259,37 +263,59 @@ def _line(x, y):
     return float(intercept), float(slope)
 
 
-def foot_placement(data) -> dict:
-    """Where the feet land (steady forward trotting, relative to the CoM, trunk frame).
+def foot_placement(data, speeds=None) -> dict:
+    """Where the feet are at the touchdowns, relative to the CoM in the trunk frame, in
+    steady forward trotting (commands held for two steps before, `held_forward`).
 
-    x: offset of each landing foot from its nominal foothold = c + T_ff v over the command
-    v; the Raibert gain, the slope on v_com - command over all forward steps; front and rear
-    |y| = w + w_v v.
+    Per commanded speed v (those of `speeds` only, when given; each with equal weight), then
+    a line through those means:
+    - x: the mean of the four feet's offsets from their nominal footholds = c + T_ff v (the
+      landing pair leads, the stance pair trails; their mean is where the surrogate's
+      footholds put the support under the CoM); half the front feet's mean offset minus the
+      rear feet's: the stance length's offset;
+    - front and rear feet's |y| = w + w_v v;
+    - the landing pair's x offset alone (reported);
+    and the Raibert gain: the landing pair's offset's slope on v_com - command, over all
+    forward steps.
     """
-    pair, feet = _landed(data)
-    nominal = _NOMINAL_B[pair]
-    front = _FRONT[pair]
+    n = len(data)
     v = data.v_ref_prev[:, 0]   # the command of the swing that ended at t
-    steady = held_forward(data)   # that command held for the two steps before it too
-    x_offset = feet[..., 0] - nominal[..., 0]
-    out = {}
-    c, t_ff = _line(np.repeat(v[steady], 2), x_offset[steady].ravel())
-    out["x_offset_m"], out["feedforward_s"] = c, t_ff
-    for name, where in (("front", front), ("rear", ~front)):
-        m = where & steady[:, None]
-        w, w_v = _line(np.broadcast_to(v[:, None], where.shape)[m], np.abs(feet[..., 1])[m])
-        out[f"{name}_width_m"], out[f"{name}_width_per_speed_s"] = w, w_v
-    # The Raibert gain: the landing offset's remaining slope on the velocity error.
+    held = held_forward(data)   # that command held for the two steps before it too
+    feet = data.feet_rel_B.reshape(n, 4, 2)
+    x_offset = feet[..., 0] - _NOMINAL_B[None, :, 0]
+    pair, landed = _landed(data)
+    landing_offset = landed[..., 0] - _NOMINAL_B[pair][..., 0]
+    rounded = np.round(v, 3)
+    bins = [b for b in np.unique(rounded[held]) if (held & (rounded == b)).sum() >= MIN_SAMPLES]
+    if speeds is not None:
+        bins = [b for b in bins if any(abs(b - s) < 1e-3 for s in speeds)]
+    per_speed = {"x": [], "length": [], "front": [], "rear": [], "landing": []}
+    for b in bins:
+        m = held & (rounded == b)
+        per_speed["x"].append(x_offset[m].mean())
+        per_speed["length"].append(0.5 * (x_offset[m][:, _FRONT].mean()
+                                          - x_offset[m][:, ~_FRONT].mean()))
+        per_speed["front"].append(np.abs(feet[m][:, _FRONT, 1]).mean())
+        per_speed["rear"].append(np.abs(feet[m][:, ~_FRONT, 1]).mean())
+        per_speed["landing"].append(landing_offset[m].mean())
+    bins = np.array(bins, dtype=float)
+    out = {"speeds_mps": bins.tolist()}
+    out["x_offset_m"], out["feedforward_s"] = _line(bins, np.array(per_speed["x"]))
+    out["stance_length_m"] = float(np.mean(per_speed["length"])) if len(bins) else float("nan")
+    for name in ("front", "rear"):
+        out[f"{name}_width_m"], out[f"{name}_width_per_speed_s"] = _line(
+            bins, np.array(per_speed[name]))
+    out["landing_x_offset_m"], out["landing_x_per_speed_s"] = _line(
+        bins, np.array(per_speed["landing"]))
     fwd = forward_only(data)
     if fwd.sum() > 10:
         error = data.v_com_B[fwd, 0] - v[fwd]
         X = np.stack([np.ones(fwd.sum()), v[fwd], error], axis=1)
-        y = x_offset[fwd].mean(axis=1)
-        coef = np.linalg.lstsq(X, y, rcond=None)[0]
+        coef = np.linalg.lstsq(X, landing_offset[fwd].mean(axis=1), rcond=None)[0]
         out["raibert_gain_s"] = float(coef[2])
     else:
         out["raibert_gain_s"] = float("nan")
-    out["n"] = int(steady.sum())
+    out["n"] = int(held.sum())
     return out
 
 
@@ -363,6 +389,7 @@ def SimulateSteady(config, speeds=VERIFY_SPEEDS, hold_s=VERIFY_HOLD_S, seed=0):
 # The foot-placement parameters refined by simulation: (statistic, its parameter, the share
 # of the remaining difference each iteration moves it by).
 _PLACEMENT = (("x_offset_m", ("foothold_offset_m", 0), 1.0),
+              ("stance_length_m", ("stance_length_offset_m", None), 1.0),
               ("feedforward_s", ("raibert_feedforward_s", None), 1.0),
               ("front_width_m", ("foothold_offset_m", 1), 0.5),
               ("front_width_per_speed_s", ("foothold_offset_per_speed_s", 1), 0.5),
@@ -394,6 +421,7 @@ def _move_placement(config, target, measured, share_scale=1.0):
     per_speed = list(config.foothold_offset_per_speed_s)
     feedforward = (config.raibert_feedforward_s if config.raibert_feedforward_s is not None
                    else 0.5 * _stance_duration_s(config))
+    length = config.stance_length_offset_m
     for stat, (field, index), share in _PLACEMENT:
         delta = target[stat] - measured[stat]
         if not math.isfinite(delta):
@@ -401,13 +429,16 @@ def _move_placement(config, target, measured, share_scale=1.0):
         delta *= share * share_scale
         if field == "raibert_feedforward_s":
             feedforward = min(max(feedforward + delta, 0.0), 2.0)
+        elif field == "stance_length_offset_m":
+            length = float(np.clip(length + delta, -0.1, 0.1))
         elif field == "foothold_offset_m":
             offset[index] = float(np.clip(offset[index] + delta, -0.2, 0.2))
         else:
             per_speed[index] = float(np.clip(per_speed[index] + delta, -0.5, 0.5))
     return dc.replace(config, foothold_offset_m=[round(v, 4) for v in offset],
                       foothold_offset_per_speed_s=[round(v, 4) for v in per_speed],
-                      raibert_feedforward_s=round(float(feedforward), 4))
+                      raibert_feedforward_s=round(float(feedforward), 4),
+                      stance_length_offset_m=round(length, 4))
 
 
 def Calibrate(target, baseline, baseline_config, iterations: int = 3,
@@ -438,9 +469,8 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
     # Steady-state gain by speed.
     target_gains = steady_gain_by_speed(target)
     if target_gains:
-        speeds, values = _gain_table(baseline_config, target_gains,
-                                     steady_gain_by_speed(baseline))
-        config.forward_gain_speeds_mps, config.forward_gain_values = speeds, values
+        config.forward_gain_speeds_mps, config.forward_gain_values = _gain_table(
+            baseline_config, target_gains, steady_gain_by_speed(baseline))
     else:
         notes.append("no steady forward command with enough samples: gain not fitted")
     # Response: the surrogate's trunk lag from the baseline (whose command path is known),
@@ -461,11 +491,14 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
         baseline_config, raibert_feedforward_s=(
             baseline_config.raibert_feedforward_s if baseline_config.raibert_feedforward_s
             is not None else 0.5 * _stance_duration_s(baseline_config)))
-    placed = _move_placement(base_config_for_placement, target_stats["foot_placement"],
-                             base_stats["foot_placement"])
+    # (At the simulations' speeds only, so that both sides weigh the same speeds.)
+    target_placement = foot_placement(target, speeds if iterations else None)
+    placed = _move_placement(base_config_for_placement, target_placement,
+                             foot_placement(baseline, speeds if iterations else None))
     config.foothold_offset_m = placed.foothold_offset_m
     config.foothold_offset_per_speed_s = placed.foothold_offset_per_speed_s
     config.raibert_feedforward_s = placed.raibert_feedforward_s
+    config.stance_length_offset_m = placed.stance_length_offset_m
     history = []
     verification = None
     for i in range(iterations + (1 if iterations else 0)):
@@ -480,11 +513,12 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
         if last:
             verification = statistics(simulated, response=False)
         else:
-            config = _move_placement(config, target_stats["foot_placement"], measured)
+            config = _move_placement(config, target_placement, measured)
             config = _move_gain(config, target_gains, measured_gains)
     report = {
         "target": {"n": len(target)}, "baseline": {"n": len(baseline)},
         "parameters": {"before": _fitted_fields(baseline_config), "after": _fitted_fields(config)},
+        "target_foot_placement_at_the_runs_speeds": target_placement,
         "statistics": {"target": target_stats, "baseline": base_stats},
         "response": {"baseline_trunk_lag_s": trunk_lag, "target_fit": response},
         "iterations": history, "verification": verification, "notes": notes,
@@ -499,7 +533,8 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
 FITTED_FIELDS = ("swing_duration_s", "full_stance_duration_s", "response_time_constant_s",
                  "response_acceleration_limit", "command_gain", "forward_gain_speeds_mps",
                  "forward_gain_values", "raibert_gain_s", "raibert_feedforward_s",
-                 "foothold_offset_m", "foothold_offset_per_speed_s", "swing_clearance_m")
+                 "foothold_offset_m", "foothold_offset_per_speed_s", "stance_length_offset_m",
+                 "swing_clearance_m")
 
 
 def _fitted_fields(config) -> dict:
@@ -509,4 +544,4 @@ def _fitted_fields(config) -> dict:
 def _placement_fields(config) -> dict:
     return {name: getattr(config, name) for name in
             ("raibert_feedforward_s", "foothold_offset_m", "foothold_offset_per_speed_s",
-             "forward_gain_values")}
+             "stance_length_offset_m", "forward_gain_values")}

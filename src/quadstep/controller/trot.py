@@ -194,9 +194,11 @@ class TrotController:
             self._gain_table = (np.asarray(config.forward_gain_speeds_mps, dtype=float),
                                 np.asarray(config.forward_gain_values, dtype=float))
         self._foothold_offsets = None
-        if any(config.foothold_offset_m) or any(config.foothold_offset_per_speed_s):
+        if (any(config.foothold_offset_m) or any(config.foothold_offset_per_speed_s)
+                or config.stance_length_offset_m):
             self._foothold_offsets = (np.asarray(config.foothold_offset_m, dtype=float),
-                                      np.asarray(config.foothold_offset_per_speed_s, dtype=float))
+                                      np.asarray(config.foothold_offset_per_speed_s, dtype=float),
+                                      float(config.stance_length_offset_m))
         self.mass = aliengo.TOTAL_MASS_KG
         self.nominal_B_xy = aliengo.STAND_FEET_B[:, :2].copy()
         self.liftoff_force = min(5.0, 0.5 * config.touchdown_force_n)
@@ -284,14 +286,14 @@ class TrotController:
         return nominal_footholds_B(*self._foothold_offsets, float(reference[0]))
 
 
-def nominal_footholds_B(offset_m, per_speed_s, forward_speed_mps) -> np.ndarray:
+def nominal_footholds_B(offset_m, per_speed_s, stance_length_m, forward_speed_mps) -> np.ndarray:
     """The nominal footholds (4, 2) in the trunk frame, moved by ControllerConfig's
     `foothold_offset_m` + `foothold_offset_per_speed_s` * |forward speed|: [along x, front
-    feet outward, rear feet outward]."""
+    feet outward, rear feet outward], and apart along x by `stance_length_offset_m`."""
     shift = np.asarray(offset_m, dtype=float) + np.asarray(per_speed_s, dtype=float) * abs(
         forward_speed_mps)
     nominal = _NOMINAL_B_XY.copy()
-    nominal[:, 0] += shift[0]
+    nominal[:, 0] += shift[0] + stance_length_m * aliengo.FRONT_HIND
     nominal[:, 1] += np.where(aliengo.FRONT_HIND > 0, shift[1], shift[2]) * aliengo.MIRROR
     return nominal
 
