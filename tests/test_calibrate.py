@@ -49,8 +49,8 @@ def test_step_period_and_gain_by_speed_from_constructed_steps():
     assert sorted(gains) == [0.2, 0.5, 0.8]
     assert gains[0.2]["gain"] == pytest.approx(0.8)
     assert gains[0.5]["gain"] == pytest.approx(0.88)
-    # The first two steps of each new command are not steady.
-    assert gains[0.5]["n"] == 10
+    # The first STEADY_STEPS (4) steps of each new command are not steady.
+    assert gains[0.5]["n"] == 8
 
 
 def test_response_fit_recovers_the_lag_and_limit_that_made_the_steps():
@@ -99,7 +99,7 @@ def _feet(commands, offset_m, feedforward_s, length_m, width_front, width_front_
 
 
 def test_foot_placement_from_constructed_feet():
-    commands = np.repeat([0.2, 0.5, 1.0], 10)
+    commands = np.repeat([0.2, 0.5, 1.0], 14)
     feet = _feet(commands, -0.01, 0.02, 0.004, 0.12, 0.01, 0.135)
     stats = cal.foot_placement(_dataset(commands, commands, 0.3, feet_rel=feet))
     assert stats["speeds_mps"] == [0.2, 0.5, 1.0]
@@ -197,10 +197,6 @@ def test_calibration_recovers_known_parameters_from_the_surrogates_own_data():
                             np.array([[v, 0.0, 0.0] for v in changes]),
                             np.full(len(changes), 0.95), seed=7))
     parts = [RunEpisode(e, scenario)[0] for e in episodes]
-    for part in parts[:2]:   # steady runs: leave out the start from standing
-        keep = part["time_s"] >= 1.2
-        for k in part:
-            part[k] = part[k][keep]
     target = FootstepDataset(concatenate_samples(parts), {})
     baseline = read_dataset(SURROGATE)
     # One refining round and the verification: two steady runs each.
@@ -238,7 +234,8 @@ def test_cli_writes_a_scenario_file_a_scenario_can_load_and_a_report(tmp_path, c
     config = LoadScenario(str(out), "calibrated").controller
     assert config.swing_duration_s == pytest.approx(0.26, abs=0.005)   # the robot's 0.30 s step
     assert len(config.forward_gain_speeds_mps) >= 5
-    assert min(config.forward_gain_values) < 0.9   # the robot's under-tracking at low speed
+    # The robot's steady under-tracking: 0.93-0.95 of the command on 2023-02-05.
+    assert 0.9 < min(config.forward_gain_values) and max(config.forward_gain_values) < 0.97
     report = json.loads((tmp_path / "real.json").read_text())
     assert report["parameters"]["before"]["swing_duration_s"] == 0.28
     assert report["statistics"]["target"]["step_period_s"] == pytest.approx(0.30, abs=0.005)

@@ -9,8 +9,8 @@ FootstepDataset; forward commands only, as the robot's logs hold):
 - step period: the median time between full-stance touchdowns; the swing takes the change
   (the full stance is kept);
 - steady-state gain by speed: step-average speed (CoM displacement over the step's time)
-  over the command, in steps whose command has been held for two steps before; a factor on
-  the baseline's by speed (`forward_gain_speeds_mps`, `forward_gain_values`), refined by the
+  over the command, in steps whose command has been held for the STEADY_STEPS (4) steps
+  before; a factor on the baseline's by speed (`forward_gain_speeds_mps`, `forward_gain_values`), refined by the
   simulations below (the surrogate's own speed under a lower reference depends on its other
   parameters by a few per cent);
 - response lag and acceleration limit: the surrogate's command path (response.py) replayed
@@ -50,6 +50,10 @@ from quadstep.interfaces import DIAGONAL_FEET
 _ZERO = 1e-6
 # Steady statistics need at least this many samples at a speed.
 MIN_SAMPLES = 8
+# Steady: the command held for this many footsteps before. After a change the robot's and
+# the surrogate's step speed still overshoot by 5-10 % at the third step (the real logs'
+# short holds would give the robot a steady gain of 0.80 at 0.1 m/s instead of 0.95).
+STEADY_STEPS = 4
 # Two samples are consecutive footsteps when the second starts where the first ends (s).
 _CONTIGUOUS_S = 2e-3
 # The response is compared over this many steps after a command change.
@@ -58,10 +62,9 @@ TAU_GRID_S = tuple(np.round(np.arange(0.02, 0.401, 0.02), 3))
 ACCELERATION_GRID = tuple(np.round(np.concatenate([np.arange(0.5, 3.0, 0.25),
                                                    np.arange(3.0, 8.01, 0.5)]), 3))
 TRUNK_LAG_GRID_S = tuple(np.round(np.arange(0.0, 0.201, 0.01), 3))
-# The verification runs' speeds (m/s), hold (s) and the start they leave out (s).
+# The refining and verification runs' speeds (m/s) and hold (s).
 VERIFY_SPEEDS = (0.1, 0.3, 0.6, 1.0)
 VERIFY_HOLD_S = 5.0
-VERIFY_SETTLE_S = 1.0
 _FRONT = aliengo.FRONT_HIND > 0
 _NOMINAL_B = aliengo.STAND_FEET_B[:, :2]
 
@@ -77,7 +80,7 @@ def steady_forward(data) -> np.ndarray:
     return forward_only(data) & (np.abs(data.v_ref[:, 0] - data.v_ref_prev[:, 0]) < _ZERO)
 
 
-def held_forward(data, steps: int = 2) -> np.ndarray:
+def held_forward(data, steps: int = STEADY_STEPS) -> np.ndarray:
     """Forward-only samples whose command has been held for at least `steps` footsteps
     before this one (consecutive footsteps of the same run): steady trotting, not the
     response to a change."""
@@ -113,8 +116,8 @@ def _speeds(data, mask):
 
 
 def steady_gain_by_speed(data) -> typing.Dict[float, dict]:
-    """{speed: {"gain", "n"}}: step-average speed over the command, per speed > 0, in steps
-    whose command has been held for two steps before (`held_forward`)."""
+    """{speed: {"gain", "n"}}: step-average speed over the command, per speed > 0, in steady
+    steps (`held_forward`)."""
     mask = held_forward(data)
     out = {}
     for v, speeds in _speeds(data, mask):
@@ -265,7 +268,7 @@ def _line(x, y):
 
 def foot_placement(data, speeds=None) -> dict:
     """Where the feet are at the touchdowns, relative to the CoM in the trunk frame, in
-    steady forward trotting (commands held for two steps before, `held_forward`).
+    steady forward trotting (`held_forward`).
 
     Per commanded speed v (those of `speeds` only, when given; each with equal weight), then
     a line through those means:
@@ -280,7 +283,7 @@ def foot_placement(data, speeds=None) -> dict:
     """
     n = len(data)
     v = data.v_ref_prev[:, 0]   # the command of the swing that ended at t
-    held = held_forward(data)   # that command held for the two steps before it too
+    held = held_forward(data)
     feet = data.feet_rel_B.reshape(n, 4, 2)
     x_offset = feet[..., 0] - _NOMINAL_B[None, :, 0]
     pair, landed = _landed(data)
@@ -323,7 +326,7 @@ def sway(data) -> typing.Dict[float, dict]:
     """{speed: ...} in steady forward trotting: the lateral velocity and yaw rate at the
     touchdowns, as half the difference of their means between the two diagonals (the
     alternation) and their scatter; the scatter of the forward velocity at touchdown
-    (commands held for two steps before, `held_forward`)."""
+    (steady steps, `held_forward`)."""
     mask = held_forward(data)
     out = {}
     for v, speeds in _speeds(data, mask):
@@ -371,7 +374,7 @@ def _gain_table(config, target_gains, baseline_gains):
 
 def SimulateSteady(config, speeds=VERIFY_SPEEDS, hold_s=VERIFY_HOLD_S, seed=0):
     """A dataset (FootstepDataset) of steady forward trotting with `config` on open ground:
-    one run per speed, from standing, the first VERIFY_SETTLE_S left out."""
+    one run per speed, from standing (the statistics leave out the first STEADY_STEPS)."""
     from quadstep.evaluation.collect import Episode, RunEpisode
     from quadstep.motion_models.dataset import FootstepDataset, concatenate_samples
     from quadstep.scenario import Scenario
@@ -380,9 +383,7 @@ def SimulateSteady(config, speeds=VERIFY_SPEEDS, hold_s=VERIFY_HOLD_S, seed=0):
     for i, v in enumerate(speeds):
         episode = Episode(f"calibration_{v:g}", "steady", np.array([[v, 0.0, 0.0]]),
                           np.array([hold_s]), seed=seed + i)
-        samples, _ = RunEpisode(episode, scenario)
-        keep = np.asarray(samples["time_s"]) >= VERIFY_SETTLE_S
-        parts.append({k: np.asarray(c)[keep] for k, c in samples.items()})
+        parts.append(RunEpisode(episode, scenario)[0])
     return FootstepDataset(concatenate_samples(parts), {})
 
 
