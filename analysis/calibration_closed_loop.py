@@ -5,13 +5,14 @@ at a time.
 
     .venv/bin/python analysis/calibration_closed_loop.py [--attempts 2]
 
-Three sweeps:
-- today's surrogate, with models fitted on its forward-only data (out/calibration/models_default);
-- the calibrated surrogate (models/controller/aliengo_real.yaml), with models fitted on its own
-  forward-only data (out/calibration/models_calibrated);
-- the calibrated surrogate with today's committed models (models/motion/surrogate): a planner
-  tuned to today's surrogate, walking the twin.
-The model sets come from analysis/calibration_report.py (run it first). Writes
+Four sweeps:
+- today's surrogate, with models fitted on its own forward-only data;
+- the calibrated surrogate (models/controller/aliengo_real.yaml), with models fitted on its own;
+- the calibrated surrogate with today's surrogate's models (the first sweep's), and with the
+  committed models/motion/surrogate: a planner that learned today's surrogate, walking the twin.
+The models are fitted here on each controller's forward-only dataset from
+analysis/calibration_report.py (run it first) and forward-only stepwise episodes collected
+here (out/calibration/). Writes
 analysis/results/calibration_closed_loop.md and .json.
 """
 
@@ -49,6 +50,28 @@ def scenario_file(name, controller_block):
     return path
 
 
+def closed_loop_models(name, config):
+    """Models for the closed loop: fitted on analysis/calibration_report.py's forward-only
+    dataset of `config` plus forward-only stepwise episodes (a new command at every touchdown,
+    as the receding-horizon planner sends them), in out/calibration/models_NAME_closed_loop."""
+    sys.path.insert(0, os.path.join(ROOT, "analysis"))
+    import calibration_report as report
+    from quadstep.evaluation.collect import MakeProtocol
+    from quadstep.motion_models.dataset import FootstepDataset, concatenate_samples, read_dataset
+    from quadstep.motion_models.fit_cli import write_model_set
+    from quadstep.motion_models.fitting import fit_model_set
+    import numpy as np
+    stepwise = [e for e in MakeProtocol(repetitions=0, mixed_episodes=0, stepwise_episodes=8)
+                if e.kind == "stepwise" and np.all(np.abs(e.commands[:, 1:]) < 1e-9)]
+    forward = read_dataset(os.path.join(CACHE, f"data_{name}"))
+    extra = report.collect(f"data_{name}_stepwise", config, stepwise, 0.0)
+    data = FootstepDataset(concatenate_samples([forward.columns, extra.columns]), forward.meta)
+    documents, fit = fit_model_set(data)
+    out = os.path.join(CACHE, f"models_{name}_closed_loop")
+    write_model_set(out, documents)
+    return out, len(data), {k: fit["rmse"][k]["full"] for k in ("cdm", "fdm", "cvm")}
+
+
 def sweep(label, scenarios, models, attempts, horizon):
     out = os.path.join(CACHE, f"closed_loop_{label}.json")
     command = [sys.executable, "-m", "quadstep", "evaluate", "--scenario-file", scenarios,
@@ -75,16 +98,25 @@ def main(argv=None):
                                                  "aliengo_real.yaml"))["calibrated"]["controller"]
     files = {"default": scenario_file("default", None),
              "calibrated": scenario_file("calibrated", calibrated)}
+    from quadstep.scenario import ControllerConfig, LoadScenario
+    models = {}
+    for name, config in (("default", ControllerConfig()),
+                         ("calibrated", LoadScenario(os.path.join(
+                             ROOT, "models", "controller", "aliengo_real.yaml"),
+                             "calibrated").controller)):
+        models[name] = closed_loop_models(name, config)
     sweeps = {
-        "today's surrogate, its own forward-only models": (
-            "default", files["default"], os.path.join(CACHE, "models_default")),
-        "calibrated surrogate, its own forward-only models": (
-            "calibrated", files["calibrated"], os.path.join(CACHE, "models_calibrated")),
-        "calibrated surrogate, today's models/motion/surrogate": (
+        "today's surrogate, its own models": ("default", files["default"], models["default"][0]),
+        "calibrated surrogate, its own models": (
+            "calibrated", files["calibrated"], models["calibrated"][0]),
+        "calibrated surrogate, today's surrogate's models (above)": (
+            "calibrated_with_default_models", files["calibrated"], models["default"][0]),
+        "calibrated surrogate, today's committed models/motion/surrogate": (
             "calibrated_committed_models", files["calibrated"],
             os.path.join(ROOT, "models", "motion", "surrogate")),
     }
-    results = {}
+    results = {"models": {k: {"path": os.path.relpath(v[0], ROOT), "samples": v[1],
+                              "held_out_rmse": v[2]} for k, v in models.items()}}
     for title, (label, scenarios, models) in sweeps.items():
         results[title] = sweep(label, scenarios, models, args.attempts, args.horizon)
     write_json_atomic(os.path.join(RESULTS, "calibration_closed_loop.json"), results)
@@ -95,10 +127,18 @@ def main(argv=None):
              "`analysis/results/calibration_closed_loop.json`. scenarios/paper.yaml with the "
              f"paper's action set (forward speeds 0-1 m/s only), N = {args.horizon}, ground-truth "
              f"map, {args.attempts} attempts (seeds 0..{args.attempts - 1}), one simulation at a "
-             "time. Small: the models are fitted on about 700 forward-only footsteps each.", "",
+             "time. The models: fitted on the forward-only dataset of "
+             "analysis/calibration_report.py and 6 forward-only stepwise episodes (a new command "
+             "at every touchdown, as the planner sends them) of the same controller:", ""]
+    for name, m in results["models"].items():
+        lines.append(f"- {name}: `{m['path']}`, {m['samples']} footsteps, held-out runs' RMSE "
+                     + " / ".join(f"{m['held_out_rmse'][k]:.4f}" for k in ("cdm", "fdm", "cvm")))
+    lines += ["",
              "| controller, models | scenario | success | fell | unsafe footholds | footsteps "
              "| MAE CDM / FDM / CVM |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for title, document in results.items():
+        if title == "models":
+            continue
         for scenario in SCENARIOS:
             runs = [r for r in document["runs"] if r["scenario"] == scenario]
             ok = sum(r["success"] for r in runs)
@@ -113,7 +153,7 @@ def main(argv=None):
                 f"| {', '.join(str(r['footsteps']) for r in runs)} "
                 f"| {mean('cdm_m')} / {mean('fdm_m')} / {mean('cvm_mps')} |")
     lines += ["", "Commands:", ""] + [f"- `{d['command']}` ({d['wall_s']:.0f} s wall)"
-                                      for d in results.values()]
+                                      for k, d in results.items() if k != "models"]
     write_text_atomic(os.path.join(RESULTS, "calibration_closed_loop.md"), "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -10,9 +10,9 @@ FootstepDataset; forward commands only, as the robot's logs hold):
   (the full stance is kept);
 - steady-state gain by speed: step-average speed (CoM displacement over the step's time)
   over the command, in steps whose command has been held for the STEADY_STEPS (4) steps
-  before; a factor on the baseline's by speed (`forward_gain_speeds_mps`, `forward_gain_values`), refined by the
-  simulations below (the surrogate's own speed under a lower reference depends on its other
-  parameters by a few per cent);
+  before; a factor on the baseline's by speed (`forward_gain_speeds_mps`,
+  `forward_gain_values`), refined by the simulations below (the surrogate's own speed under
+  a lower reference depends on its other parameters by a few per cent);
 - response lag and acceleration limit: the surrogate's command path (response.py) replayed
   on every command change, followed by a first-order lag of the trunk behind its reference,
   and its step-average speed compared with the measured one over the three steps after the
@@ -73,11 +73,6 @@ def forward_only(data) -> np.ndarray:
     """Samples whose commands (at t and t-1) have no lateral or yaw-rate component."""
     return ((np.abs(data.v_ref[:, 1:]) < _ZERO).all(axis=1)
             & (np.abs(data.v_ref_prev[:, 1:]) < _ZERO).all(axis=1))
-
-
-def steady_forward(data) -> np.ndarray:
-    """Forward-only samples whose command is the one of the step before."""
-    return forward_only(data) & (np.abs(data.v_ref[:, 0] - data.v_ref_prev[:, 0]) < _ZERO)
 
 
 def held_forward(data, steps: int = STEADY_STEPS) -> np.ndarray:
@@ -360,7 +355,6 @@ def statistics(data, response=True) -> dict:
 def _gain_table(config, target_gains, baseline_gains):
     """(speeds, values): the baseline's factor times target / baseline gain at every target
     speed (the baseline's gain interpolated where it has no such speed)."""
-    from quadstep.scenario import ControllerConfig  # noqa: F401  (the config's type)
     base = gain_function(baseline_gains)
     if config.forward_gain_speeds_mps:
         base_factor = lambda v: np.interp(v, config.forward_gain_speeds_mps,  # noqa: E731
