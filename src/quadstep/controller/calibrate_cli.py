@@ -112,7 +112,8 @@ def run(args: argparse.Namespace) -> int:
     if problems:   # a fit outside the fields' ranges: the data cannot be matched
         raise UsageError(f"dataset {args.data}: the calibrated controller is not valid: "
                          f"{problems[0]}")
-    report.update(data=args.data, data_sha256=target.sha256, baseline=baseline_dir,
+    report.update(data=args.data, data_sha256=target.sha256,
+                  baseline=args.baseline or f"<project>/{DEFAULT_BASELINE}",
                   baseline_sha256=baseline.sha256, iterations_asked=args.iterations,
                   out=out, scenario=SCENARIO_NAME)
     comment = (f"The controller surrogate calibrated to the footstep dataset {args.data}\n"
