@@ -27,7 +27,7 @@ class Traversal:
     diagram: typing.Any
     station: typing.Any  # quadstep.station.RobotStation
     planner: typing.Any
-    log_sink: typing.Any  # VectorLogSink of evaluation.logging.RunLogVector
+    log_sink: typing.Any  # evaluation.logging.RunLogSinks
     models: typing.Any = None  # the MotionModelSet that the planner uses
     mapper: typing.Any = None
     costmap_builder: typing.Any = None
@@ -53,8 +53,8 @@ def _plan_stats(plan):
 
 def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
                          horizon: typing.Optional[int] = None, map_source: str = "truth",
-                         models=None, blind_speed: float = 0.5, seed: int = 0, meshcat=None,
-                         log_period_s: typing.Optional[float] = None) -> Traversal:
+                         models=None, blind_speed: float = 0.5, seed: int = 0,
+                         meshcat=None) -> Traversal:
     """Builds the closed loop of a scenario: station + perception + planner + log.
 
     Args:
@@ -68,7 +68,6 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
         blind_speed: the blind baseline's forward command (m/s).
         seed: the run's seed (measurement and depth noise).
         meshcat: a Meshcat to visualise in, or None.
-        log_period_s: the log's sampling period (default: the sensing period).
     """
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
@@ -105,7 +104,7 @@ def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",
 
     plan_port = system.GetOutputPort("plan") if planner == "astar" else None
     traversal.log_sink = AddRunLog(builder, robot, system.GetOutputPort("velocity_command"),
-                                   scenario, plan_port=plan_port, period_s=log_period_s)
+                                   scenario, plan_port=plan_port)
     traversal.diagram = builder.Build()
     traversal.diagram.set_name("traversal")
     return traversal
@@ -139,34 +138,44 @@ def _add_perceptive_planner(builder, traversal, scenario, station, horizon,
     return system
 
 
-def AddRunLog(builder, station, command_port, scenario: Scenario, plan_port=None,
-              period_s: typing.Optional[float] = None):
+def AddRunLog(builder, station, command_port, scenario: Scenario, plan_port=None):
     """Logs what a run's metrics need (evaluation/logging.py) at the sensing period.
+
+    The run log's sink samples the station's touchdown_count and full_stance, the command
+    and the planner's statistics; the robot's states come from the station's own log
+    (station.py's "robot_state_log"), sampled at the same instants. Nothing in either is
+    Python per sample.
 
     Args:
         builder: the DiagramBuilder.
-        station: the station's Diagram (its high_level_state, touchdown_count and
-            full_stance ports).
+        station: the station's Diagram (its touchdown_count and full_stance ports, and its
+            "robot_state_log" and "high_level_state" systems).
         command_port: the output port of the velocity command sent to the robot.
-        scenario: its sensing period is the default log period.
+        scenario: its sensing period is the log's period.
         plan_port: the planner's "plan" output, or None.
     Returns:
-        The VectorLogSink.
+        The RunLogSinks (logging.RunLog.from_sink reads the run's log from them).
     """
-    from pydrake.systems.primitives import VectorLogSink
+    from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, VectorLogSink
 
-    from quadstep.evaluation.logging import RunLogVector, RunLogVectorizer
-    from quadstep.interfaces import HighLevelState
+    from quadstep.evaluation.logging import PLAN_FIELDS, PlanStatistics, RunLogSinks
 
-    plan_type = plan_port.Allocate().get_value() if plan_port is not None else None
-    vectorizer = builder.AddNamedSystem("run_log", RunLogVectorizer(
-        HighLevelState(), plan_type=plan_type, plan_stats=_plan_stats))
-    for name in ("high_level_state", "touchdown_count", "full_stance"):
-        builder.Connect(station.GetOutputPort(name), vectorizer.GetInputPort(name))
-    builder.Connect(command_port, vectorizer.GetInputPort("velocity_command"))
     if plan_port is not None:
-        builder.Connect(plan_port, vectorizer.GetInputPort("plan"))
+        statistics = builder.AddNamedSystem("plan_statistics", PlanStatistics(
+            plan_port.Allocate().get_value(), _plan_stats)).get_output_port()
+        builder.Connect(plan_port, statistics.get_system().get_input_port())
+    else:
+        statistics = builder.AddNamedSystem("plan_statistics", ConstantVectorSource(
+            np.array(_plan_stats(None), dtype=float))).get_output_port()
+    # EVENT_FIELDS' order.
+    sources = [station.GetOutputPort("touchdown_count"), station.GetOutputPort("full_stance"),
+               command_port, statistics]
+    mux = builder.AddNamedSystem("run_log", Multiplexer([port.size() for port in sources]))
+    for k, port in enumerate(sources):
+        builder.Connect(port, mux.get_input_port(k))
     sink = builder.AddNamedSystem(
-        "log", VectorLogSink(RunLogVector.size, period_s or scenario.sensing.sensing_period_s))
-    builder.Connect(vectorizer.get_output_port(), sink.get_input_port())
-    return sink
+        "log", VectorLogSink(mux.get_output_port().size(), scenario.sensing.sensing_period_s))
+    builder.Connect(mux.get_output_port(), sink.get_input_port())
+    assert len(PLAN_FIELDS) == statistics.size()
+    return RunLogSinks(events=sink, robot_states=station.GetSubsystemByName("robot_state_log"),
+                       high_level_state=station.GetSubsystemByName("high_level_state"))

@@ -70,7 +70,11 @@ def MakeRobotStation(scenario: Scenario, *, camera: bool = False, seed: int = 0,
       map reads it at ``scenario.camera.rate_hz``, with ``trunk_pose`` at the same time.
 
     Inside, the controller surrogate alone reads the plant's state and forces
-    (quadstep.controller.robot.AddBlindRobot); nothing outside the station does.
+    (quadstep.controller.robot.AddBlindRobot); nothing outside the station does. The
+    station keeps its own log, as a robot does: the VectorLogSink "robot_state_log" samples
+    the robot's state and the last swing diagonal at the sensing period (from t = 0, in
+    C++), and the run log reads it after the run (evaluation/logging.py) through the
+    "high_level_state" system's state_of_logged.
 
     Args:
         scenario: terrain and start (the plant), controller, sensing and camera sections.
@@ -91,6 +95,7 @@ def MakeRobotStation(scenario: Scenario, *, camera: bool = False, seed: int = 0,
     world = MakeWorld(builder, scenario, meshcat=meshcat)
     robot = AddBlindRobot(builder, world, scenario, seed=seed)
     sensors = AddTrunkSensors(builder, world, scenario, camera=camera)
+    _add_robot_state_log(builder, world, robot, scenario)
     builder.ExportInput(robot.velocity_command_input, "velocity_command")
     builder.ExportOutput(robot.high_level_state.GetOutputPort("high_level_state"),
                          "high_level_state")
@@ -104,3 +109,19 @@ def MakeRobotStation(scenario: Scenario, *, camera: bool = False, seed: int = 0,
     diagram = builder.Build()
     diagram.set_name("station")
     return RobotStation(diagram=diagram, world=world, robot=robot, camera=depth_camera)
+
+
+def _add_robot_state_log(builder, world, robot, scenario: Scenario):
+    """The station's own log: [robot state; last swing diagonal] at the sensing period."""
+    from pydrake.systems.primitives import Multiplexer, VectorLogSink
+
+    robot_state = world.plant.get_state_output_port(world.robot)
+    diagonal = robot.stance_detector.GetOutputPort("last_swing_diagonal")
+    mux = builder.AddNamedSystem("robot_state_log_vector",
+                                 Multiplexer([robot_state.size(), diagonal.size()]))
+    builder.Connect(robot_state, mux.get_input_port(0))
+    builder.Connect(diagonal, mux.get_input_port(1))
+    sink = builder.AddNamedSystem("robot_state_log", VectorLogSink(
+        mux.get_output_port().size(), scenario.sensing.sensing_period_s))
+    builder.Connect(mux.get_output_port(), sink.get_input_port())
+    return sink

@@ -1,11 +1,15 @@
 """What a run logs, and how touchdown records are read back from the log.
 
-The diagram flattens the robot's high-level state, the stance detector's
-touchdown count, the command in effect and the planner's latest statistics into
-one vector (`RunLogVectorizer`), which Drake's `VectorLogSink` samples at the
-sensing rate. After the run, `touchdown_records` finds every increment of the
-touchdown count and rebuilds the `TouchdownRecord`s that the motion-model
-samples and the metrics are computed from. Logging costs no Python per step.
+Two VectorLogSinks sample at the sensing period, with no Python at all per sample: the
+station's own log of the robot's state and last swing diagonal (station.py,
+"robot_state_log"), and the run log (diagram.AddRunLog) of the stance detector's
+touchdown count and full-stance flag, the command in effect and the planner's latest
+statistics (`PlanStatistics`, recomputed only when the plan changes). After the run,
+`RunLog.from_sink` turns the robot's logged states into the high-level state that the
+station's port gave at each sample (HighLevelStateSystem.state_of_logged, the same
+arithmetic) and lays both logs out as one `RunLogVector` per sample; `touchdown_records`
+finds every increment of the touchdown count and rebuilds the `TouchdownRecord`s that
+the motion-model samples and the metrics are computed from.
 """
 
 import dataclasses as dc
@@ -19,90 +23,133 @@ from quadstep.drake_util import BlockView
 from quadstep.interfaces import DIAGONAL_FEET
 from quadstep.motion_models.touchdowns import TouchdownRecord
 
-# The logged vector, field by field.
+# The log, sample by sample, field by field.
 RunLogVector = BlockView("RunLogVector", [
     ("p_com_W", 3), ("yaw", 1), ("v_com_B", 3), ("feet_rel_B", 12), ("R_WB", 9),
     ("last_swing_diagonal", 1), ("touchdown_count", 1), ("full_stance", 1), ("command", 3),
     # The planner's latest replan: how many so far, its time and its first step's cost.
     ("replans", 1), ("planning_time_ms", 1), ("first_step_cost", 1), ("status", 1),
 ])
-# The planner's fields, in the order of the RunLogVectorizer's plan_stats.
+# The planner's fields, in the order of PlanStatistics' output.
 PLAN_FIELDS = ("replans", "planning_time_ms", "first_step_cost", "status")
+# What the run log's own sink samples (the rest comes from the station's robot-state log).
+EVENT_FIELDS = ("touchdown_count", "full_stance", "command") + PLAN_FIELDS
 
 
-class RunLogVectorizer(LeafSystem):
-    """Flattens what a run's metrics need into one vector for a VectorLogSink.
+class PlanStatistics(LeafSystem):
+    """The planner's latest statistics as a vector, for the run log.
 
     .. pydrake_system::
 
-        name: run_log
+        name: plan_statistics
         input_ports:
-        - high_level_state
-        - touchdown_count
-        - full_stance
-        - velocity_command
-        - plan (optional)
+        - plan
         output_ports:
-        - log_vector
+        - plan_statistics
+
+    ``plan_statistics`` is (replans, planning_time_ms, first_step_cost, status), PLAN_FIELDS;
+    it is computed only when the plan changes (at replans), not at every sample.
 
     Args:
-        state_type: a default value of the high-level state's type.
-        plan_type: a default value of the plan port's type, or None for no plan port.
-        plan_stats: a function plan -> (replans, planning_time_ms, first_step_cost, status)
-            used with the plan port.
+        plan_type: a default value of the plan port's type.
+        plan_stats: a function plan -> (replans, planning_time_ms, first_step_cost, status).
     """
 
-    def __init__(self, state_type, plan_type=None, plan_stats=None):
+    def __init__(self, plan_type, plan_stats):
         super().__init__()
-        self._state = self.DeclareAbstractInputPort(
-            "high_level_state", AbstractValue.Make(state_type))
-        self._touchdowns = self.DeclareVectorInputPort("touchdown_count", 1)
-        self._full_stance = self.DeclareVectorInputPort("full_stance", 1)
-        self._command = self.DeclareVectorInputPort("velocity_command", 3)
-        self._plan = None
         self._plan_stats = plan_stats
-        if plan_type is not None:
-            self._plan = self.DeclareAbstractInputPort("plan", AbstractValue.Make(plan_type))
-        self.DeclareVectorOutputPort("log_vector", RunLogVector.size, self._calc_log_vector)
+        self._plan = self.DeclareAbstractInputPort("plan", AbstractValue.Make(plan_type))
+        self.DeclareVectorOutputPort("plan_statistics", len(PLAN_FIELDS), self._calc_statistics,
+                                     prerequisites_of_calc={self._plan.ticket()})
 
-    def _calc_log_vector(self, context, output: BasicVector):
-        # Plain slices of one array (the RunLogVector view's per-field setters cost more
-        # than the copies themselves at 200 samples per second).
-        state = self._state.Eval(context)
-        v = np.zeros(RunLogVector.size)
-        v[_L["p_com_W"]] = state.p_com_W
-        v[_L["yaw"]] = state.yaw
-        v[_L["v_com_B"]] = state.v_com_B
-        v[_L["feet_rel_B"]] = np.asarray(state.feet_rel_B).reshape(12)
-        v[_L["R_WB"]] = np.asarray(state.R_WB).reshape(9)
-        v[_L["last_swing_diagonal"]] = state.last_swing_diagonal
-        v[_L["touchdown_count"]] = self._touchdowns.Eval(context)[0]
-        v[_L["full_stance"]] = self._full_stance.Eval(context)[0]
-        v[_L["command"]] = self._command.Eval(context)
-        if self._plan is not None:
-            v[_PLAN_SLICE] = self._plan_stats(self._plan.Eval(context))
-        output.SetFromVector(v)
+    def _calc_statistics(self, context, output: BasicVector):
+        output.SetFromVector(np.asarray(self._plan_stats(self._plan.Eval(context)), dtype=float))
 
 
-_L = RunLogVector.slices
-# The plan's fields are contiguous, in PLAN_FIELDS order.
-_PLAN_SLICE = slice(_L[PLAN_FIELDS[0]].start, _L[PLAN_FIELDS[-1]].stop)
-assert [_L[f].start for f in PLAN_FIELDS] == list(range(_PLAN_SLICE.start, _PLAN_SLICE.stop))
+@dc.dataclass
+class RunLogSinks:
+    """Where a run's log is: the run log's sink and the station's robot-state log."""
+    events: typing.Any          # VectorLogSink of EVENT_FIELDS
+    robot_states: typing.Any    # the station's VectorLogSink: robot state, last swing diagonal
+    high_level_state: typing.Any  # the station's HighLevelStateSystem (state_of_logged)
+
+
+# The fields that the robot's logged states give (the high-level state's), and of those
+# the ones computed only where read (touchdowns, or on demand): p_com_W is at every row.
+STATE_FIELDS = ("p_com_W", "yaw", "v_com_B", "feet_rel_B", "R_WB", "last_swing_diagonal")
+_DERIVED_FIELDS = STATE_FIELDS[1:]
 
 
 @dc.dataclass
 class RunLog:
-    """A run's log as arrays: times (k,) and the named fields (k, width)."""
+    """A run's log as arrays: times (k,) and the named fields (k, width).
+
+    From a run (`from_sink`), the fields that the high-level state gives besides p_com_W
+    are computed at the touchdown rows at once and at every other row on the first
+    `field` call that asks for one of them (the metrics read only the touchdowns).
+    """
     times: np.ndarray
     data: np.ndarray  # (k, RunLogVector.size)
+    # Rows still without their derived fields, and how to compute a row's state.
+    _pending: typing.Optional[np.ndarray] = dc.field(default=None, repr=False)
+    _robot_rows: typing.Optional[np.ndarray] = dc.field(default=None, repr=False)
+    _to_state: typing.Any = dc.field(default=None, repr=False)
 
     @staticmethod
-    def from_sink(log_sink, root_context) -> "RunLog":
-        log = log_sink.FindLog(root_context)
-        return RunLog(times=np.array(log.sample_times()), data=np.array(log.data()).T)
+    def from_sink(sinks: RunLogSinks, root_context) -> "RunLog":
+        """The log of a run that diagram.AddRunLog logged, in `root_context`."""
+        from quadstep.sensing.high_level_state import measurement_noise
+
+        events = sinks.events.FindLog(root_context)
+        robot = sinks.robot_states.FindLog(root_context)
+        times = np.array(events.sample_times())
+        if not np.array_equal(times, np.array(robot.sample_times())):
+            raise ValueError("the run log and the station's robot-state log were not sampled "
+                             "at the same times")
+        data = np.zeros((times.size, RunLogVector.size))
+        data[:, _EVENT_COLUMNS] = np.array(events.data()).T
+        robot_rows = np.array(robot.data()).T
+        hls = sinks.high_level_state
+        # p_com_W at every row, as the state's port computes it (position + noise).
+        noise = np.array([measurement_noise(hls.config, hls.seed, t)[0] for t in times.tolist()]
+                         ) if hls.has_position_noise else np.zeros(3)
+        data[:, _L["p_com_W"]] = robot_rows[:, hls.indices.position] + noise
+        log = RunLog(times=times, data=data, _pending=np.ones(times.size, dtype=bool),
+                     _robot_rows=robot_rows, _to_state=hls.state_of_logged)
+        log._derive(touchdown_indices(log))
+        return log
+
+    def _derive(self, rows):
+        """Fills the derived fields of these rows (those still pending)."""
+        if self._pending is None:
+            return
+        rows = np.asarray(rows, dtype=np.intp)
+        for k in rows[self._pending[rows]].tolist():
+            robot = self._robot_rows[k]
+            state = self._to_state(float(self.times[k]), robot[:-1], robot[-1])
+            v = self.data[k]
+            v[_L["yaw"]] = state.yaw
+            v[_L["v_com_B"]] = state.v_com_B
+            v[_L["feet_rel_B"]] = state.feet_rel_B.reshape(12)
+            v[_L["R_WB"]] = state.R_WB.reshape(9)
+            v[_L["last_swing_diagonal"]] = state.last_swing_diagonal
+        self._pending[rows] = False
 
     def field(self, name) -> np.ndarray:
+        if name in _DERIVED_FIELDS and self._pending is not None and self._pending.any():
+            self._derive(np.flatnonzero(self._pending))
         return self.data[:, RunLogVector.slices[name]]
+
+    def at(self, row: int, name) -> np.ndarray:
+        """One row's field (computing only that row's derived fields)."""
+        if name in _DERIVED_FIELDS:
+            self._derive([row])
+        return self.data[row, RunLogVector.slices[name]]
+
+
+_L = RunLogVector.slices
+# The run log's own sink's columns, in EVENT_FIELDS order, within RunLogVector.
+_EVENT_COLUMNS = np.concatenate([np.arange(_L[f].start, _L[f].stop) for f in EVENT_FIELDS])
 
 
 def touchdown_indices(log: RunLog) -> np.ndarray:
@@ -130,12 +177,12 @@ def touchdown_records(log: RunLog) -> typing.List[TouchdownRecord]:
             changed = bool(np.any(np.abs(inside - before) > 1e-9))
         records.append(TouchdownRecord(
             time_s=float(log.times[row]),
-            p_com_W=log.field("p_com_W")[row].copy(),
-            yaw=float(log.field("yaw")[row, 0]),
-            v_com_B=log.field("v_com_B")[row].copy(),
-            feet_rel_B=log.field("feet_rel_B")[row].reshape(4, 3).copy(),
-            R_WB=log.field("R_WB")[row].reshape(3, 3).copy(),
-            swing_diagonal=int(round(log.field("last_swing_diagonal")[row, 0])),
+            p_com_W=log.at(row, "p_com_W").copy(),
+            yaw=float(log.at(row, "yaw")[0]),
+            v_com_B=log.at(row, "v_com_B").copy(),
+            feet_rel_B=log.at(row, "feet_rel_B").reshape(4, 3).copy(),
+            R_WB=log.at(row, "R_WB").reshape(3, 3).copy(),
+            swing_diagonal=int(round(log.at(row, "last_swing_diagonal")[0])),
             command_before=before.copy(),
             command_changed_mid_swing=changed))
         previous = row

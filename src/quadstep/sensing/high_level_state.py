@@ -25,12 +25,23 @@ from quadstep.interfaces import HighLevelState, yaw_of_rotation
 from quadstep.scenario import SensingConfig
 
 __all__ = ["HighLevelState", "HighLevelStateSystem", "compute_high_level_state",
-           "rotation_from_quaternion"]
+           "measurement_noise", "rotation_from_quaternion"]
 
 # The latch (discrete state): the last touchdown count seen, the CoM velocity and the
 # command at that touchdown, and the same at the touchdown before it.
 Latch = BlockView("Latch", [("count", 1), ("v_com_B", 3), ("v_ref", 3),
                             ("v_com_before_B", 3), ("v_ref_before", 3)])
+
+
+def measurement_noise(config: SensingConfig, seed: int, time_s: float):
+    """(position noise (3,), velocity noise (3,)) of the state sampled at time_s: drawn from
+    the generator seeded with (seed, sensing tick); zeros where the config turns it off."""
+    if config.position_noise_std <= 0 and config.velocity_noise_std <= 0:
+        return np.zeros(3), np.zeros(3)
+    tick = int(round(time_s / config.sensing_period_s))
+    rng = np.random.default_rng([seed, tick])
+    return (rng.normal(0.0, config.position_noise_std, 3) * (config.position_noise_std > 0),
+            rng.normal(0.0, config.velocity_noise_std, 3) * (config.velocity_noise_std > 0))
 
 
 def rotation_from_quaternion(quaternion_wxyz) -> np.ndarray:
@@ -116,14 +127,39 @@ class HighLevelStateSystem(LeafSystem):
         self.DeclareVectorOutputPort("v_com_B", 3, self._calc_v_com)
         self.DeclareVectorOutputPort("p_com_W", 3, self._calc_p_com)
 
-    def _noise(self, time_s):
-        c = self._config
-        if c.position_noise_std <= 0 and c.velocity_noise_std <= 0:
-            return np.zeros(3), np.zeros(3)
-        tick = int(round(time_s / c.sensing_period_s))
-        rng = np.random.default_rng([self._seed, tick])
-        return (rng.normal(0.0, c.position_noise_std, 3) * (c.position_noise_std > 0),
-                rng.normal(0.0, c.velocity_noise_std, 3) * (c.velocity_noise_std > 0))
+    @property
+    def config(self) -> SensingConfig:
+        """The sensing configuration (noise, period)."""
+        return self._config
+
+    @property
+    def seed(self) -> int:
+        """The noise's seed (the run's seed plus config.noise_seed)."""
+        return self._seed
+
+    @property
+    def indices(self):
+        """The StateIndices into robot_state."""
+        return self._indices
+
+    @property
+    def has_position_noise(self) -> bool:
+        return self._config.position_noise_std > 0
+
+    def state_of_logged(self, time_s: float, robot_state, last_swing_diagonal) -> HighLevelState:
+        """The high-level state that the port gave at time_s, from the robot state and the
+        last swing diagonal logged then (a run log stores those, not the state itself).
+
+        Every field the robot state decides (position, attitude, velocity, feet; with the
+        same noise) is what the port gave; the forces, commands and latched fields are zero.
+        """
+        i = self._indices
+        x = np.asarray(robot_state, dtype=float)
+        position_noise, velocity_noise = measurement_noise(self._config, self._seed, time_s)
+        zeros = np.zeros(3)
+        return compute_high_level_state(
+            time_s, x[i.position], x[i.quaternion], x[i.angular], x[i.linear], x[i.joint_q],
+            np.zeros(4), zeros, zeros, zeros, last_swing_diagonal, position_noise, velocity_noise)
 
     def _state(self, context) -> HighLevelState:
         x = self._robot_state.Eval(context)
@@ -131,7 +167,8 @@ class HighLevelStateSystem(LeafSystem):
         latch = _LatchArrays(context.get_discrete_state(self._latch).value())
         command = self._command.Eval(context)
         v_ref = np.where(np.isfinite(command), command, 0.0)
-        position_noise, velocity_noise = self._noise(context.get_time())
+        position_noise, velocity_noise = measurement_noise(self._config, self._seed,
+                                                            context.get_time())
         # A touchdown that the latch has not seen yet (same-tick updates): its "previous"
         # values are the ones latched at the touchdown before it.
         if self._count.Eval(context)[0] != latch.count:
