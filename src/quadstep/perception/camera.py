@@ -16,6 +16,7 @@ import typing
 import numpy as np
 
 from quadstep.errors import UsageError
+from quadstep.perception import compiled
 
 # The renderer's name in the SceneGraph.
 RENDERER_NAME = "quadstep_vtk"
@@ -130,10 +131,9 @@ class DepthProjector:
         if depth.size != self._rays_C.shape[0]:
             raise ValueError(f"depth image has {depth.size} pixels, expected "
                              f"{self.width} x {self.height}")
-        with np.errstate(invalid="ignore"):
-            valid = (depth >= self.near_m) & (depth <= self.far_m) & self._used
-            valid &= ~((depth >= self._self_in) & (depth <= self._self_out))
-        index = np.flatnonzero(valid)
+        # Compiled: (depth >= near) & (depth <= far) & used & ~inside the self filter.
+        index = compiled.valid_pixels(depth, self._used, self._self_in, self._self_out,
+                                      np.float32(self.near_m), np.float32(self.far_m))
         return index, depth[index]
 
     def depth_noise_std_m(self, depth_m: np.ndarray) -> np.ndarray:
@@ -161,6 +161,10 @@ class DepthProjector:
         index, depth, std = self._noisy_depths(depth_m, rng)
         R = X_WT[:3, :3].astype(np.float32)
         p = (X_WT[:3, :3] @ self.p_TC + X_WT[:3, 3]).astype(np.float32)
+        if depth.dtype == np.float32:
+            # Compiled, the same float32 arithmetic as below in one loop (noisy depths are
+            # float64, and numpy's mixed arithmetic is kept for them).
+            return compiled.world_points(self._rays_T, index, depth, R, p), std
         rays = self._rays_T[:, index]
         points = np.empty((depth.size, 3), dtype=np.float32)
         for k in range(3):
@@ -171,8 +175,8 @@ class DepthProjector:
     def self_pixels(self, depth_m) -> np.ndarray:
         """(height * width,) bool: pixels that see the robot itself (or are too near)."""
         depth = np.asarray(depth_m, dtype=np.float32).reshape(-1)
-        with np.errstate(invalid="ignore"):
-            return (depth < self.near_m) | ((depth >= self._self_in) & (depth <= self._self_out))
+        # Compiled: (depth < near) | ((depth >= self_in) & (depth <= self_out)).
+        return compiled.self_pixels(depth, self._self_in, self._self_out, np.float32(self.near_m))
 
     def expected_points(self, p_W: np.ndarray, X_WT: np.ndarray, cell_area_m2: float,
                         blocked_pixels: typing.Optional[np.ndarray] = None) -> np.ndarray:

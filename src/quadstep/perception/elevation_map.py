@@ -13,8 +13,7 @@ Plain numpy; the window follows the robot and keeps the cells two windows share.
 import math
 
 import numpy as np
-from scipy import ndimage
-
+from quadstep.perception import compiled
 from quadstep.perception.camera import depth_to_points_W
 from quadstep.perception.grid import ElevationGrid, GridGeometry
 
@@ -47,68 +46,35 @@ def fuse_points(grid: ElevationGrid, points_W: np.ndarray, variance_m2, config) 
     points_W = points_W.reshape(-1, 3)
     geometry = grid.geometry
     nx, ny = geometry.shape
-    n_cells = nx * ny
     result = grid.copy()
-    # Cell of each point; NaN coordinates fail every comparison and drop out.
-    with np.errstate(invalid="ignore"):
-        fx = (points_W[:, 0] - geometry.origin_xy[0]) / geometry.resolution + 0.5
-        fy = (points_W[:, 1] - geometry.origin_xy[1]) / geometry.resolution + 0.5
-        keep = (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny) & np.isfinite(points_W[:, 2])
     variance_m2 = np.asarray(variance_m2, dtype=float)
-    if variance_m2.ndim:
-        with np.errstate(invalid="ignore"):
-            keep &= np.isfinite(variance_m2) & (variance_m2 > 0)
-    elif not (np.isfinite(variance_m2) and variance_m2 > 0):
+    if not variance_m2.ndim:
+        if not (np.isfinite(variance_m2) and variance_m2 > 0):
+            return result
+        variance_m2 = np.full(points_W.shape[0], float(variance_m2))
+    if not points_W.shape[0]:
         return result
-    index = np.flatnonzero(keep)
-    if not index.size:
-        return result
-    cell = fx[index].astype(np.intp) * ny + fy[index].astype(np.intp)
-    z = points_W[index, 2].astype(float)
-    var = np.maximum(variance_m2[index] if variance_m2.ndim else np.full(index.size, variance_m2),
-                     config.min_variance)
-
-    # The frame's top surface per cell.
-    top = np.full(n_cells, -np.inf)
-    np.maximum.at(top, cell, z)
-    on_top = z >= top[cell] - config.top_surface_band - 3.0 * np.sqrt(var)
-    cell, z, var = cell[on_top], z[on_top], var[on_top]
-
-    # The frame's observation per cell: the fusion of its points (precision-weighted).
-    weight = 1.0 / var
-    precision_obs = np.bincount(cell, weight, minlength=n_cells)
-    observed = precision_obs > 0
-    z_obs = np.zeros(n_cells)
-    z_obs[observed] = np.bincount(cell, weight * z, minlength=n_cells)[observed] / precision_obs[observed]
-    var_obs = np.full(n_cells, np.inf)
-    var_obs[observed] = 1.0 / precision_obs[observed]
-
-    height = result.height_m.reshape(-1)
-    variance = result.variance_m2.reshape(-1)
-    prior_known = np.isfinite(height)
-    if result.assumed is not None:
-        # An assumed height gives way to the first observation.
-        assumed = result.assumed.reshape(-1)
-        prior_known &= ~assumed
-        assumed[observed] = False
-    with np.errstate(invalid="ignore"):
-        gap = z_obs - height
-        # Differences within fuse_within are noise and always fused, however sure both
-        # sides are; beyond it, the Mahalanobis distance decides.
-        limit = np.maximum(config.mahalanobis_threshold * np.sqrt(var_obs + variance),
-                           config.fuse_within)
-    new = observed & ~prior_known
-    higher = observed & prior_known & (gap > limit)
-    lower = observed & prior_known & (gap < -limit)
-    fuse = observed & prior_known & ~higher & ~lower
-
-    replace = new | higher
-    height[replace] = z_obs[replace]
-    variance[replace] = var_obs[replace]
-    gain = variance[fuse] / (variance[fuse] + var_obs[fuse])
-    height[fuse] = height[fuse] + gain * gap[fuse]
-    variance[fuse] = np.maximum((1.0 - gain) * variance[fuse], config.min_variance)
-    variance[lower] += config.multi_height_noise
+    # Compiled (perception/compiled.py), step by step as follows. Each point's cell (NaN
+    # coordinates and points outside the window drop out; the arithmetic in the points'
+    # type, as numpy's with Python floats); the frame's top surface per cell (points more
+    # than top_surface_band + 3 sigma below the cell's highest are dropped); the frame's
+    # observation per cell: the precision-weighted fusion of its points.
+    real = points_W.dtype.type
+    precision, weighted = compiled.frame_observations(
+        np.ascontiguousarray(points_W), np.ascontiguousarray(variance_m2),
+        real(geometry.origin_xy[0]), real(geometry.origin_xy[1]), real(geometry.resolution),
+        real(0.5), nx, ny, float(config.min_variance), float(config.top_surface_band))
+    # Then per observed cell: no estimate yet (or an assumed one, which gives way to the
+    # first observation): replaced; differences within fuse_within are noise and always
+    # fused, however sure both sides are; beyond it, the Mahalanobis distance decides: a
+    # higher observation replaces, a lower one only inflates the variance, and the rest
+    # are Kalman-fused.
+    has_assumed = result.assumed is not None
+    compiled.fuse_observations(
+        result.height_m.reshape(-1), result.variance_m2.reshape(-1),
+        result.assumed.reshape(-1) if has_assumed else np.zeros(0, dtype=bool), has_assumed,
+        precision, weighted, float(config.mahalanobis_threshold), float(config.fuse_within),
+        float(config.min_variance), float(config.multi_height_noise))
     return result
 
 
@@ -143,33 +109,36 @@ def mark_in_view(grid: ElevationGrid, projector, X_WT: np.ndarray, config,
     """
     if grid.in_view is None or not np.all(np.isfinite(X_WT)):
         return grid
-    known = np.isfinite(grid.height_m)
-    candidates = ~known & ~grid.in_view
-    if grid.looked_at is not None:
-        candidates |= ~known & ~grid.looked_at
-    if not candidates.any():
+    # The candidates: unknown cells not yet in view, or never looked at.
+    looked_at = grid.in_view if grid.looked_at is None else grid.looked_at
+    rows, cols = compiled.view_candidates(grid.height_m, grid.in_view, looked_at)
+    if not rows.size:
         return grid
-    ground_z = float(np.median(grid.height_m[known])) if known.any() else \
-        float(X_WT[2, 3]) - config.floor_below_trunk
     # Where would the camera have seen this cell's floor? At the height of the highest
     # known cell nearby (a landing's far end lies at the landing's height, and may be out
     # of view where the floor's height would be in view), else at the map's median.
-    size = 2 * int(round(config.view_reference_radius / grid.geometry.resolution)) + 1
-    nearby = ndimage.maximum_filter(np.where(known, grid.height_m, -np.inf), size=size,
-                                    mode="nearest")[candidates]
+    geometry = grid.geometry
+    radius = int(round(config.view_reference_radius / geometry.resolution))
+    nearby = compiled.nearby_maximum(grid.height_m, radius)[rows, cols]
     local = np.isfinite(nearby)
-    index = np.nonzero(candidates)
-    centers = grid.geometry.cell_centers()[index]
-    p_W = np.column_stack([centers, np.where(local, nearby, ground_z)])
+    reference_z = nearby
+    if not local.all():
+        known = np.isfinite(grid.height_m)
+        ground_z = float(np.median(grid.height_m[known])) if known.any() else \
+            float(X_WT[2, 3]) - config.floor_below_trunk
+        reference_z = np.where(local, nearby, ground_z)
+    centers = compiled.cell_centers_at(geometry.origin_xy[0], geometry.origin_xy[1],
+                                       geometry.resolution, rows, cols)
+    p_W = np.column_stack([centers, reference_z])
     blocked = None if depth_m is None else projector.self_pixels(depth_m)
-    count = projector.expected_points(p_W, X_WT, grid.geometry.resolution ** 2, blocked)
+    count = projector.expected_points(p_W, X_WT, geometry.resolution ** 2, blocked)
+    # looked_at |= seen; in_view |= seen where the reference height is local: only unknown
+    # cells beside known ones matter for the costmap (they make their neighbours an edge),
+    # and only there is the reference height local.
     seen = count >= config.view_min_points
-    if grid.looked_at is not None:
-        grid.looked_at[index] |= seen
-    # Only unknown cells beside known ones matter for the costmap (they make their
-    # neighbours an edge), and only there is the reference height local.
-    edge = seen & local if config.view_needs_known_neighbour else seen
-    grid.in_view[index] |= edge
+    compiled.mark_seen(grid.in_view, looked_at if grid.looked_at is not None else
+                       np.zeros_like(grid.in_view), rows, cols, seen, local,
+                       bool(config.view_needs_known_neighbour))
     return grid
 
 
@@ -185,23 +154,18 @@ def assume_footprint(grid: ElevationGrid, X_WT: np.ndarray, config) -> Elevation
     """
     if grid.assumed is None or config.footprint_box is None or not np.all(np.isfinite(X_WT)):
         return grid
-    unknown = ~np.isfinite(grid.height_m)
-    if grid.looked_at is not None:
-        unknown &= ~grid.looked_at
-    if grid.in_view is not None:
-        unknown &= ~grid.in_view
-    if not unknown.any():
-        return grid
-    centers = grid.geometry.cell_centers()[unknown]
+    # Compiled: the unknown cells never looked at nor in view whose centres lie inside
+    # the box, in the trunk's heading frame.
+    nothing = np.zeros(grid.height_m.shape, dtype=bool)
     yaw = math.atan2(X_WT[1, 0], X_WT[0, 0])
-    d = centers - X_WT[:2, 3]
-    c, s = math.cos(yaw), math.sin(yaw)
-    x_T, y_T = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
-    b = config.footprint_box
-    inside = (x_T >= b[0]) & (x_T <= b[1]) & (y_T >= b[2]) & (y_T <= b[3])
-    if not inside.any():
+    geometry = grid.geometry
+    index = compiled.footprint_cells(
+        grid.height_m, nothing if grid.looked_at is None else grid.looked_at,
+        nothing if grid.in_view is None else grid.in_view, geometry.origin_xy[0],
+        geometry.origin_xy[1], geometry.resolution, float(X_WT[0, 3]), float(X_WT[1, 3]),
+        math.cos(yaw), math.sin(yaw), np.asarray(config.footprint_box, dtype=float))
+    if not index[0].size:
         return grid
-    index = tuple(i[inside] for i in np.nonzero(unknown))
     grid.height_m[index] = float(X_WT[2, 3]) - config.floor_below_trunk
     grid.variance_m2[index] = config.footprint_variance
     grid.assumed[index] = True
