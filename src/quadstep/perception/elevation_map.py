@@ -7,7 +7,8 @@ what is seen past an edge), then fused with the cell's estimate as independent
 measurements (a 1D Kalman update per point, vectorised with bincount). An observation
 far above the estimate (Mahalanobis distance) replaces it; one far below is ignored and
 only inflates the cell's variance, so stale heights eventually give way.
-Plain numpy; the window follows the robot and keeps the cells two windows share.
+numpy, with the per-point and per-cell loops compiled (perception/compiled.py, the same
+arithmetic); the window follows the robot and keeps the cells two windows share.
 """
 
 import math
