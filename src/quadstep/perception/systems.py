@@ -18,7 +18,7 @@ from quadstep.interfaces import yaw_of_rotation
 from quadstep.perception.camera import AddDepthCamera, DepthProjector
 from quadstep.perception.costmap import build_costmap
 from quadstep.perception.elevation_map import map_depth_frame, window_geometry
-from quadstep.perception.grid import ElevationGrid
+from quadstep.perception.grid import ElevationGrid, GridGeometry
 from quadstep.perception.truth_map import TruthMapCache, truth_elevation_grid
 
 
@@ -112,7 +112,10 @@ class TruthMapper(LeafSystem):
         - elevation_map
 
     The window follows ``X_WB`` (the trunk's pose) like ElevationMapper's, updating at
-    `rate_hz`; a non-finite pose keeps the last window.
+    `rate_hz`; a non-finite pose keeps the last window. The window's origin is the
+    system's (discrete) state, and the map is computed from it when read, once per
+    window: the map itself is no state (Drake copies abstract state at every update of
+    its system, twice; a ground-truth map is a function of its window).
 
     Args:
         height_fn: vectorised terrain height (x, y) -> z, -inf = no ground
@@ -134,11 +137,15 @@ class TruthMapper(LeafSystem):
             self._cache = TruthMapCache(height_fn, (x0 - margin_x, x1 + margin_x,
                                                     y0 - margin_y, y1 + margin_y), map_config)
         self.DeclareAbstractInputPort("X_WB", AbstractValue.Make(RigidTransform()))
-        initial = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, map_config))
-        self._grid_index = self.DeclareAbstractState(AbstractValue.Make(initial))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / float(rate_hz), 0.0, self._update)
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
-        self.DeclareStateOutputPort("elevation_map", self._grid_index)
+        self._initial = ElevationGrid.unknown(window_geometry((0.0, 0.0), 0.0, map_config))
+        self._shape = self._initial.geometry.shape
+        # [1 once a window is set (0: the initial unknown map), its origin x, y (m)].
+        self._window_index = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0]))
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(rate_hz), 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        self.DeclareAbstractOutputPort(
+            "elevation_map", lambda: AbstractValue.Make(self._initial), self._calc_map,
+            prerequisites_of_calc={self.discrete_state_ticket(self._window_index)})
 
     def window(self, geometry) -> ElevationGrid:
         """The ground truth of one window (from the cache when it covers it)."""
@@ -146,15 +153,20 @@ class TruthMapper(LeafSystem):
             return self._cache.window(geometry)
         return truth_elevation_grid(self._height_fn, None, self._map_config, geometry=geometry)
 
-    def _update(self, context, state):
+    def _calc_map(self, context, output):
+        has_window, x, y = context.get_discrete_state(self._window_index).value()
+        output.set_value(self._initial if not has_window else self.window(
+            GridGeometry((x, y), self._map_config.resolution, self._shape)))
+
+    def _update(self, context, discrete_state):
         xy, yaw, _ = _pose_xy_yaw(self.get_input_port(0).Eval(context))
         if not (np.all(np.isfinite(xy)) and np.isfinite(yaw)):
             return EventStatus.DidNothing()
-        geometry = window_geometry(xy, yaw, self._map_config)
-        grid = context.get_abstract_state(self._grid_index).get_value()
-        if grid.geometry == geometry and np.isfinite(grid.height_m).any():
+        origin = window_geometry(xy, yaw, self._map_config).origin_xy
+        has_window, x, y = context.get_discrete_state(self._window_index).value()
+        if has_window and (x, y) == origin:
             return EventStatus.DidNothing()
-        state.get_mutable_abstract_state(self._grid_index).set_value(self.window(geometry))
+        discrete_state.get_mutable_vector(self._window_index).SetFromVector([1.0, *origin])
         return EventStatus.Succeeded()
 
 

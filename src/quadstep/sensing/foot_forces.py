@@ -1,5 +1,7 @@
 """Foot contact forces from the plant's contact results (what Aliengo's foot sensors report)."""
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
@@ -22,15 +24,16 @@ def foot_forces_from_contact_results(contact_results, calf_body_indices) -> np.n
     for i in range(contact_results.num_point_pair_contacts()):
         info = contact_results.point_pair_contact_info(i)
         leg = leg_of.get(int(info.bodyB_index()))
-        sign = 1.0
-        if leg is None:
+        if leg is not None:
+            f = info.contact_force()
+        else:
             leg = leg_of.get(int(info.bodyA_index()))
-            sign = -1.0
             if leg is None:
                 continue
-        f = info.contact_force() * sign
+            f = -info.contact_force()  # the force on the foot (body A)
         forces[leg] = f if forces[leg] is None else forces[leg] + f
-    return np.array([0.0 if f is None else float(np.sqrt(f @ f)) for f in forces])
+    # math.sqrt: the same correctly rounded square root as numpy's, on a Python float.
+    return np.array([0.0 if f is None else math.sqrt(f @ f) for f in forces])
 
 
 class FootContactForces(LeafSystem):

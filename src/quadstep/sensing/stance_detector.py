@@ -20,6 +20,7 @@ EventStatus.DidNothing() when it is unchanged).
 """
 
 
+import numba
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
@@ -56,43 +57,63 @@ def initial_detector_state() -> np.ndarray:
 def detector_step(x, foot_forces, time_s, liftoff_force_n=5.0, touchdown_force_n=10.0,
                   hold_s=0.010) -> np.ndarray:
     """The detector's state after reading `foot_forces` (4,) at `time_s` (a new array)."""
-    # Scalar Python on the vector's entries (_D: the fields' indices); the same comparisons
-    # and sums as the numpy form, which cost a microsecond each on 4-vectors.
-    new = np.array(x, dtype=float)
-    forces = np.asarray(foot_forces, dtype=float).tolist()
-    contact_at = _D["foot_contact"].start
-    was = [v > 0.5 for v in new[contact_at:contact_at + 4].tolist()]
-    contact = [True if f >= touchdown_force_n else (False if f <= liftoff_force_n else w)
-               for f, w in zip(forces, was)]
-    lifted = [leg for leg in range(4) if was[leg] and not contact[leg]]
-    if lifted:
-        new[_D["pending_diagonal"].start] = DIAGONAL_OF_FOOT[lifted[0]]
-    new[contact_at:contact_at + 4] = contact
-    air_at = _D["air_updates"].start
-    for leg in range(4):
-        if not contact[leg]:
-            new[air_at + _DIAGONAL_OF_FOOT[leg]] += 1.0
-    candidate = float(all(contact))
-    candidate_at, since_at = _D["candidate"].start, _D["candidate_since"].start
-    if candidate != new[candidate_at]:
-        new[candidate_at] = candidate
-        new[since_at] = time_s
-    stance_at = _D["full_stance"].start
-    if candidate != new[stance_at] and time_s - new[since_at] >= hold_s - 1e-9:
-        new[stance_at] = candidate
-        if candidate:
-            new[_D["touchdown_count"].start] += 1
-            air_0, air_1 = new[air_at], new[air_at + 1]
-            new[_D["last_swing_diagonal"].start] = (
-                float(0 if air_0 >= air_1 else 1) if air_0 != air_1
-                else new[_D["pending_diagonal"].start])
-            new[air_at:air_at + 2] = 0.0
-            new[_D["last_touchdown_time"].start] = time_s
-    return new
+    return _detector_step(np.asarray(x, dtype=float), np.asarray(foot_forces, dtype=float),
+                          float(time_s), float(liftoff_force_n), float(touchdown_force_n),
+                          float(hold_s))
 
 
 _D = DetectorState.slices
-_DIAGONAL_OF_FOOT = tuple(int(d) for d in DIAGONAL_OF_FOOT)
+_CONTACT = _D["foot_contact"].start
+_CANDIDATE = _D["candidate"].start
+_SINCE = _D["candidate_since"].start
+_STANCE = _D["full_stance"].start
+_COUNT = _D["touchdown_count"].start
+_LAST_DIAGONAL = _D["last_swing_diagonal"].start
+_PENDING = _D["pending_diagonal"].start
+_TOUCHDOWN_TIME = _D["last_touchdown_time"].start
+_AIR = _D["air_updates"].start
+_DIAGONAL_OF_FOOT = np.array([int(d) for d in DIAGONAL_OF_FOOT], dtype=np.int64)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _detector_step(x, forces, time_s, liftoff_force_n, touchdown_force_n, hold_s):
+    # Compiled (a Python update costs tens of microseconds at 200 Hz); comparisons and
+    # increments only, so the state is the same to the bit as the Python form's.
+    new = x.copy()
+    contact = np.empty(4, dtype=np.bool_)
+    lifted = -1
+    for leg in range(4):
+        was = new[_CONTACT + leg] > 0.5
+        f = forces[leg]
+        contact[leg] = True if f >= touchdown_force_n else (False if f <= liftoff_force_n
+                                                            else was)
+        if lifted < 0 and was and not contact[leg]:
+            lifted = leg
+    if lifted >= 0:
+        new[_PENDING] = _DIAGONAL_OF_FOOT[lifted]
+    all_down = True
+    for leg in range(4):
+        new[_CONTACT + leg] = 1.0 if contact[leg] else 0.0
+        if not contact[leg]:
+            new[_AIR + _DIAGONAL_OF_FOOT[leg]] += 1.0
+            all_down = False
+    candidate = 1.0 if all_down else 0.0
+    if candidate != new[_CANDIDATE]:
+        new[_CANDIDATE] = candidate
+        new[_SINCE] = time_s
+    if candidate != new[_STANCE] and time_s - new[_SINCE] >= hold_s - 1e-9:
+        new[_STANCE] = candidate
+        if all_down:
+            new[_COUNT] += 1
+            air_0, air_1 = new[_AIR], new[_AIR + 1]
+            if air_0 != air_1:
+                new[_LAST_DIAGONAL] = 0.0 if air_0 >= air_1 else 1.0
+            else:
+                new[_LAST_DIAGONAL] = new[_PENDING]
+            new[_AIR] = 0.0
+            new[_AIR + 1] = 0.0
+            new[_TOUCHDOWN_TIME] = time_s
+    return new
 
 
 class StanceDetector(LeafSystem):
