@@ -166,6 +166,12 @@ class ElevationGrid:
                              None if self.assumed is None else self.assumed.copy(),
                              None if self.looked_at is None else self.looked_at.copy())
 
+    def __deepcopy__(self, memo) -> "ElevationGrid":
+        # A deep copy (the geometry is immutable): Drake clones a map held as abstract
+        # state twice at every update of its system, and copy.deepcopy's generic walk of
+        # the dataclass cost ten times these array copies.
+        return self.copy()
+
     def moved_to(self, geometry: GridGeometry) -> "ElevationGrid":
         """This grid's estimates in another window: shared cells kept, new cells unknown."""
         if geometry == self.geometry:
