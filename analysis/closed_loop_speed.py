@@ -28,7 +28,7 @@ import sys
 import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-BASELINE = "bb067f5"   # the commit this work started from (the branch point of rtf)
+BASELINE = "f1be0bd"   # the commit this round started from (the branch point of rtf, issue 16 part 4)
 SCENARIOS = ("scenario_1", "scenario_2", "scenario_3")
 HORIZONS = (3, 5, 7)
 # The equivalence runs' planning budget (s): far beyond any search, so that no plan
