@@ -199,3 +199,22 @@ def test_a_stance_foot_unloading_mid_swing_does_not_relabel_the_step(swinging):
     assert DetectorState(states[-1]).last_swing_diagonal == swinging
     # The per-diagonal air time starts again at each edge.
     assert np.all(DetectorState(states[-1]).air_updates == 0.0)
+
+
+@pytest.mark.parametrize("noise_std", [0.0, 0.02])
+def test_state_of_logged_is_what_the_port_gave(noise_std):
+    # The run log stores the robot state and rebuilds the high-level state from it: every
+    # field the robot state decides must be the port's, to the bit, noise included.
+    indices, x = _known_pose()
+    config = SensingConfig(position_noise_std=noise_std, velocity_noise_std=noise_std)
+    dut = HighLevelStateSystem(indices, config, seed=7)
+    context = dut.CreateDefaultContext()
+    for name, value in (("robot_state", x), ("foot_forces", np.full(4, 60.0)),
+                        ("velocity_command", [0.2, 0.0, 0.0]), ("touchdown_count", [3.0]),
+                        ("last_swing_diagonal", [1.0])):
+        dut.GetInputPort(name).FixValue(context, value)
+    context.SetTime(0.135)
+    port = dut.GetOutputPort("high_level_state").Eval(context)
+    logged = dut.state_of_logged(0.135, x, 1.0)
+    for field in ("p_com_W", "yaw", "R_WB", "v_com_B", "feet_rel_B", "last_swing_diagonal"):
+        np.testing.assert_array_equal(getattr(logged, field), getattr(port, field), err_msg=field)

@@ -87,3 +87,47 @@ def test_a_fixed_velocity_command_makes_the_station_trot():
     assert abs(state.p_com_W[1]) < 0.1 and abs(state.yaw) < 0.1
     assert state.last_swing_diagonal in (0, 1)
     np.testing.assert_allclose(state.v_ref, [speed_mps, 0.0, 0.0])
+
+
+def test_the_run_log_rebuilds_the_high_level_state_of_every_sample():
+    # The station logs its robot's state in C++ (robot_state_log); the run log turns each
+    # sample back into the high-level state that the port gave then, at the touchdowns at
+    # once and at every other sample when asked.
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from quadstep.diagram import AddRunLog
+    from quadstep.evaluation.logging import RunLog, touchdown_indices
+
+    scenario = LoadScenarioFromString(FLAT, "flat_ground")
+    builder = DiagramBuilder()
+    station = MakeRobotStation(scenario)
+    robot = builder.AddSystem(station.diagram)
+    command = builder.AddSystem(ConstantVectorSource([0.4, 0.0, 0.0]))
+    builder.Connect(command.get_output_port(), robot.GetInputPort("velocity_command"))
+    sinks = AddRunLog(builder, robot, command.get_output_port(), scenario)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    states_port = robot.GetOutputPort("high_level_state")
+    robot_context = robot.GetMyContextFromRoot(context)
+    period = scenario.sensing.sensing_period_s
+    seen = {}
+    # The port's state when AdvanceTo reaches a sample's instant: the sinks publish then,
+    # before that instant's updates.
+    for k in range(1, 241):
+        simulator.AdvanceTo(k * period)
+        seen[k] = states_port.Eval(robot_context)
+    log = RunLog.from_sink(sinks, context)
+    np.testing.assert_allclose(log.times[1:241], period * np.arange(1, 241), atol=1e-12)
+    rows = touchdown_indices(log)
+    assert len(rows) >= 2
+    for row in list(rows) + [5, 77, 200]:
+        state = seen[int(row)]
+        for field in ("p_com_W", "yaw", "v_com_B", "feet_rel_B", "R_WB", "last_swing_diagonal"):
+            np.testing.assert_array_equal(
+                log.at(int(row), field), np.reshape(getattr(state, field), -1), err_msg=field)
+    # Asking for a whole field computes every row.
+    np.testing.assert_array_equal(log.field("yaw")[200, 0], seen[200].yaw)
+    assert np.all(np.isfinite(log.field("R_WB")))
