@@ -22,7 +22,7 @@ EventStatus.DidNothing() when it is unchanged).
 
 import numba
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from quadstep.drake_util import BlockView
 from quadstep.interfaces import DIAGONAL_OF_FOOT
@@ -62,6 +62,9 @@ def detector_step(x, foot_forces, time_s, liftoff_force_n=5.0, touchdown_force_n
                           float(hold_s))
 
 
+# The detector's output ports, each one block of its state.
+OUTPUTS = ("full_stance", "touchdown_count", "last_swing_diagonal", "foot_contact",
+           "last_touchdown_time")
 _D = DetectorState.slices
 _CONTACT = _D["foot_contact"].start
 _CANDIDATE = _D["candidate"].start
@@ -149,17 +152,16 @@ class StanceDetector(LeafSystem):
         self._forces = self.DeclareVectorInputPort("foot_forces", 4)
         self._state = self.DeclareDiscreteState(initial_detector_state())
         self.DeclarePeriodicDiscreteUpdateEvent(config.sensing_period_s, 0.0, self._update)
-        for name in ("full_stance", "touchdown_count", "last_swing_diagonal", "foot_contact",
-                     "last_touchdown_time"):
+        # Each output is a copy of its block of the state, kept as a state group of its own
+        # and written with it: a state output port is served in C++ (a Python calc of a
+        # slice, five of them at every sample, cost more than the detector's step).
+        initial = initial_detector_state()
+        self._outputs = []
+        for name in OUTPUTS:
             block = DetectorState.slices[name]
-            self.DeclareVectorOutputPort(
-                name, block.stop - block.start, self._make_calc(block),
-                prerequisites_of_calc={self.discrete_state_ticket(self._state)})
-
-    def _make_calc(self, block: slice):
-        def calc(context, output: BasicVector):
-            output.SetFromVector(context.get_discrete_state(self._state).value()[block])
-        return calc
+            group = self.DeclareDiscreteState(initial[block])
+            self.DeclareStateOutputPort(name, group)
+            self._outputs.append((group, block))
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).value()
@@ -167,4 +169,6 @@ class StanceDetector(LeafSystem):
         new = detector_step(x, forces, context.get_time(), self._liftoff, self._touchdown,
                             self._hold)
         discrete_state.get_mutable_vector(self._state).SetFromVector(new)
+        for group, block in self._outputs:
+            discrete_state.get_mutable_vector(group).SetFromVector(new[block])
         return EventStatus.Succeeded()
