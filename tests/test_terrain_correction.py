@@ -117,13 +117,15 @@ def test_the_committed_surrogate_correction_loads_with_the_model_set():
     from quadstep.motion_models import MotionModelSet, default_model_set_dir
     models = MotionModelSet.load(default_model_set_dir())
     assert models.terrain is not None
-    # Fitted on the level changes up only (analysis/terrain_correction.py).
-    assert models.terrain.meta["base_features"] == ["up_front", "up_rear"]
+    # Fitted on all five level-change features over walks on the benchmark's distribution
+    # (analysis/terrain_correction.py --source benchmark; terrain_correction_dagger0.md).
+    assert models.terrain.meta["base_features"] == ["up_front", "down_front", "up_rear",
+                                                    "down_rear", "stance_tilt"]
     up_rear = np.zeros((1, len(FEATURE_NAMES)))
     up_rear[0, FEATURE_NAMES.index("up_rear")] = 0.06 / HEIGHT_SCALE_M
     up_rear[0, FEATURE_NAMES.index("up_rear*vx_cmd")] = 0.06 / HEIGHT_SCALE_M
     # A rear foot climbing 6 cm at 1 m/s lands short of the level-ground prediction.
-    assert models.terrain.correction(up_rear)[0, OUTPUTS.index("fdm_dx")] < -0.03
+    assert models.terrain.correction(up_rear)[0, OUTPUTS.index("fdm_dx")] < -0.01
 
 
 def test_the_planners_fast_correction_is_the_features_times_the_weights():
