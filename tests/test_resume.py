@@ -187,3 +187,22 @@ def test_a_stream_drops_a_cut_line_and_refuses_another_context(tmp_path):
         ResultStream(path, "evaluate", {"scenario file": "b"}).open()
     with pytest.raises(UsageError, match="quadstep evaluate"):
         ResultStream(path, "benchmark", {"scenario file": "a"}).open()
+
+
+def test_collect_runs_a_scenario_files_controller_and_keeps_it_apart(tmp_path, capsys):
+    # `collect --scenario-file` (e.g. `quadstep calibrate`'s output) runs that scenario's
+    # controller: the dataset records it, and parts of it are not resumed by the defaults.
+    scenario = tmp_path / "twin.yaml"
+    scenario.write_text("calibrated:\n  controller: {swing_duration_s: 0.26}\n")
+    out = tmp_path / "ds"
+    collect = ["collect", "--out", str(out), "--workers", "1", "--steady-hold", "0.3",
+               "--limit", "1"]
+    assert main(collect + ["--scenario-file", str(scenario)]) == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["controller"]["config"]["swing_duration_s"] == 0.26
+    capsys.readouterr()
+    assert main(collect + ["--force"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1 and "swing_duration_s" in error
+    assert main(collect + ["--scenario", "calibrated"]) == 2
+    assert "--scenario needs --scenario-file" in capsys.readouterr().err

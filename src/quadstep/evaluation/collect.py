@@ -230,11 +230,15 @@ def RunEpisode(episode: Episode, scenario=None):
 
 def CollectionProtocol(repetitions: int = 5, mixed_episodes: int = 30, seed: int = 0,
                        steady_hold_s: float = STEADY_HOLD_S,
-                       stepwise_episodes: int = 24) -> dict:
+                       stepwise_episodes: int = 24, scenario=None) -> dict:
     """Every setting that shapes the collected samples, as plain values: the protocol's
     sizes and seed, its fixed speeds and holds, and the controller, sensing and plant
-    that the episodes run (`--limit` is not one: it takes a prefix of the episodes)."""
+    that the episodes run, `scenario`'s (default: the defaults; `--limit` is not one: it
+    takes a prefix of the episodes)."""
     from quadstep.scenario import ControllerConfig, PlantConfig, SensingConfig
+    controller, sensing, plant = ((scenario.controller, scenario.sensing, scenario.plant)
+                                  if scenario is not None else
+                                  (ControllerConfig(), SensingConfig(), PlantConfig()))
     protocol = {
         "repetitions": repetitions, "mixed_episodes": mixed_episodes,
         "stepwise_episodes": stepwise_episodes, "steady_hold_s": float(steady_hold_s),
@@ -245,8 +249,8 @@ def CollectionProtocol(repetitions: int = 5, mixed_episodes: int = 30, seed: int
         "episode_sizes": [TRANSITION_PAIRS_PER_EPISODE, MIXED_SEGMENTS_PER_EPISODE,
                           STEPWISE_STEPS_PER_EPISODE],
         "records_dropped_before_fall": RECORDS_DROPPED_BEFORE_FALL, "terrain": "open ground",
-        "controller": dc.asdict(ControllerConfig()), "sensing": dc.asdict(SensingConfig()),
-        "plant": dc.asdict(PlantConfig())}
+        "controller": dc.asdict(controller), "sensing": dc.asdict(sensing),
+        "plant": dc.asdict(plant)}
     return json.loads(json.dumps(protocol))  # as it reads back from protocol.json
 
 
@@ -308,10 +312,16 @@ def _part_path(parts_dir, episode_id):
     return os.path.join(parts_dir, f"{episode_id}.npz")
 
 
-def _run_episode(episode: Episode):
-    """A worker's task: an episode (its commands, holds and seed) in, its samples and info
-    out."""
-    return RunEpisode(episode)
+def _run_episode(episode: Episode, sections=None):
+    """A worker's task: an episode (its commands, holds and seed) and the controller,
+    sensing and plant sections (plain dicts, the protocol's) in, its samples and info out."""
+    scenario = None
+    if sections is not None:
+        from quadstep.scenario import ControllerConfig, PlantConfig, Scenario, SensingConfig
+        scenario = Scenario(controller=ControllerConfig(**sections["controller"]),
+                            sensing=SensingConfig(**sections["sensing"]),
+                            plant=PlantConfig(**sections["plant"]))
+    return RunEpisode(episode, scenario)
 
 
 def _save_part(parts_dir, protocol_digest, episode_id, samples, info):
@@ -338,10 +348,12 @@ def _load_part(path, protocol_digest):
 
 def Collect(out: str, cluster=None, repetitions: int = 5, mixed_episodes: int = 30,
             steady_hold_s: float = STEADY_HOLD_S, seed: int = 0, limit: int = None,
-            stepwise_episodes: int = 24, force: bool = False, make_parent: bool = False):
+            stepwise_episodes: int = 24, force: bool = False, make_parent: bool = False,
+            scenario=None):
     """Runs the protocol (resuming finished episodes of the same protocol), one task per
     episode on a Dask cluster (`cluster`, a ClusterOptions; default: the embedded one), and
-    writes the dataset to `out`.
+    writes the dataset to `out`. The episodes run `scenario`'s controller, sensing and
+    plant on open ground (default: the defaults; e.g. a `quadstep calibrate` output).
 
     Before any episode runs, UsageError (exit 2) when `out` cannot be written, when it
     holds a dataset and `force` is not set (or anything else), or when `out`.parts holds
@@ -357,7 +369,8 @@ def Collect(out: str, cluster=None, repetitions: int = 5, mixed_episodes: int = 
 
     cluster = cluster or ClusterOptions()
     protocol = CollectionProtocol(repetitions, mixed_episodes, seed, steady_hold_s,
-                                  stepwise_episodes)
+                                  stepwise_episodes, scenario)
+    sections = {k: protocol[k] for k in ("controller", "sensing", "plant")}
     digest = _protocol_digest(protocol)
     episodes = MakeProtocol(repetitions, mixed_episodes, seed, steady_hold_s, stepwise_episodes)
     if limit is not None:
@@ -379,7 +392,7 @@ def Collect(out: str, cluster=None, repetitions: int = 5, mixed_episodes: int = 
             with SweepClient(cluster, len(todo)) as client, \
                     tqdm(total=len(todo), desc="episodes", unit="ep") as bar:
                 for index, result in RunTasks(client, _run_episode,
-                                              [(i, (e,)) for i, e in enumerate(todo)]):
+                                              [(i, (e, sections)) for i, e in enumerate(todo)]):
                     if isinstance(result, Crashed):
                         crashed.append(f"{todo[index].episode_id} ({result.reason})")
                     else:
@@ -452,6 +465,12 @@ def add_arguments(parser):
     parser.add_argument("--seed", type=int, default=0, help="protocol seed (default: 0)")
     parser.add_argument("--limit", type=int, default=None, metavar="E",
                         help="run only the first E episodes (for a quick look; default: all)")
+    parser.add_argument("--scenario-file", default=None, metavar="F",
+                        help="run the controller, sensing and plant sections of a scenario in "
+                             "this file, e.g. `quadstep calibrate`'s output (default: the "
+                             "defaults); the terrain is open ground either way")
+    parser.add_argument("--scenario", default=None, metavar="NAME",
+                        help="that scenario's name (with --scenario-file; default: calibrated)")
 
 
 def run(args):
@@ -464,7 +483,13 @@ def run(args):
         raise UsageError(f"--steady-hold must be positive, got {args.steady_hold}")
     if args.limit is not None and args.limit < 1:
         raise UsageError(f"--limit must be at least 1, got {args.limit}")
+    scenario = None
+    if args.scenario is not None and args.scenario_file is None:
+        raise UsageError("--scenario needs --scenario-file")
+    if args.scenario_file is not None:
+        from quadstep.scenario import LoadScenario
+        scenario = LoadScenario(args.scenario_file, args.scenario or "calibrated")
     Collect(args.out or DEFAULT_OUT, cluster, args.repetitions, args.mixed_episodes,
             args.steady_hold, args.seed, args.limit, args.stepwise_episodes, force=args.force,
-            make_parent=args.out is None)
+            make_parent=args.out is None, scenario=scenario)
     return 0
