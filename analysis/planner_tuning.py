@@ -25,10 +25,18 @@ ATTEMPTS = 9
 QUADSTEP = "{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2"
 
 
+# The planner block that scenarios/paper.yaml carried when this script's results were made
+# (its `&quadstep_planner` anchor; the file has had no planner blocks since issue 14).
+TABLE_II_BLOCK = ("{yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2, foothold_rules: "
+                  "{step_up_margin_m: 0.05, level_change_max_speed_change_mps: 0.7}}")
+
+
 def paper_planner_block():
-    """scenarios/paper.yaml's planner block (its `&quadstep_planner` anchor), as written."""
+    """scenarios/paper.yaml's planner block (its `&quadstep_planner` anchor), as written, or
+    the one it carried when this script's results were made."""
     with open(os.path.join(ROOT, "scenarios", "paper.yaml")) as f:
-        return re.search(r"(?m)^  planner: &quadstep_planner (\{.*\})$", f.read()).group(1)
+        found = re.search(r"(?m)^  planner: &quadstep_planner (\{.*\})$", f.read())
+    return found.group(1) if found else TABLE_II_BLOCK
 
 
 SETTINGS = [
