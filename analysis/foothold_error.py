@@ -45,7 +45,7 @@ def _walk(job):
     import dataclasses as dc
 
     from quadstep.evaluation.runs import RunTraversal
-    from quadstep.motion_models.terrain import terrain_features
+    from quadstep.motion_models.terrain import terrain_samples
     from quadstep.motion_models.touchdowns import samples_from_touchdowns
     from quadstep.motion_models.dataset import FootstepDataset, DIAGONAL_FEET
     from quadstep.scenario import LoadScenario
@@ -70,6 +70,11 @@ def _walk(job):
         return seed, outcome.result["reason"], np.zeros((0, 8))
     models = outcome.traversal.models
     predicted = np.array(models.predict_inputs(data.inputs), float)
+    if correction is not None:
+        # The planner's prediction: the flat one bent by the level changes under it (the
+        # features as the correction was fitted on, one row per sample of `data`).
+        features, _, _ = terrain_samples(records, terrain.height_at, models, f"walk{seed}")
+        predicted += correction.correction(features)
     index = {float(r.time_s): k for k, r in enumerate(records)}
     rows = []      # one per swing foot: its error (x, y), dv, its level change, vy, yaw rate
     for row, t in enumerate(data.time_s):
@@ -79,18 +84,6 @@ def _walk(job):
         c, s = np.cos(record.yaw), np.sin(record.yaw)
         dx, dy = predicted[row, 3:5]
         target = feet_W[swing] + np.array([c * dx - s * dy, s * dx + c * dy])
-        if correction is not None:
-            # The planner's prediction: the flat one bent by the level changes under it.
-            stance = list(DIAGONAL_FEET[1 - int(data.swing_diagonal[row])])
-            features = terrain_features(
-                terrain.height_at(feet_W[swing, 0], feet_W[swing, 1])[None],
-                terrain.height_at(target[:, 0], target[:, 1])[None],
-                terrain.height_at(feet_W[stance, 0], feet_W[stance, 1])[None],
-                np.array([1.0 if data.swing_diagonal[row] == 0 else -1.0]),
-                data.v_ref[row:row + 1, 0])
-            predicted[row] = predicted[row] + correction.correction(features)[0]
-            dx, dy = predicted[row, 3:5]
-            target = feet_W[swing] + np.array([c * dx - s * dy, s * dx + c * dy])
         dh = (terrain.height_at(target[:, 0], target[:, 1])
               - terrain.height_at(feet_W[swing, 0], feet_W[swing, 1]))
         dh = np.where(np.abs(dh) < 0.12, dh, 0.0)          # beyond: into a gap, not a level

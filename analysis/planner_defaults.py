@@ -154,7 +154,8 @@ def main(argv=None) -> int:
     lines = ["# PlannerConfig's defaults, chosen on tuning seeds of the random-terrain benchmark",
              "", f"Produced by `.venv/bin/python analysis/planner_defaults.py --terrains "
              f"{args.terrains} --first-seed {args.first_seed}"
-             + (f" --controller \"{args.controller}\" --name {args.name}" if args.controller else "")
+             + (f" --controller \"{args.controller}\"" if args.controller else "")
+             + (f" --name {args.name}" if args.name != "planner_defaults" else "")
              + f"` on {document['date']}: A* at N = 5 "
              f"on scenarios/random_terrain.yaml's terrains of **tuning seeds {seeds}** (one run "
              "each, the terrain's own start). The test seeds are reported elsewhere.", "",
