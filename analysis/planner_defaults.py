@@ -80,7 +80,7 @@ CANDIDATES = {
 
 
 def run_candidate(block, terrains, first_seed, maps, workers, folder, controller=None,
-                  models=None, keep=None):
+                  models=None, keep=None, tag="tuning"):
     """`quadstep benchmark` with `block` as the base scenario's planner (and `controller`
     as its controller section, `models` as the model set, if given); its summary rows. With
     `keep`, the benchmark's whole JSON is copied there."""
@@ -98,7 +98,7 @@ def run_candidate(block, terrains, first_seed, maps, workers, folder, controller
     command = [sys.executable, "-m", "quadstep", "benchmark", "--distribution", distribution,
                "--terrains", str(terrains), "--first-seed", str(first_seed), "--maps", *maps,
                "--planner", "astar", "--workers", str(workers), "--json", out,
-               "--tag", "tuning"] + (["--models", models] if models else [])
+               "--tag", tag] + (["--models", models] if models else [])
     subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
     if keep:
         shutil.copyfile(out, keep)

@@ -23,6 +23,7 @@ import sys
 import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
 ROOT = os.path.dirname(HERE)
 RESULTS = os.path.join(HERE, "results")
 CONTROLLER_FILE = os.path.join(ROOT, "models", "controller", "aliengo_real.yaml")
@@ -43,6 +44,12 @@ def main(argv=None) -> int:
     parser.add_argument("--name", default="twin_closed_loop")
     args = parser.parse_args(argv)
     from pydrake.common.yaml import yaml_load
+
+    from planner_defaults import run_candidate
+    from quadstep.files import check_output_file, write_json_atomic, write_text_atomic
+    outputs = [os.path.join(RESULTS, f"{args.name}.{ext}") for ext in ("json", "md")]
+    for path in outputs:
+        check_output_file(path, "--name")
     block = json.dumps(yaml_load(filename=CONTROLLER_FILE)["calibrated"]["controller"])
     report = {"controller_file": os.path.relpath(CONTROLLER_FILE, ROOT), "models": args.models}
     lines = ["# Closed loop with the calibrated twin", "",
@@ -74,20 +81,9 @@ def main(argv=None) -> int:
                                  f"{r['reason']}" for r in runs if not r["success"])
             lines.append(f"| {map_source} | {sum(r['success'] for r in runs)}/{len(runs)} | "
                          f"{failures or '-'} |")
-        with open(os.path.join(folder, "base.yaml"), "w") as f:
-            f.write(f"twin:\n  controller: {block}\n")
-        with open(os.path.join(ROOT, "scenarios", "random_terrain.yaml")) as f:
-            distribution_text = f.read()
-        distribution = os.path.join(folder, "distribution.yaml")
-        with open(distribution, "w") as f:
-            f.write(distribution_text + "\nbase: {file: base.yaml, name: twin}\n")
-        out = os.path.join(folder, "benchmark.json")
-        _quadstep("benchmark", "--distribution", distribution, "--terrains", str(args.terrains),
-                  "--first-seed", str(args.first_seed), "--planner", "astar", "--maps",
-                  "truth", "camera", "--models", args.models, "--workers", str(args.workers),
-                  "--json", out, "--tag", "random_terrain")
-        with open(out) as f:
-            summary = json.load(f)["summary"]["by_planner_map"]
+        summary = run_candidate("{}", args.terrains, args.first_seed, ["truth", "camera"],
+                                args.workers, folder, controller=block, models=args.models,
+                                tag="random_terrain")
         report["benchmark"] = summary
         seeds = f"{args.first_seed}-{args.first_seed + args.terrains - 1}"
         lines += ["", f"## Random-terrain benchmark, seeds {seeds}", "",
@@ -96,11 +92,8 @@ def main(argv=None) -> int:
             failures = ", ".join(f"{k} {n}" for k, n in row["failures"].items() if n)
             lines.append(f"| {row['map']} | {row['successes']}/{row['runs']} | "
                          f"{failures or '-'} |")
-    os.makedirs(RESULTS, exist_ok=True)
-    with open(os.path.join(RESULTS, f"{args.name}.json"), "w") as f:
-        json.dump(report, f, indent=1)
-    with open(os.path.join(RESULTS, f"{args.name}.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    write_json_atomic(outputs[0], report)
+    write_text_atomic(outputs[1], "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 
