@@ -69,7 +69,8 @@ def _walk(job):
     if len(data) == 0:
         return seed, outcome.result["reason"], np.zeros((0, 8))
     models = outcome.traversal.models
-    predicted = np.array(models.predict_inputs(data.inputs), float)
+    predicted = np.array(models.predict_inputs(data.inputs, swing_diagonal=data.swing_diagonal),
+                         float)
     if correction is not None:
         # The planner's prediction: the flat one bent by the level changes under it (the
         # features as the correction was fitted on, one row per sample of `data`).

@@ -44,7 +44,7 @@ def main(argv=None) -> int:
               data.columns["v_ref_yaw_rate_radps"]],
         np.c_[data.columns["v_ref_prev_vx_mps"], data.columns["v_ref_prev_vy_mps"],
               data.columns["v_ref_prev_yaw_rate_radps"]],
-        data.inputs[:, 12:20]).foot_displacement_B
+        data.inputs[:, 12:20], swing_diagonal=data.swing_diagonal).foot_displacement_B
     error = np.hypot(predicted[:, 0] - data.columns["swing_foot_dx_m"],
                      predicted[:, 1] - data.columns["swing_foot_dy_m"])
     dv = np.abs(data.columns["v_ref_vx_mps"] - data.columns["v_com_vx_mps"])

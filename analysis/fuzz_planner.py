@@ -87,14 +87,20 @@ def perturbed_models(variant, seed, scale):
     e ~ N(0, scale) clipped to +-2 scale: within the fitted range."""
     specs, foothold_error, terrain = _base_specs(variant)
     rng = np.random.default_rng(seed)
-    perturbed = {}
-    for name, spec in specs.items():
+    def perturb(spec):
         spec = dict(spec)
         for key in ("coef", "intercept"):
             values = np.asarray(spec[key], float)
             factor = 1.0 + np.clip(rng.normal(0.0, scale, values.shape), -2 * scale, 2 * scale)
             spec[key] = (values * factor).tolist()
-        perturbed[name] = spec
+        return spec
+
+    perturbed = {}
+    for name, spec in specs.items():
+        if spec.get("kind") == "per_diagonal":   # each diagonal's model perturbed
+            perturbed[name] = dict(spec, diagonals=[perturb(part) for part in spec["diagonals"]])
+        else:
+            perturbed[name] = perturb(spec)
     models = MotionModelSet(perturbed, variant)
     models.foothold_error = foothold_error
     return models, terrain
@@ -310,7 +316,8 @@ def predicted_first_footholds(models, start, command):
     """Where the models put the first step's swing feet from `start` under `command`."""
     z = np.concatenate([start.v_com_B, start.v_com_prev_B, np.zeros(3), start.v_ref,
                         start.feet_rel_B])
-    y = models.predict_actions(z, np.asarray(command, float).reshape(1, 3))[0]
+    y = models.predict_actions(z, np.asarray(command, float).reshape(1, 3),
+                               swing_diagonal=start.next_swing_diagonal)[0]
     c, s = math.cos(start.yaw), math.sin(start.yaw)
     feet = start.feet_W[DIAGONAL_FEET[start.next_swing_diagonal]]
     return feet + np.array([c * y[3] - s * y[4], s * y[3] + c * y[4]])

@@ -96,7 +96,7 @@ def chained_errors(models, data, horizon=HORIZON):
     for k in range(horizon):
         X = data.inputs[idx[k]].copy()
         X[:, 0:3], X[:, 3:6] = v, v_prev
-        Y = models.predict_inputs(X)
+        Y = models.predict_inputs(X, swing_diagonal=data.swing_diagonal[idx[k]])
         for p, yaw, d in ((p_pred, yaw_pred, Y[:, 0:3]), (p_true, yaw_true, data.com_displacement_B[idx[k]])):
             c, s = np.cos(yaw), np.sin(yaw)
             p += np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], 1)

@@ -156,10 +156,11 @@ def findings(report):
     return "\n".join(out)
 
 
-def build(models_dir, data_dir, test_dir, out, figure, title, refit=False):
+def build(models_dir, data_dir, test_dir, out, figure, title, refit=False, pooled=False):
     if refit:
         from quadstep.cli import main
-        argv = ["fit", "--data", data_dir, "--out", models_dir, "--force"] + (["--test", test_dir] if test_dir else [])
+        argv = (["fit", "--data", data_dir, "--out", models_dir, "--force"]
+                + (["--test", test_dir] if test_dir else []) + (["--pooled"] if pooled else []))
         if main(argv) != 0:
             raise SystemExit("fit failed")
     test, meta = test_samples(models_dir, data_dir, test_dir)

@@ -123,7 +123,7 @@ def main(argv=None):
     command = "python analysis/table1_real.py" + (" --refit" if args.refit else "")
     report, tables, test = table1.build(MODELS, TRAIN, TEST, OUT, FIGURE,
                                         "real Aliengo: error on the 2023-01-31 test day (models fitted on 2023-02-05)",
-                                        refit=args.refit)
+                                        refit=args.refit, pooled=True)
     train = read_dataset(TRAIN)
     extra = {}
     extra["paper_protocol_random_90_10"] = [random_split(train, seed) for seed in range(5)]

@@ -197,8 +197,9 @@ def test_velocity_definitions():
 
 def test_velocity_definition_recorded_and_checked(tmp_path, capsys):
     log = tmp_path / "walk.csv"
-    varied = {i: dict(vx=0.5 + 0.01 * (i % 7), vx_cmd=0.4 + 0.1 * (i % 3)) for i in range(40)}
-    log.write_text("\n".join(_walk(40, overrides=varied) + _walk(40, t0=200.0, overrides=varied)) + "\n")
+    # Long enough for a model per swing diagonal (30 training samples each).
+    varied = {i: dict(vx=0.5 + 0.01 * (i % 7), vx_cmd=0.4 + 0.1 * (i % 3)) for i in range(80)}
+    log.write_text("\n".join(_walk(80, overrides=varied) + _walk(80, t0=200.0, overrides=varied)) + "\n")
     for velocity in ("sample", "odometry"):
         assert main(["import-log", "--format", "aliengo-footsteps", str(log), "--velocity", velocity,
                      "--out", str(tmp_path / velocity)]) == 0

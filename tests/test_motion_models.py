@@ -82,7 +82,9 @@ def test_fit_recovers_a_linear_model(tmp_path):
     fitted = MotionModelSet(
         {n: documents[n]["variants"]["full"] for n in ("cdm", "fdm", "cvm")}, "full")
     X = data.inputs
-    assert_allclose(fitted.predict_inputs(X), models.predict_inputs(X), atol=1e-9)
+    assert fitted.per_diagonal and report["per_diagonal"]   # the default: one per diagonal
+    assert_allclose(fitted.predict_inputs(X, swing_diagonal=data.swing_diagonal),
+                    models.predict_inputs(X), atol=1e-9)
     assert report["rmse"]["cdm"]["full"] < 1e-9 and report["n_train"] + report["n_test"] == 300
     # dropping inputs the data depends on must hurt
     assert report["rmse"]["cdm"]["no_history"] > 1e-3 and report["rmse"]["fdm"]["no_feet"] > 1e-3
@@ -92,7 +94,7 @@ def test_prediction_from_json_equals_scikit_learn(tmp_path):
     from sklearn.linear_model import BayesianRidge, LinearRegression
     from sklearn.preprocessing import PolynomialFeatures
     data = synthetic_dataset(tmp_path / "d", true_models(), noise=0.01)
-    documents, _ = fit_model_set(data)
+    documents, _ = fit_model_set(data, per_diagonal=False)   # the paper's pooled models
     train, _ = split_by_runs(data)
     X, Y = data.inputs[train], data.com_displacement_B[train]
     probe = data.inputs[~train]
@@ -115,10 +117,28 @@ def test_prediction_from_json_equals_scikit_learn(tmp_path):
         assert_allclose(ours.predict_inputs(probe)[:, 0:3], expected, rtol=1e-7, atol=1e-10)
 
 
+def test_per_diagonal_fit_is_each_diagonals_own_least_squares_fit(tmp_path):
+    from sklearn.linear_model import LinearRegression
+    data = synthetic_dataset(tmp_path / "d", true_models(), noise=0.01)
+    documents, _ = fit_model_set(data)
+    train, _ = split_by_runs(data)
+    spec = documents["fdm"]["variants"]["full"]
+    assert spec["kind"] == "per_diagonal" and len(spec["diagonals"]) == 2
+    ours = MotionModelSet({n: documents[n]["variants"]["full"] for n in ("cdm", "fdm", "cvm")})
+    probe = data.inputs[:7]
+    for d in (0, 1):
+        rows = train & (data.swing_diagonal == d)
+        expected = LinearRegression().fit(data.inputs[rows], data.swing_foot_displacement_B[rows])
+        assert_allclose(ours.predict_inputs(probe, swing_diagonal=d)[:, 3:5],
+                        expected.predict(probe), rtol=1e-7, atol=1e-10)
+    pooled, _ = fit_model_set(data, per_diagonal=False)
+    assert pooled["fdm"]["variants"]["full"]["kind"] == "linear"
+
+
 def test_constant_inputs_do_not_break_fitting(tmp_path):
     # forward commands only (like the real logs): v_ref vy / yaw rate are always 0
     data = synthetic_dataset(tmp_path / "d", true_models(), lateral=False, noise=0.001)
-    documents, report = fit_model_set(data)
+    documents, report = fit_model_set(data, per_diagonal=False)
     spec = documents["cdm"]["variants"]["full"]
     assert set(spec["constant_inputs"]) == {"v_ref_vy_mps", "v_ref_yaw_rate_radps",
                                             "v_ref_prev_vy_mps", "v_ref_prev_yaw_rate_radps"}
@@ -156,7 +176,8 @@ def test_prediction_path_does_not_import_scikit_learn(tmp_path):
             "from quadstep.motion_models import MotionModelSet\n"
             f"for v in ('full', 'poly2', 'bayes'):\n"
             f"    m = MotionModelSet.load({str(tmp_path / 'm')!r}, v)\n"
-            "    m.predict(np.zeros(3), np.zeros(3), np.ones((5, 3)), np.zeros(3), np.zeros(8))\n"
+            "    m.predict(np.zeros(3), np.zeros(3), np.ones((5, 3)), np.zeros(3), np.zeros(8),\n"
+            "              swing_diagonal=np.arange(5) % 2)\n"
             "assert 'sklearn' not in sys.modules, 'sklearn imported'\n")
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -211,6 +232,8 @@ def test_mirror_augmentation(tmp_path):
         documents, report = fit_model_set(data, mirror=mirror, variants=("full",))
         assert report["mirror_augmentation"] == mirror
         fitted = MotionModelSet({n: documents[n]["variants"]["full"] for n in ("cdm", "fdm", "cvm")})
-        symmetric = np.allclose(fitted.predict_inputs(m.inputs),
-                                signs * fitted.predict_inputs(data.inputs), atol=1e-9)
+        symmetric = np.allclose(fitted.predict_inputs(m.inputs, swing_diagonal=m.swing_diagonal),
+                                signs * fitted.predict_inputs(data.inputs,
+                                                              swing_diagonal=data.swing_diagonal),
+                                atol=1e-9)
         assert symmetric == mirror

@@ -18,9 +18,12 @@ TEST = resource_path("data", "aliengo_real", "test")
 
 
 def test_fit_on_the_committed_data_reproduces_the_committed_models():
-    # the linear variants (poly2 and bayes take longer; their numpy evaluation is tested elsewhere)
+    # the linear variants (poly2 and bayes take longer; their numpy evaluation is tested
+    # elsewhere); one model for both diagonals, as committed (`fit --pooled`: the real robot
+    # hardly sways, and a model per diagonal predicts its test day no better, data/README.md)
     documents, report = fit_model_set(read_dataset(TRAIN), read_dataset(TEST),
-                                      variants=("full", "no_history", "no_feet"))
+                                      variants=("full", "no_history", "no_feet"),
+                                      per_diagonal=False)
     meta = json.load(open(os.path.join(MODELS, "meta.json")))
     for model in ("cdm", "fdm", "cvm"):
         for variant in ("full", "no_history", "no_feet"):

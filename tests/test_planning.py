@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from quadstep.errors import UsageError
 from quadstep.motion_models import MotionModelSet
 from quadstep.perception.costmap import distance_to_unsafe_m
 from quadstep.perception.grid import FootCostmap, GridGeometry
@@ -305,12 +306,13 @@ def test_time_budget_returns_the_deepest_node_after_one_expansion():
     assert_allclose(plan.first_command, [1.0, 0.0, 0.0])
 
 
-@pytest.mark.parametrize("kind", ["linear", "quadratic"])
+@pytest.mark.parametrize("kind", ["linear", "quadratic", "per_diagonal"])
 def test_plan_follows_the_models_predictions(kind):
     # Replays the plan footstep by footstep with MotionModelSet.predict_actions and
     # equations (3)-(5): the search's CoM poses, footholds and velocities must be these.
     cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
-    models = linear_models(momentum=0.3) if kind == "linear" else quadratic_models()
+    models = {"linear": linear_models(momentum=0.3), "quadratic": quadratic_models(),
+              "per_diagonal": per_diagonal_models()}[kind]
     plan = astar_plan(start_state(speed=0.6), (3.0, 0.0), models, cm,
                       Config(horizon=5, yaw_rates_radps=[-0.2, 0.2]))
     assert plan.depth == 5
@@ -318,7 +320,8 @@ def test_plan_follows_the_models_predictions(kind):
     for k in range(plan.depth):
         z = np.concatenate([state.v_com_B, state.v_com_prev_B, np.zeros(3), state.v_ref,
                             state.feet_rel_B])
-        y = models.predict_actions(z, plan.commands[k:k + 1])[0]
+        y = models.predict_actions(z, plan.commands[k:k + 1],
+                                   swing_diagonal=state.next_swing_diagonal)[0]
         c, s_ = math.cos(state.yaw), math.sin(state.yaw)
         rotate = lambda v: np.array([c * v[0] - s_ * v[1], s_ * v[0] + c * v[1]])  # noqa: E731
         p_com = state.p_com_W + rotate(y[0:2])
@@ -470,20 +473,40 @@ def quadratic_models() -> MotionModelSet:
     return MotionModelSet(specs)
 
 
-def test_polynomial_form_is_exact_for_linear_and_quadratic_models():
+def per_diagonal_models() -> MotionModelSet:
+    """The linear test models (momentum 0.3), but when FR+RL swing the CoM and the feet also
+    drift 2 cm to the left (+y) per footstep: a model set with one model per diagonal."""
+    form = linear_models(momentum=0.3).polynomial
+    bias = np.array(form.bias)
+    bias[1, 1] += 0.02   # CDM dy
+    bias[1, 4] += 0.02   # FDM dy
+    return MotionModelSet.from_linear_form(bias, form.weights)
+
+
+def test_polynomial_form_is_exact_for_linear_quadratic_and_per_diagonal_models():
     rng = np.random.default_rng(3)
     X = rng.uniform(-1, 1, (50, 20))
-    for models in (linear_models(momentum=0.3), quadratic_models()):
+    D = rng.integers(0, 2, 50)
+    for models in (linear_models(momentum=0.3), quadratic_models(), per_diagonal_models()):
         form = models.polynomial
-        expected = form.bias + X @ form.weights
-        if len(form.quad):
-            expected += np.einsum("ni,oij,nj->no", X, form.quad, X)
-        assert_allclose(models.predict_inputs(X), expected, atol=1e-12)
+        expected = form.bias[D] + np.einsum("ni,nio->no", X, form.weights[D])
+        if form.quad.shape[1]:
+            expected += np.einsum("ni,noij,nj->no", X, form.quad[D], X)
+        assert_allclose(models.predict_inputs(X, swing_diagonal=D), expected, atol=1e-12)
     quad = quadratic_models().polynomial.quad
-    assert quad[0, 6, 1] == pytest.approx(0.1) and quad[0, 1, 6] == pytest.approx(0.1)
-    assert quad[4, 6, 6] == pytest.approx(0.1)          # foot dy: output 4
-    assert np.count_nonzero(quad) == 3
-    assert linear_models().polynomial.quad.shape == (0, 20, 20)   # linear: no quadratic part
+    assert quad[0, 0, 6, 1] == pytest.approx(0.1) and quad[0, 0, 1, 6] == pytest.approx(0.1)
+    assert quad[0, 4, 6, 6] == pytest.approx(0.1)          # foot dy: output 4
+    assert np.count_nonzero(quad) == 2 * 3                # the same for both diagonals
+    assert linear_models().polynomial.quad.shape == (2, 0, 20, 20)   # linear: no quadratic part
+    split = per_diagonal_models()
+    assert split.per_diagonal and not linear_models().per_diagonal
+    both = split.predict_inputs(X[:2], swing_diagonal=[0, 1])
+    assert_allclose(both[1] - both[0], split.predict_inputs(X[1:2], swing_diagonal=1)[0]
+                    - split.predict_inputs(X[0:1], swing_diagonal=0)[0])
+    assert_allclose(split.predict_inputs(X[:1], swing_diagonal=1)[0, [1, 4]]
+                    - split.predict_inputs(X[:1], swing_diagonal=0)[0, [1, 4]], [0.02, 0.02])
+    with pytest.raises(UsageError, match="swing diagonal"):
+        split.predict_inputs(X)
 
 
 def step_up_costmap(edge_x=0.70, height=0.06):

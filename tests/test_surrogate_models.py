@@ -16,7 +16,7 @@ MODELS = resource_path("models", "motion", "surrogate")
 
 def _errors(models, data):
     prediction = models.predict(data.v_com_B, data.v_com_prev_B, data.v_ref, data.v_ref_prev,
-                                data.feet_rel_B)
+                                data.feet_rel_B, swing_diagonal=data.swing_diagonal)
     cdm = prediction.com_displacement_B[:, 0] - data.com_displacement_B[:, 0]
     fdm = prediction.foot_displacement_B[:, 0] - data.swing_foot_displacement_B[:, 0]
     cvm = prediction.com_velocity_B[:, 0] - data.v_com_next_B[:, 0]

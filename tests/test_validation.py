@@ -261,6 +261,12 @@ def model_set(tmp_path):
     return folder
 
 
+def _full_spec(document):
+    """The "full" variant's spec to corrupt: its first diagonal's in a per-diagonal set."""
+    spec = document["variants"]["full"]
+    return spec["diagonals"][0] if spec.get("kind") == "per_diagonal" else spec
+
+
 def _load(folder):
     from quadstep.motion_models import MotionModelSet
     with pytest.raises(UsageError) as info:
@@ -279,7 +285,7 @@ def test_a_model_set_with_a_non_finite_coefficient_is_refused_naming_the_file(
         model_set, model, key, value, text):
     path = model_set / f"{model}.json"
     document = json.loads(path.read_text())
-    spec = document["variants"]["full"]
+    spec = _full_spec(document)
     number = math.inf if value == "1e400" else value
     if key == "coef":
         spec[key][0][0] = number
@@ -303,7 +309,7 @@ def test_an_empty_or_non_object_meta_json_is_refused_naming_the_file(model_set, 
 def test_a_malformed_variant_is_refused_naming_the_file(model_set):
     path = model_set / "cdm.json"
     document = json.loads(path.read_text())
-    del document["variants"]["full"]["intercept"]
+    del _full_spec(document)["intercept"]
     path.write_text(json.dumps(document))
     message = _load(model_set)
     assert str(path) in message and "intercept" in message
@@ -313,7 +319,7 @@ def test_score_and_simulate_refuse_a_nan_model_set_with_exit_2(model_set, tmp_pa
     from quadstep.cli import main
     path = model_set / "cdm.json"
     document = json.loads(path.read_text())
-    document["variants"]["full"]["coef"][1][3] = math.nan
+    _full_spec(document)["coef"][1][3] = math.nan
     path.write_text(json.dumps(document))
     out = tmp_path / "score.json"
     data = resource_path("tests", "data", "surrogate_sample")

@@ -89,7 +89,8 @@ def model_mae(models, samples) -> dict:
         return np.stack([np.asarray(samples[c], dtype=float) for c in names], axis=1)
 
     prediction = models.predict(columns(ds.V_COM), columns(ds.V_COM_PREV), columns(ds.V_REF),
-                                columns(ds.V_REF_PREV), columns(ds.FEET_REL))
+                                columns(ds.V_REF_PREV), columns(ds.FEET_REL),
+                                swing_diagonal=np.asarray(samples["swing_diagonal"]))
     cdm = np.abs(prediction.com_displacement_B[:, :2] - columns(ds.COM_DISPLACEMENT)[:, :2])
     fdm = np.abs(prediction.foot_displacement_B[:, :2] - columns(ds.SWING_FOOT_DISPLACEMENT))
     cvm = np.abs(prediction.com_velocity_B[:, :2] - columns(ds.V_COM_NEXT)[:, :2])

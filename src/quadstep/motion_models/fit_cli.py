@@ -31,6 +31,9 @@ def add_arguments(parser):
     parser.add_argument("--seed", type=int, default=0, help="seed of the held-out run draw (default 0)")
     parser.add_argument("--mirror", action="store_true",
                         help="also train on the left-right mirror image of every training sample")
+    parser.add_argument("--pooled", action="store_true",
+                        help="one model for both swing diagonals, as the paper's (default: one "
+                             "per diagonal, which predicts a trot's sideways sway)")
 
 
 def format_report(report):
@@ -79,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
         check_output_file(args.report, "--report")
     train = read_dataset(data_dir)
     test = read_dataset(args.test) if args.test else None
-    documents, report = fit_model_set(train, test, test_fraction=args.test_fraction, seed=args.seed, mirror=args.mirror)
+    documents, report = fit_model_set(train, test, test_fraction=args.test_fraction, seed=args.seed, mirror=args.mirror,
+                                      per_diagonal=not args.pooled)
     outputs = [Output("--out", out, lambda path: write_model_set(path, documents))]
     if args.report:
         outputs.append(JsonOutput("--report", args.report, report))

@@ -119,11 +119,15 @@ def _describe(data):
             "source": data.meta.get("source", {}).get("kind")}
 
 
-def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIANTS, mirror=False):
+def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIANTS, mirror=False,
+                  per_diagonal=True):
     """Fits all variants. Returns (documents: {"cdm": .., "fdm": .., "cvm": .., "meta": ..}, report).
 
     mirror: also train on the left-right mirror image of every training sample (`mirrored`);
         the test samples are never mirrored.
+    per_diagonal: one model per swing diagonal (model_set.py: a trot's sideways motion
+        depends on which pair swings), each fitted on that diagonal's samples; False: one
+        model for both (the paper's).
     """
     split = "separate test dataset"
     train_data, test_data = train, test
@@ -142,6 +146,14 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
     if mirror:
         train_data = _concat(train_data, mirrored(train_data))
     X, targets = train_data.inputs, _targets(train_data)
+    diagonal = train_data.swing_diagonal
+    if per_diagonal:
+        for d, pair in ((0, "FL+RR"), (1, "FR+RL")):
+            count = int(np.sum(diagonal == d))
+            if count < MIN_SAMPLES:
+                raise UsageError(f"dataset {train.path}: {count} training samples where {pair} "
+                                 f"swings, at least {MIN_SAMPLES} needed for a model per swing "
+                                 f"diagonal (or fit one for both: --pooled)")
     documents = {name: {"model": name, "outputs": outputs, "output_units": [UNITS[o] for o in outputs],
                         "input_units": {n: UNITS[n] for n in INPUT_NAMES}, "variants": {}}
                  for name, outputs in MODELS.items()}
@@ -150,7 +162,12 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
     components = {name: {} for name in MODELS}
     train_rmse = {name: {} for name in MODELS}
     for variant in variants:
-        specs = {name: _fit_variant(variant, X, targets[name]) for name in MODELS}
+        if per_diagonal:
+            specs = {name: {"kind": "per_diagonal", "diagonals": [
+                _fit_variant(variant, X[diagonal == d], targets[name][diagonal == d])
+                for d in (0, 1)]} for name in MODELS}
+        else:
+            specs = {name: _fit_variant(variant, X, targets[name]) for name in MODELS}
         models = MotionModelSet(specs, variant)
         on_test, on_train = score(models, test_data), score(models, train_data)
         for name in MODELS:
@@ -165,6 +182,7 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
     input_range = {n: [float(X[:, k].min()), float(X[:, k].max())] for k, n in enumerate(INPUT_NAMES)}
     test_runs = sorted(np.unique(test_data.run_id).tolist()) if test is None else None
     report = {"n_train": int(n_train), "n_test": int(len(test_data)), "mirror_augmentation": bool(mirror),
+              "per_diagonal": bool(per_diagonal),
               "rmse": rmse, "mae": mae, "rmse_components": components, "rmse_train": train_rmse,
               "units": {"cdm": "m", "fdm": "m", "cvm": "m/s"},
               "split": split, "test_runs": test_runs,
@@ -173,7 +191,8 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
             "dataset_sha256": train.sha256, "test_dataset_sha256": (test.sha256 if test is not None else train.sha256),
             "controller": train.meta.get("controller"), "source": train.meta.get("source"),
             "velocity_definition": velocity_definition(train.meta),
-            "variants": list(variants), "default_variant": "full", "input_names": INPUT_NAMES,
+            "variants": list(variants), "default_variant": "full", "per_diagonal": bool(per_diagonal),
+            "input_names": INPUT_NAMES,
             "input_range": input_range, "report": report}
     for name in MODELS:
         documents[name]["dataset_sha256"] = train.sha256

@@ -12,10 +12,18 @@ for all three models.
     pred.foot_displacement_B  (n,2) dx, dy of each foot of the swinging diagonal
     pred.com_velocity_B       (n,3) CoM velocity at the next touchdown
 
+A variant is either one model for every footstep, or one per swing diagonal (kind
+``per_diagonal``, what `quadstep fit` writes by default: a trot sways towards the side of
+its stance pair, so the same state moves the CoM and the feet differently sideways when
+FL+RR swing than when FR+RL do; one pooled linear model averages the two). A per-diagonal
+set needs each row's swing diagonal to predict (`swing_diagonal=`, 0: FL+RR, 1: FR+RL, the
+pair that swings from this touchdown to the next).
+
 Linear variants are one (n,20) x (20,8) product for all three models at once. Every
 variant is a polynomial of degree at most two in the 20 inputs, and `polynomial` holds that
-form, y = bias + z @ weights + [z @ quad[o] @ z]_o, exactly (the planner evaluates it);
-`predict_actions` predicts one state's footstep under each of many commands.
+form per swing diagonal, y = bias[d] + z @ weights[d] + [z @ quad[d, o] @ z]_o, exactly (the
+planner evaluates it); `predict_actions` predicts one state's footstep under each of many
+commands.
 """
 
 import dataclasses as dc
@@ -49,11 +57,16 @@ class MotionPrediction:
 
 
 class PolynomialForm(typing.NamedTuple):
-    """A model set's prediction as a polynomial in z (20,), features.INPUT_NAMES order:
-    y = bias + z @ weights + [z @ quad[o] @ z for each output o] (8,: cdm 3, fdm 2, cvm 3)."""
-    bias: np.ndarray      # (8,)
-    weights: np.ndarray   # (20, 8)
-    quad: np.ndarray      # (8, 20, 20), symmetric in its last two axes; (0, 20, 20): linear
+    """A model set's prediction as a polynomial in z (20,), features.INPUT_NAMES order, for
+    a footstep on which swing diagonal d (0: FL+RR, 1: FR+RL) swings:
+    y = bias[d] + z @ weights[d] + [z @ quad[d, o] @ z for each output o] (8,: cdm 3, fdm 2,
+    cvm 3). A model set with one model for both diagonals has equal halves."""
+    bias: np.ndarray      # (2, 8)
+    weights: np.ndarray   # (2, 20, 8)
+    quad: np.ndarray      # (2, 8, 20, 20), symmetric in its last two axes; (2, 0, 20, 20): linear
+
+
+DIAGONALS = (0, 1)
 
 
 class _Model:
@@ -122,6 +135,41 @@ class _Model:
         return out
 
 
+class _PerDiagonal:
+    """One quantity's regressor per swing diagonal (kind "per_diagonal": "diagonals" holds
+    the two variants' specs, FL+RR's first)."""
+
+    def __init__(self, name, spec):
+        parts = spec.get("diagonals")
+        if not isinstance(parts, list) or len(parts) != 2:
+            raise UsageError(f"{name} model: a per_diagonal variant needs \"diagonals\": a "
+                             f"list of two specs (FL+RR, FR+RL), got {parts!r}")
+        self.name = name
+        self.kind = "per_diagonal"
+        self.diagonals = [_Model(name, part) for part in parts]
+        if len({m.kind for m in self.diagonals}) != 1:
+            raise UsageError(f"{name} model: the two diagonals' specs are of different kinds "
+                             f"({self.diagonals[0].kind}, {self.diagonals[1].kind})")
+        self.sub_kind = self.diagonals[0].kind
+
+
+def _per_diagonal(model):
+    """The model for each swing diagonal: [FL+RR's, FR+RL's]."""
+    return model.diagonals if isinstance(model, _PerDiagonal) else [model, model]
+
+
+def _make_model(name, spec):
+    if isinstance(spec, dict) and spec.get("kind") == "per_diagonal":
+        return _PerDiagonal(name, spec)
+    return _Model(name, spec)
+
+
+def _constant_inputs(spec) -> set:
+    if spec.get("kind") == "per_diagonal":
+        return set().union(*[set(part.get("constant_inputs", {})) for part in spec["diagonals"]])
+    return set(spec.get("constant_inputs", {}))
+
+
 def _reject_constant(name):
     raise ValueError(f"{name} is not standard JSON, and a model set's numbers must be finite")
 
@@ -150,24 +198,33 @@ class MotionModelSet:
         self.models = {}
         for name in MODELS:
             try:
-                self.models[name] = _Model(name, specs[name])
+                self.models[name] = _make_model(name, specs[name])
             except UsageError:
                 raise
-            except (KeyError, TypeError, ValueError) as e:
+            except (KeyError, TypeError, ValueError, AttributeError) as e:
                 # A missing key, a value of the wrong kind or shape.
                 what = f"missing {e}" if isinstance(e, KeyError) else str(e)
                 raise UsageError(f"{name} model: malformed variant {variant!r}: {what}") from None
-        self._linear = all(m.kind in LINEAR_KINDS for m in self.models.values())
-        parts = [self.models[n].polynomial() for n in MODELS]
-        quad = np.concatenate([q for _, q in parts], axis=0)
+        # Whether some model differs by swing diagonal (then predictions need the diagonal).
+        self.per_diagonal = any(isinstance(m, _PerDiagonal) for m in self.models.values())
+        # by_diagonal[d][name]: the model that predicts `name` when diagonal d swings.
+        self.by_diagonal = [{n: _per_diagonal(self.models[n])[d] for n in MODELS} for d in DIAGONALS]
+        self._linear = all(m.kind in LINEAR_KINDS for d in DIAGONALS for m in self.by_diagonal[d].values())
+        biases, weights, quads = [], [], []
+        for d in DIAGONALS:
+            parts = [self.by_diagonal[d][n].polynomial() for n in MODELS]
+            biases.append(np.concatenate([self.by_diagonal[d][n].intercept for n in MODELS]))
+            weights.append(np.concatenate([w for w, _ in parts], axis=1))
+            quads.append(np.concatenate([q for _, q in parts], axis=0))
+        quad = np.array(quads)
         self.polynomial = PolynomialForm(
-            bias=np.concatenate([self.models[n].intercept for n in MODELS]),
-            weights=np.ascontiguousarray(np.concatenate([w for w, _ in parts], axis=1)),
-            quad=np.ascontiguousarray(quad if np.any(quad) else quad[:0]))
+            bias=np.ascontiguousarray(biases),
+            weights=np.ascontiguousarray(weights),
+            quad=np.ascontiguousarray(quad if np.any(quad) else quad[:, :0]))
         for array in self.polynomial:
             array.setflags(write=False)
-        self.has_std = all(m.kind == "bayes_linear" for m in self.models.values())
-        self.untrained_inputs = sorted(set().union(*[set(specs[n].get("constant_inputs", {})) for n in MODELS]))
+        self.has_std = all(m.kind == "bayes_linear" for d in DIAGONALS for m in self.by_diagonal[d].values())
+        self.untrained_inputs = sorted(set().union(*[_constant_inputs(specs[n]) for n in MODELS]))
         # The learned terrain correction (motion_models/terrain.py) and foothold error model
         # (motion_models/foothold_error.py), when the folder has them.
         self.terrain = None
@@ -195,10 +252,10 @@ class MotionModelSet:
                 raise UsageError(f"{path}: no variant {variant!r} (has {', '.join(variants)})")
             specs[name] = variants[variant]
             try:
-                _Model(name, specs[name])
+                _make_model(name, specs[name])
             except UsageError as e:
                 raise UsageError(f"{path}: {e}") from None
-            except (KeyError, TypeError, ValueError) as e:
+            except (KeyError, TypeError, ValueError, AttributeError) as e:
                 what = f"missing {e}" if isinstance(e, KeyError) else str(e)
                 raise UsageError(f"{path}: variant {variant!r} is malformed: {what}") from None
         meta_path = os.path.join(folder, META_FILE)
@@ -227,27 +284,66 @@ class MotionModelSet:
                            "coef": np.asarray(coef, float).tolist(), "intercept": np.asarray(intercept, float).tolist()}
         return cls(specs, "full")
 
-    def predict_inputs(self, X, return_std=False):
-        """Predictions from (n,20) inputs in `features.INPUT_NAMES` order -> (n, 8): cdm 3, fdm 2, cvm 3."""
-        X = np.asarray(X, float)
-        if self._linear:
-            Y = X @ self.polynomial.weights + self.polynomial.bias
-        else:
-            Y = np.concatenate([self.models[n].predict(X) for n in MODELS], axis=1)
-        if not return_std:
-            return Y
-        if not self.has_std:
-            raise UsageError(f"variant {self.variant!r} has no predictive standard deviation (use 'bayes')")
-        return Y, np.concatenate([self.models[n].predict_std(X) for n in MODELS], axis=1)
+    @classmethod
+    def from_linear_form(cls, bias, weights):
+        """A linear model set in memory from a PolynomialForm's bias (2, 8) and weights
+        (2, 20, 8) (or one diagonal's (8,), (20, 8) for both): per-diagonal when they differ."""
+        bias = np.broadcast_to(np.asarray(bias, float), (2, 8))
+        weights = np.broadcast_to(np.asarray(weights, float), (2, 20, 8))
 
-    def predict_actions(self, z, commands):
+        def spec(d, name):
+            columns = _SLICES[name]
+            return {"kind": "linear", "inputs": list(INPUT_NAMES),
+                    "coef": weights[d][:, columns].T.tolist(), "intercept": bias[d][columns].tolist()}
+        same = np.array_equal(bias[0], bias[1]) and np.array_equal(weights[0], weights[1])
+        specs = {name: spec(0, name) if same else
+                 {"kind": "per_diagonal", "diagonals": [spec(0, name), spec(1, name)]}
+                 for name in MODELS}
+        return cls(specs, "full")
+
+    def _diagonals(self, swing_diagonal, n):
+        """(n,) swing diagonals of n rows; None when the models do not depend on it."""
+        if not self.per_diagonal:
+            return None
+        if swing_diagonal is None:
+            raise UsageError("this model set has a model per swing diagonal: a prediction "
+                             "needs each footstep's swing diagonal (0: FL+RR, 1: FR+RL)")
+        D = np.broadcast_to(np.asarray(swing_diagonal).astype(int).reshape(-1), (n,))
+        if not np.all(np.isin(D, DIAGONALS)):
+            raise UsageError("swing_diagonal must be 0 (FL+RR) or 1 (FR+RL)")
+        return D
+
+    def predict_inputs(self, X, return_std=False, swing_diagonal=None):
+        """Predictions from (n,20) inputs in `features.INPUT_NAMES` order -> (n, 8): cdm 3, fdm 2,
+        cvm 3. swing_diagonal: (n,) or one value, the diagonal that swings at each footstep
+        (needed by a per-diagonal model set, else ignored)."""
+        X = np.asarray(X, float)
+        D = self._diagonals(swing_diagonal, X.shape[0])
+        groups = [(slice(None), 0)] if D is None else [(D == d, d) for d in DIAGONALS]
+        Y = np.empty((X.shape[0], 8))
+        S = np.empty((X.shape[0], 8)) if return_std else None
+        if return_std and not self.has_std:
+            raise UsageError(f"variant {self.variant!r} has no predictive standard deviation (use 'bayes')")
+        for rows, d in groups:
+            Xd = X[rows]
+            if self._linear:
+                Y[rows] = Xd @ self.polynomial.weights[d] + self.polynomial.bias[d]
+            else:
+                Y[rows] = np.concatenate([self.by_diagonal[d][n].predict(Xd) for n in MODELS], axis=1)
+            if return_std:
+                S[rows] = np.concatenate([self.by_diagonal[d][n].predict_std(Xd) for n in MODELS], axis=1)
+        return (Y, S) if return_std else Y
+
+    def predict_actions(self, z, commands, swing_diagonal=None):
         """(M, 8) predictions (cdm 3, fdm 2, cvm 3) of one state's footstep under each of M
-        commands (M, 3): z (20,) are the inputs, whose v_ref entries the commands replace."""
+        commands (M, 3): z (20,) are the inputs, whose v_ref entries the commands replace;
+        swing_diagonal as in predict_inputs."""
         X = np.repeat(np.asarray(z, float).reshape(1, 20), len(commands), axis=0)
         X[:, 6:9] = commands
-        return self.predict_inputs(X)
+        return self.predict_inputs(X, swing_diagonal=swing_diagonal)
 
-    def predict(self, v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B, return_std=False):
+    def predict(self, v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B, return_std=False,
+                swing_diagonal=None):
         """Vectorised prediction; each argument is (n, k) or one row (k,) broadcast to n rows.
 
         Args:
@@ -255,12 +351,14 @@ class MotionModelSet:
             v_ref: the command sent at this touchdown; v_ref_prev: the one sent at the previous.
             feet_rel_B: (n,8) or (8,) or (n,4,2|3): x, y of FL, FR, RL, RR relative to the CoM, base frame.
             return_std: also fill the *_std fields (variant "bayes" only).
+            swing_diagonal: (n,) or one value: the diagonal that swings from this touchdown to
+                the next (0: FL+RR, 1: FR+RL); needed by a per-diagonal model set.
         """
         X = stack_inputs(v_com_B, v_com_prev_B, v_ref, v_ref_prev, feet_rel_B)
         if return_std:
-            Y, S = self.predict_inputs(X, return_std=True)
+            Y, S = self.predict_inputs(X, return_std=True, swing_diagonal=swing_diagonal)
         else:
-            Y, S = self.predict_inputs(X), None
+            Y, S = self.predict_inputs(X, swing_diagonal=swing_diagonal), None
         pick = lambda A, n: None if A is None else A[:, _SLICES[n]]  # noqa: E731
         return MotionPrediction(pick(Y, "cdm"), pick(Y, "fdm"), pick(Y, "cvm"),
                                 pick(S, "cdm"), pick(S, "fdm"), pick(S, "cvm"))

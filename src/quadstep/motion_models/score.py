@@ -17,7 +17,7 @@ from quadstep.motion_models.dataset import DIAGONAL_FEET
 
 def prediction_errors(models, data):
     """Per-sample errors: dict cdm (n,3), fdm (n,2 feet,2), cvm (n,3) (prediction - actual)."""
-    Y = models.predict_inputs(data.inputs)
+    Y = models.predict_inputs(data.inputs, swing_diagonal=data.swing_diagonal)
     n = len(data)
     pair = np.array(DIAGONAL_FEET)[data.swing_diagonal]
     swing_actual = data.feet_displacement_B[np.arange(n)[:, None], pair]          # (n, 2 feet, 2)

@@ -190,7 +190,7 @@ def terrain_samples(records, height_at, models, run_id="run"):
         return np.zeros((0, len(FEATURE_NAMES))), np.zeros((0, len(OUTPUTS))), np.zeros((0, 2))
     index = {float(r.time_s): k for k, r in enumerate(records)}
     ks = np.array([index[float(t)] for t in data.time_s])
-    predicted = models.predict_inputs(data.inputs)
+    predicted = models.predict_inputs(data.inputs, swing_diagonal=data.swing_diagonal)
     measured = np.concatenate([data.com_displacement_B, data.swing_foot_displacement_B,
                                data.v_com_next_B], axis=1)
     h_from, h_to, h_stance = (np.zeros((len(ks), 2)) for _ in range(3))

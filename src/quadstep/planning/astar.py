@@ -2,7 +2,8 @@
 
 A node is the robot's state at a touchdown (eq. (1), `PlannerState`) and its depth, the
 footsteps from the start. Expanding a node predicts its M successors, one per action,
-with the motion models (eqs. (3)-(5)): the CoM and the swinging diagonal's feet move by
+with the motion models (eqs. (3)-(5); a per-diagonal model set's models of the diagonal
+that swings at that footstep): the CoM and the swinging diagonal's feet move by
 the predicted base-frame displacements rotated into the world, the stance feet stay, and
 the CoM velocity at the next touchdown comes from the CVM. A successor is kept only if the
 foothold rules (footholds.py) accept both predicted swing footholds; nothing unsafe is ever
@@ -249,13 +250,15 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
     m, horizon = commands.shape[0], int(p[HORIZON])
     if _at_goal(p[GOAL_X] - start[N_POSE], p[GOAL_Y] - start[N_POSE + 1], start[N_POSE + 2], p):
         return 0, 0, np.zeros((0, N_PLAN))
-    # The action-only quadratic terms (none for a linear model).
-    action_terms = np.zeros((m if quad.shape[0] else 0, 8))
-    for r in range(action_terms.shape[0]):
-        for o in range(8):
-            for i in range(3):
-                for j in range(3):
-                    action_terms[r, o] += commands[r, i] * quad[o, 6 + i, 6 + j] * commands[r, j]
+    # The action-only quadratic terms per swing diagonal (none for a linear model).
+    action_terms = np.zeros((2, m if quad.shape[1] else 0, 8))
+    for d in range(2):
+        for r in range(action_terms.shape[1]):
+            for o in range(8):
+                for i in range(3):
+                    for j in range(3):
+                        action_terms[d, r, o] += (commands[r, i] * quad[d, o, 6 + i, 6 + j]
+                                                  * commands[r, j])
     # Every record below is written before it is read: no need to zero them.
     nodes = np.empty((64, N_NODE))
     nodes[0] = start
@@ -290,7 +293,9 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
         tables, keys, orders = grow(tables, n_batches), grow(keys, n_batches), grow(orders, n_batches)
         batch_info = grow(batch_info, n_batches)
         batch = n_batches - 1
-        _predict(nodes, node, bias, weights, quad, action_terms, commands, y)
+        swing = int(nodes[node, N_SWING])     # the models of the diagonal that swings next
+        _predict(nodes, node, bias[swing], weights[swing], quad[swing], action_terms[swing],
+                 commands, y)
         _expand(nodes, node, p, y, commands, from_rest, turning, usable, height, terrain,
                 tables[batch], keys[batch], safe)
         n_safe = _order_safe(tables[batch], safe, depth + 1 >= horizon, orders[batch])
@@ -502,7 +507,7 @@ def _compiled() -> bool:
 
     grid, p = np.zeros((4, 4)), np.zeros(N_PARAMS)
     p[HORIZON], p[DEADLINE] = 1, math.inf
-    _search(np.zeros(N_NODE), p, read_only(8), read_only(20, 8), read_only(0, 20, 20),
+    _search(np.zeros(N_NODE), p, read_only(2, 8), read_only(2, 20, 8), read_only(2, 0, 20, 20),
             read_only(1, 3), read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid,
             _NO_TERRAIN)
     return True

@@ -99,17 +99,14 @@ def isotropic_extension(models):
     predicts as 0 (then all 9 variants of a forward speed are twins and the search
     expands each of them)."""
     from quadstep.motion_models import MotionModelSet
-    weights = np.array(models.polynomial.weights)
+    weights = np.array(models.polynomial.weights)   # (2 diagonals, 20, 8)
     for group in (0, 3, 6, 9):          # v_com, v_com_prev, v_ref, v_ref_prev (vx, vy, yaw)
         x, y, w = group, group + 1, group + 2
         for out_x, out_y in ((0, 1), (3, 4), (5, 6)):     # CDM dx->dy, FDM, CVM vx->vy
-            weights[y, out_y] = weights[x, out_x]
-        weights[w, 2] = weights[x, 0]                     # CDM dyaw
-        weights[w, 7] = weights[x, 5]                     # CVM yaw rate
-    bias = models.polynomial.bias
-    return MotionModelSet.from_coefficients((weights[:, 0:3].T, bias[0:3]),
-                                            (weights[:, 3:5].T, bias[3:5]),
-                                            (weights[:, 5:8].T, bias[5:8]))
+            weights[:, y, out_y] = weights[:, x, out_x]
+        weights[:, w, 2] = weights[:, x, 0]                     # CDM dyaw
+        weights[:, w, 7] = weights[:, x, 5]                     # CVM yaw rate
+    return MotionModelSet.from_linear_form(models.polynomial.bias, weights)
 
 
 def time_problems(problems, models, config, repeats: int, actions=None) -> dict:
