@@ -115,7 +115,8 @@ def one_run(scenario_text, name, map_source, planner_set, models):
                 "kind": edge_kind(terrain, *executed) if unsafe else None,
             })
     return {"name": name, "map": map_source, "reason": outcome.result["reason"],
-            "success": outcome.result["success"], "rows": rows}
+            "success": outcome.result["success"], "fell": outcome.result["fell"],
+            "sim_time_s": outcome.result["sim_time_s"], "rows": rows}
 
 
 def summarise(runs):
@@ -180,6 +181,21 @@ def summarise(runs):
                      f"across the heading {np.corrcoef(pa[:, 0], pa[:, 1])[0, 1]:.2f} over "
                      f"{len(pairs)} pairs (half their difference: median "
                      f"{np.median(np.abs(pa[:, 0] - pa[:, 1])) / 2:.3f} m).")
+    falls = [run for run in runs if run.get("fell")]
+    if falls:
+        lines.append("")
+        lines.append(f"Falls: {len(falls)}. The touchdowns in the last second before each:")
+        lines.append("")
+        for run in falls:
+            last = [r for r in run["rows"] if r["t"] >= run["sim_time_s"] - 1.0]
+            text = "; ".join(
+                f"t {r['t']:.2f} foot {r['foot']} "
+                + (f"UNSAFE ({r['kind']}), " if r["unsafe"] else "")
+                + f"error ({r['error_along']:+.3f}, {r['error_across']:+.3f}), level change "
+                f"{r['executed_level_change'] if r['executed_level_change'] is None else round(r['executed_level_change'], 3)}"
+                for r in last)
+            lines.append(f"- {run['name']} {run['map']} at {run['sim_time_s']:.2f} s ({run['reason']}): "
+                         + (text or "no executed footstep"))
     lines.append("")
     lines.append("Unsafe touchdowns, one by one:")
     lines.append("")
