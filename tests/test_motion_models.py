@@ -214,3 +214,44 @@ def test_mirror_augmentation(tmp_path):
         symmetric = np.allclose(fitted.predict_inputs(m.inputs),
                                 signs * fitted.predict_inputs(data.inputs), atol=1e-9)
         assert symmetric == mirror
+
+
+def test_fit_options_ridge_and_dropped_inputs(tmp_path, capsys):
+    from sklearn.linear_model import Ridge
+    data = synthetic_dataset(tmp_path / "d", true_models(), noise=0.01)
+    plain, _ = fit_model_set(data, variants=("full", "poly2"))
+    assert "fit_options" not in plain["meta"]                       # the default fit records none
+    for off in (None, 0.0):                                         # and the options off change nothing
+        same, _ = fit_model_set(data, variants=("full", "poly2"), ridge_alpha=off, drop_inputs=())
+        assert json.dumps(same, sort_keys=True) == json.dumps(plain, sort_keys=True)
+    # ridge on standardised inputs, per model; recorded in meta and in the variant
+    documents, report = fit_model_set(data, variants=("full",), ridge_alpha={"cdm": 50.0, "fdm": 0.0, "cvm": 5.0})
+    assert documents["meta"]["fit_options"]["ridge_alpha"] == {"cdm": 50.0, "fdm": 0.0, "cvm": 5.0}
+    assert report["fit_options"] == documents["meta"]["fit_options"]
+    spec = documents["cdm"]["variants"]["full"]
+    assert spec["ridge_alpha"] == 50.0 and "ridge_alpha" not in documents["fdm"]["variants"]["full"]
+    assert_allclose(documents["fdm"]["variants"]["full"]["coef"], plain["fdm"]["variants"]["full"]["coef"])
+    train, _ = split_by_runs(data)
+    cols = [INPUT_NAMES.index(n) for n in spec["inputs"]]
+    Z = data.inputs[train][:, cols]
+    mean, std = Z.mean(0), Z.std(0)
+    expected = Ridge(alpha=50.0).fit((Z - mean) / std, data.com_displacement_B[train])
+    probe = data.inputs[~train]
+    ours = MotionModelSet({n: documents[n]["variants"]["full"] for n in ("cdm", "fdm", "cvm")}, "full")
+    assert_allclose(ours.predict_inputs(probe)[:, 0:3], expected.predict((probe[:, cols] - mean) / std), atol=1e-10)
+    assert np.linalg.norm(spec["coef"]) < np.linalg.norm(plain["cdm"]["variants"]["full"]["coef"])
+    # dropped inputs are in no variant; recorded; unknown names refused
+    feet = [n for n in INPUT_NAMES if n.startswith("foot_")]
+    documents, _ = fit_model_set(data, drop_inputs=feet)
+    assert documents["meta"]["fit_options"] == {"drop_inputs": feet}
+    for name in ("cdm", "fdm", "cvm"):
+        for variant, spec in documents[name]["variants"].items():
+            assert not set(feet) & set(spec["inputs"]) and not set(feet) & set(spec["constant_inputs"])
+    with pytest.raises(UsageError):
+        fit_model_set(data, drop_inputs=["foot_FL_z_m"])
+    # the CLI flags
+    assert main(["fit", "--data", str(tmp_path / "d"), "--out", str(tmp_path / "m"), "--ridge-alpha", "2",
+                 "--drop-inputs", "v_ref_prev_vx_mps"]) == 0
+    meta = json.loads((tmp_path / "m" / "meta.json").read_text())
+    assert meta["fit_options"] == {"ridge_alpha": {"cdm": 2.0, "fdm": 2.0, "cvm": 2.0},
+                                   "drop_inputs": ["v_ref_prev_vx_mps"]}

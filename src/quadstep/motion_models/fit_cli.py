@@ -31,6 +31,12 @@ def add_arguments(parser):
     parser.add_argument("--seed", type=int, default=0, help="seed of the held-out run draw (default 0)")
     parser.add_argument("--mirror", action="store_true",
                         help="also train on the left-right mirror image of every training sample")
+    parser.add_argument("--ridge-alpha", type=float, default=None, metavar="ALPHA",
+                        help="fit the linear variants by ridge regression on standardised inputs with this "
+                             "penalty (default: least squares); recorded in meta.json's fit_options")
+    parser.add_argument("--drop-inputs", default="", metavar="NAME,...",
+                        help="comma-separated input columns no model uses (default none); recorded in "
+                             "meta.json's fit_options")
 
 
 def format_report(report):
@@ -79,7 +85,9 @@ def run(args: argparse.Namespace) -> int:
         check_output_file(args.report, "--report")
     train = read_dataset(data_dir)
     test = read_dataset(args.test) if args.test else None
-    documents, report = fit_model_set(train, test, test_fraction=args.test_fraction, seed=args.seed, mirror=args.mirror)
+    drop_inputs = tuple(n.strip() for n in (getattr(args, "drop_inputs", "") or "").split(",") if n.strip())
+    documents, report = fit_model_set(train, test, test_fraction=args.test_fraction, seed=args.seed, mirror=args.mirror,
+                                      ridge_alpha=getattr(args, "ridge_alpha", None), drop_inputs=drop_inputs)
     outputs = [Output("--out", out, lambda path: write_model_set(path, documents))]
     if args.report:
         outputs.append(JsonOutput("--report", args.report, report))

@@ -75,12 +75,27 @@ def _targets(data):
     return {"cdm": data.com_displacement_B, "fdm": data.swing_foot_displacement_B, "cvm": data.v_com_next_B}
 
 
-def _fit_variant(variant, X, Y):
-    """Fits one model's variant; returns its JSON spec (without metrics)."""
+def _ridge(Z, Y, alpha):
+    """Ridge regression on standardised inputs (penalty alpha on the standardised coefficients),
+    returned as (coef (outputs, inputs), intercept (outputs,)) of the raw inputs."""
+    from sklearn.linear_model import Ridge
+    mean, std = Z.mean(axis=0), Z.std(axis=0)
+    std = np.where(std > 0, std, 1.0)
+    reg = Ridge(alpha=alpha).fit((Z - mean) / std, Y)
+    coef = np.atleast_2d(reg.coef_) / std
+    return coef, np.atleast_1d(reg.intercept_) - coef @ mean
+
+
+def _fit_variant(variant, X, Y, ridge_alpha=0.0, drop_inputs=()):
+    """Fits one model's variant; returns its JSON spec (without metrics).
+
+    ridge_alpha: > 0 fits the linear variants (full, no_history, no_feet) by ridge regression on
+        standardised inputs instead of least squares. drop_inputs: input names no variant uses.
+    """
     from sklearn.linear_model import BayesianRidge, LinearRegression
     from sklearn.preprocessing import PolynomialFeatures
 
-    names = variant_inputs(variant)
+    names = [n for n in variant_inputs(variant) if n not in drop_inputs]
     index = np.array([INPUT_NAMES.index(n) for n in names])
     const = constant_columns(X[:, index])
     constant_inputs = {names[k]: float(X[0, index[k]]) for k in np.flatnonzero(const)}
@@ -107,6 +122,9 @@ def _fit_variant(variant, X, Y):
             noise.append(float(1.0 / reg.alpha_))
         spec.update(kind="bayes_linear", coef=coef, intercept=intercept, x_offset=offset,
                     coef_cov=cov, noise_var=noise)
+    elif ridge_alpha > 0:
+        coef, intercept = _ridge(Z, Y, ridge_alpha)
+        spec.update(kind="linear", coef=coef.tolist(), intercept=intercept.tolist(), ridge_alpha=float(ridge_alpha))
     else:
         reg = LinearRegression().fit(Z, Y)
         spec.update(kind="linear", coef=reg.coef_.tolist(), intercept=np.atleast_1d(reg.intercept_).tolist())
@@ -119,12 +137,24 @@ def _describe(data):
             "source": data.meta.get("source", {}).get("kind")}
 
 
-def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIANTS, mirror=False):
+def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIANTS, mirror=False,
+                  ridge_alpha=None, drop_inputs=()):
     """Fits all variants. Returns (documents: {"cdm": .., "fdm": .., "cvm": .., "meta": ..}, report).
 
     mirror: also train on the left-right mirror image of every training sample (`mirrored`);
         the test samples are never mirrored.
+    ridge_alpha: None or 0 = least squares (the default); a number for every model, or a dict
+        model -> alpha: ridge regression of the linear variants on standardised inputs.
+    drop_inputs: input names (`INPUT_NAMES`) left out of every model (default none).
+    Both are recorded in meta["fit_options"] when they are not the defaults.
     """
+    unknown = [n for n in drop_inputs if n not in INPUT_NAMES]
+    if unknown:
+        raise UsageError(f"unknown input(s) to drop: {', '.join(unknown)}; known: {', '.join(INPUT_NAMES)}")
+    alphas = ridge_alpha if isinstance(ridge_alpha, dict) else {name: ridge_alpha for name in MODELS}
+    alphas = {name: float(alphas.get(name) or 0.0) for name in MODELS}
+    if any(a < 0 for a in alphas.values()):
+        raise UsageError(f"ridge alpha must be >= 0, got {alphas}")
     split = "separate test dataset"
     train_data, test_data = train, test
     if test is None:
@@ -150,7 +180,7 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
     components = {name: {} for name in MODELS}
     train_rmse = {name: {} for name in MODELS}
     for variant in variants:
-        specs = {name: _fit_variant(variant, X, targets[name]) for name in MODELS}
+        specs = {name: _fit_variant(variant, X, targets[name], alphas[name], tuple(drop_inputs)) for name in MODELS}
         models = MotionModelSet(specs, variant)
         on_test, on_train = score(models, test_data), score(models, train_data)
         for name in MODELS:
@@ -175,6 +205,14 @@ def fit_model_set(train, test=None, *, test_fraction=0.2, seed=0, variants=VARIA
             "velocity_definition": velocity_definition(train.meta),
             "variants": list(variants), "default_variant": "full", "input_names": INPUT_NAMES,
             "input_range": input_range, "report": report}
+    fit_options = {}
+    if any(a > 0 for a in alphas.values()):
+        fit_options["ridge_alpha"] = alphas
+    if drop_inputs:
+        fit_options["drop_inputs"] = list(drop_inputs)
+    if fit_options:
+        meta["fit_options"] = fit_options
+        report["fit_options"] = fit_options
     for name in MODELS:
         documents[name]["dataset_sha256"] = train.sha256
         documents[name]["controller"] = train.meta.get("controller")
