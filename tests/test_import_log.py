@@ -210,3 +210,39 @@ def test_velocity_definition_recorded_and_checked(tmp_path, capsys):
     assert len(err.splitlines()) == 1 and "velocity definition 'sample'" in err and "'odometry'" in err
     assert main(["fit", "--data", str(tmp_path / "sample"), "--test", str(tmp_path / "odometry"),
                  "--out", str(tmp_path / "m2")]) == 2
+
+
+def test_velocity_filtered():
+    # f(t) = w s(t) + (1 - w) f(t-1) within a session, f = s at its first row
+    lines = _walk(8, overrides={3: dict(vx=0.9)})                  # one noisy estimate at row 3
+    filtered, dropped, kept = import_lines(lines, "c", velocity="filtered", filter_weight=0.5)
+    sample, dropped_sample, kept_sample = import_lines(lines, "c", velocity="sample")
+    assert kept == kept_sample == 6 and dropped == dropped_sample   # it needs no more history than sample
+    assert_allclose(filtered["v_com_vx_mps"], [0.5, 0.5, 0.7, 0.6, 0.55, 0.525])      # rows 1..6
+    assert_allclose(filtered["v_com_prev_vx_mps"], [0.5, 0.5, 0.5, 0.7, 0.6, 0.55])   # rows 0..5
+    assert_allclose(filtered["v_com_next_vx_mps"], [0.5, 0.7, 0.6, 0.55, 0.525, 0.5125])
+    # the newest estimate is still in the inputs: s(t) = (f(t) - (1 - w) f(t-1)) / w
+    assert_allclose((filtered["v_com_vx_mps"] - 0.5 * filtered["v_com_prev_vx_mps"]) / 0.5, sample["v_com_vx_mps"])
+    # w = 1 is the sample definition; the filter starts again after a session break
+    one, _, _ = import_lines(lines, "c", velocity="filtered", filter_weight=1.0)
+    for column in ("v_com_vx_mps", "v_com_prev_vx_mps", "v_com_next_vx_mps"):
+        assert_allclose(one[column], sample[column])
+    two = _walk(4, overrides={2: dict(vx=0.9)}) + _walk(4, t0=102.0)
+    after, _, _ = import_lines(two, "c", velocity="filtered", filter_weight=0.5)
+    assert_allclose(after["v_com_prev_vx_mps"][after["run_id"] == "c/s001"], [0.5, 0.5])
+
+
+def test_velocity_filtered_recorded_and_checked(tmp_path, capsys):
+    import pytest
+    from quadstep.errors import UsageError
+    with pytest.raises(UsageError):
+        import_lines(_walk(8), "c", velocity="filtered", filter_weight=0.0)
+    log = tmp_path / "walk.csv"
+    log.write_text("\n".join(_walk(12)) + "\n")
+    assert main(["import-log", "--format", "aliengo-footsteps", str(log), "--velocity", "filtered",
+                 "--filter-weight", "0.7", "--out", str(tmp_path / "f")]) == 0
+    meta = read_dataset(str(tmp_path / "f")).meta
+    assert meta["velocity_definition"] == "filtered:0.7" and meta["import"]["filter_weight"] == 0.7
+    assert main(["import-log", "--format", "aliengo-footsteps", str(log), "--out", str(tmp_path / "s")]) == 0
+    assert read_dataset(str(tmp_path / "s")).meta["velocity_definition"] == "sample"
+    assert "filter_weight" not in read_dataset(str(tmp_path / "s")).meta["import"]

@@ -52,10 +52,18 @@ DEFAULT_TURN_THRESHOLD_RAD = 0.03
 ZERO_YAW_COMMAND_RADPS = 1e-6
 # What v_com is (at t, t-1 and, as the CVM's label, t+1); data/README.md and
 # analysis/results/real_velocity_labels.md say why the default is the default.
-VELOCITY_DEFINITIONS = ("sample", "window", "odometry")
+VELOCITY_DEFINITIONS = ("sample", "window", "odometry", "filtered")
 DEFAULT_VELOCITY = "sample"
-# How many rows before a touchdown its velocity reads: v_com(t) needs rows t - k .. t.
-VELOCITY_LOOKBACK = {"sample": 0, "window": 1, "odometry": 1}
+# `filtered`: f(t) = w s(t) + (1 - w) f(t-1) over the session's touchdowns (s: the logged estimate).
+DEFAULT_FILTER_WEIGHT = 0.5
+# How many rows before a touchdown its velocity needs: v_com(t) needs rows t - k .. t
+# (`filtered` reads the session's rows before t when there are any, and is s(t) at its first row).
+VELOCITY_LOOKBACK = {"sample": 0, "window": 1, "odometry": 1, "filtered": 0}
+
+
+def velocity_definition_name(velocity, filter_weight=DEFAULT_FILTER_WEIGHT):
+    """The `velocity_definition` recorded in a dataset's meta: `filtered` carries its weight."""
+    return f"filtered:{filter_weight:g}" if velocity == "filtered" else velocity
 TURN_RULES = ("span", "step")
 DEFAULT_TURN_RULE = "span"
 REASONS = ("malformed_line", "session_start", "session_break", "swing_flags_both_false",
@@ -76,7 +84,12 @@ def add_options(parser):
                              "sample = the robot's velocity estimate at the touchdown; "
                              "window = the mean of that estimate at this and the previous touchdown; "
                              "odometry = the odometry displacement over the step that ends at the "
-                             f"touchdown, divided by its duration (default {DEFAULT_VELOCITY}; data/README.md)")
+                             "touchdown, divided by its duration; filtered = f(t) = w s(t) + (1 - w) f(t-1), "
+                             "s the estimate at each touchdown of the session, w = --filter-weight "
+                             f"(default {DEFAULT_VELOCITY}; data/README.md)")
+    parser.add_argument("--filter-weight", type=float, default=DEFAULT_FILTER_WEIGHT,
+                        help="the weight w of the newest touchdown's estimate in --velocity filtered, in (0, 1] "
+                             f"(default {DEFAULT_FILTER_WEIGHT}; 1 = sample)")
     parser.add_argument("--turn-rule", choices=TURN_RULES, default=DEFAULT_TURN_RULE,
                         help="which steps a turn on the spot drops a sample for: span = any step between "
                              "the rows the sample reads; step = only the step from t to t+1 whose outcome "
@@ -123,20 +136,30 @@ def _yaw_and_rotation(q_xyzw):
     return yaw, R
 
 
-def row_velocity(A, yaw, link, definition):
+def row_velocity(A, yaw, link, definition, filter_weight=DEFAULT_FILTER_WEIGHT):
     """Each row's CoM velocity (vx, vy, yaw rate) under `definition`, and where it is defined.
 
     Args:
         A: (n, 46) parsed rows. yaw: (n,) heading (rad). link: (n-1,) rows i, i+1 consecutive.
-        definition: one of VELOCITY_DEFINITIONS.
+        definition: one of VELOCITY_DEFINITIONS. filter_weight: w of `filtered`.
     Returns:
         ((n, 3) velocity; sample and window in the base frame, odometry in the heading frame
-        at the row), (n,) bool: defined (window and odometry need the previous row).
+        at the row), (n,) bool: defined (window and odometry need the previous row; filtered is
+        the estimate itself at a session's first row).
     """
     n = len(A)
     estimate = A[:, [19, 20, 22]]
     if definition == "sample":
         return estimate, np.isfinite(estimate).all(axis=1)
+    if definition == "filtered":
+        # f(t) = w s(t) + (1 - w) f(t-1) within a session, f = s at its first row. Since
+        # s(t) = (f(t) - (1 - w) f(t-1)) / w, the inputs f(t), f(t-1) still hold the newest
+        # estimate that the one-step models need.
+        f = estimate.copy()
+        for i in range(1, n):
+            if link[i - 1]:
+                f[i] = filter_weight * estimate[i] + (1.0 - filter_weight) * f[i - 1]
+        return f, np.isfinite(f).all(axis=1)
     velocity = np.full((n, 3), np.nan)
     defined = np.concatenate([[False], link])
     if n < 2:
@@ -158,11 +181,12 @@ def row_velocity(A, yaw, link, definition):
 
 
 def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD, velocity=DEFAULT_VELOCITY,
-                 turn_rule=DEFAULT_TURN_RULE):
+                 turn_rule=DEFAULT_TURN_RULE, filter_weight=DEFAULT_FILTER_WEIGHT):
     """Imports the lines of one log file.
 
     Args:
         velocity: what v_com is (VELOCITY_DEFINITIONS). turn_rule: TURN_RULES.
+        filter_weight: w of the `filtered` velocity, in (0, 1].
     Returns:
         (samples column dict, dropped: reason -> count, kept count).
     """
@@ -170,6 +194,8 @@ def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD, vel
         raise UsageError(f"unknown velocity definition {velocity!r}; known: {', '.join(VELOCITY_DEFINITIONS)}")
     if turn_rule not in TURN_RULES:
         raise UsageError(f"unknown turn rule {turn_rule!r}; known: {', '.join(TURN_RULES)}")
+    if not 0.0 < filter_weight <= 1.0:
+        raise UsageError(f"the filter weight must be in (0, 1], got {filter_weight}")
     parsed = [parse_line(line) for line in lines]
     n = len(parsed)
     ok = np.array([p is not None for p in parsed], dtype=bool)
@@ -232,7 +258,7 @@ def import_lines(lines, name, turn_threshold_rad=DEFAULT_TURN_THRESHOLD_RAD, vel
     feet_B = A[:, 4:16].reshape(n, 4, 3)
     feet_W = p_W[:, None, :] + np.einsum("nij,nfj->nfi", R_WB, feet_B)[:, :, :2]
     feet_d = np.einsum("kij,kfj->kfi", R_yaw_T, feet_W[nxt] - feet_W[i])
-    v_com, _ = row_velocity(A, yaw, link, velocity)
+    v_com, _ = row_velocity(A, yaw, link, velocity, filter_weight)
     samples = make_samples(
         run_id=np.array([f"{stem}/s{k:03d}" for k in session[i]], dtype=str),
         time_s=t[i], dt_s=t[nxt] - t[i],
@@ -248,6 +274,7 @@ def import_files(paths, options):
     turn_threshold_rad = getattr(options, "turn_threshold_rad", DEFAULT_TURN_THRESHOLD_RAD)
     velocity = getattr(options, "velocity", None) or DEFAULT_VELOCITY
     turn_rule = getattr(options, "turn_rule", None) or DEFAULT_TURN_RULE
+    filter_weight = getattr(options, "filter_weight", None) or DEFAULT_FILTER_WEIGHT
     if not turn_threshold_rad > 0:
         raise UsageError(f"--turn-threshold-rad must be positive, got {turn_threshold_rad}")
     parts, files = [], []
@@ -265,7 +292,7 @@ def import_files(paths, options):
                 lines = [line for line in f if line.strip()]
         except OSError as e:
             raise UsageError(f"{path}: cannot read ({e.strerror})") from None
-        samples, dropped, kept = import_lines(lines, path, turn_threshold_rad, velocity, turn_rule)
+        samples, dropped, kept = import_lines(lines, path, turn_threshold_rad, velocity, turn_rule, filter_weight)
         parts.append(samples)
         for label, count in dropped.items():
             total[label] += count
@@ -276,9 +303,10 @@ def import_files(paths, options):
     meta = {
         "source": {"kind": "robot-log", "format": "aliengo-footsteps", "files": files},
         "controller": dict(CONTROLLER),
-        "velocity_definition": velocity,
+        "velocity_definition": velocity_definition_name(velocity, filter_weight),
         "import": {"turn_threshold_rad": turn_threshold_rad, "turn_rule": turn_rule,
                    "velocity": velocity, "session_gap_s": SESSION_GAP_S,
+                   **({"filter_weight": filter_weight} if velocity == "filtered" else {}),
                    "kept": kept, "dropped": total},
         "notes": "base origin used as the CoM; only forward commands occur (vy and yaw-rate commands are 0)",
     }
