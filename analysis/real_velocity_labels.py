@@ -43,19 +43,21 @@ MODELS = ("cdm", "fdm", "cvm")
 HORIZON = 5
 FOLDS = 5
 DEFAULT = f"{importer.DEFAULT_VELOCITY}, turn rule {importer.DEFAULT_TURN_RULE}"
-CANDIDATES = [(v, r) for v in importer.VELOCITY_DEFINITIONS for r in importer.TURN_RULES]
+# the definitions this study compares (`filtered`: analysis/real_day_transfer.py)
+CANDIDATES = [(v, r) for v in ("sample", "window", "odometry") for r in importer.TURN_RULES]
 
 
-def import_day(logs, files, velocity, turn_rule):
+def import_day(logs, files, velocity, turn_rule, filter_weight=importer.DEFAULT_FILTER_WEIGHT):
     """(FootstepDataset, per-file counts) of one day's logs under one candidate."""
     parts, counts = [], {}
     for name in files:
         with open(os.path.join(logs, name), errors="replace") as f:
             lines = [line for line in f if line.strip()]
-        samples, dropped, kept = importer.import_lines(lines, name, velocity=velocity, turn_rule=turn_rule)
+        samples, dropped, kept = importer.import_lines(lines, name, velocity=velocity, turn_rule=turn_rule,
+                                                       filter_weight=filter_weight)
         parts.append(samples)
         counts[name] = {"rows": len(lines), "kept": kept, "dropped": dropped}
-    return in_memory(concatenate_samples(parts), velocity), counts
+    return in_memory(concatenate_samples(parts), importer.velocity_definition_name(velocity, filter_weight)), counts
 
 
 def in_memory(columns, velocity):
@@ -111,8 +113,9 @@ def rmse(e):
     return float(np.sqrt(np.mean(np.square(e)))) if np.size(e) else float("nan")
 
 
-def evaluate(train, test):
-    documents, report = fit_model_set(train, test, variants=("full",))
+def evaluate(train, test, **fit_options):
+    """Fits the linear models (variant full; `fit_options` go to fit_model_set) on `train`, scores `test`."""
+    documents, report = fit_model_set(train, test, variants=("full",), **fit_options)
     models = MotionModelSet({m: documents[m]["variants"]["full"] for m in MODELS}, "full")
     com_x, feet_x = chained_errors(models, test)
     comp = report["rmse_components"]
@@ -123,13 +126,19 @@ def evaluate(train, test):
             "chained": {"n": int(com_x.size), "com_x_m": rmse(com_x), "fdm_x_m": rmse(feet_x)}}
 
 
-def blocked_cv(data):
-    """Out-of-fold figures over contiguous blocks of each run, pooled over the folds."""
+def cv_blocks(data, folds=FOLDS):
+    """Fold index of each sample: contiguous blocks of each run (session)."""
     block = np.zeros(len(data), int)
     for run in np.unique(data.run_id):
         idx = np.flatnonzero(data.run_id == run)
-        block[idx] = (np.arange(len(idx)) * FOLDS) // len(idx)
-    folds = [evaluate(data.subset(block != k), data.subset(block == k)) for k in range(FOLDS)]
+        block[idx] = (np.arange(len(idx)) * folds) // len(idx)
+    return block
+
+
+def blocked_cv(data, **fit_options):
+    """Out-of-fold figures over contiguous blocks of each run, pooled over the folds."""
+    block = cv_blocks(data)
+    folds = [evaluate(data.subset(block != k), data.subset(block == k), **fit_options) for k in range(FOLDS)]
     out = {"n_test": sum(f["n_test"] for f in folds)}
     for key in ("x", "xy"):
         out[key] = {m: float(np.sqrt(sum(f["n_test"] * f[key][m] ** 2 for f in folds) / out["n_test"])) for m in MODELS}
