@@ -96,7 +96,7 @@ def per_command(train, test):
     from quadstep.motion_models.fitting import fit_model_set
     from quadstep.motion_models.model_set import MotionModelSet
     from quadstep.motion_models.score import prediction_errors
-    documents, _ = fit_model_set(train, test, variants=("full",))
+    documents, _ = fit_model_set(train, test, variants=("full",), per_diagonal=False)
     models = MotionModelSet({m: documents[m]["variants"]["full"] for m in MODELS}, "full")
     e = prediction_errors(models, test)
     x = {"cdm": e["cdm"][:, 0], "fdm": e["fdm"][..., 0], "cvm": e["cvm"][:, 0]}

@@ -98,7 +98,7 @@ def chained_errors(models, data, horizon=HORIZON):
     for k in range(horizon):
         X = data.inputs[idx[k]].copy()
         X[:, 0:3], X[:, 3:6] = v, v_prev
-        Y = models.predict_inputs(X)
+        Y = models.predict_inputs(X, swing_diagonal=data.swing_diagonal[idx[k]])
         for p, yaw, d in ((p_pred, yaw_pred, Y[:, 0:3]), (p_true, yaw_true, data.com_displacement_B[idx[k]])):
             c, s = np.cos(yaw), np.sin(yaw)
             p += np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], 1)
@@ -114,7 +114,10 @@ def rmse(e):
 
 
 def evaluate(train, test, **fit_options):
-    """Fits the linear models (variant full; `fit_options` go to fit_model_set) on `train`, scores `test`."""
+    """Fits the linear models (variant full; `fit_options` go to fit_model_set) on `train`, scores `test`.
+    One model for both swing diagonals unless fit_options say otherwise, as the committed
+    real-robot models are (models/motion/aliengo_real/README.md)."""
+    fit_options = dict({"per_diagonal": False}, **fit_options)
     documents, report = fit_model_set(train, test, variants=("full",), **fit_options)
     models = MotionModelSet({m: documents[m]["variants"]["full"] for m in MODELS}, "full")
     com_x, feet_x = chained_errors(models, test)

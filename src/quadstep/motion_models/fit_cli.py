@@ -37,6 +37,9 @@ def add_arguments(parser):
     parser.add_argument("--drop-inputs", default="", metavar="NAME,...",
                         help="comma-separated input columns no model uses (default none); recorded in "
                              "meta.json's fit_options")
+    parser.add_argument("--pooled", action="store_true",
+                        help="one model for both swing diagonals, as the paper's (default: one "
+                             "per diagonal, which predicts a trot's sideways sway)")
 
 
 def format_report(report):
@@ -87,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
     test = read_dataset(args.test) if args.test else None
     drop_inputs = tuple(n.strip() for n in (getattr(args, "drop_inputs", "") or "").split(",") if n.strip())
     documents, report = fit_model_set(train, test, test_fraction=args.test_fraction, seed=args.seed, mirror=args.mirror,
-                                      ridge_alpha=getattr(args, "ridge_alpha", None), drop_inputs=drop_inputs)
+                                      ridge_alpha=getattr(args, "ridge_alpha", None), drop_inputs=drop_inputs,
+                                      per_diagonal=not args.pooled)
     outputs = [Output("--out", out, lambda path: write_model_set(path, documents))]
     if args.report:
         outputs.append(JsonOutput("--report", args.report, report))
