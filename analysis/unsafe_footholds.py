@@ -89,10 +89,11 @@ def one_run(scenario_text, name, map_source, planner_set, models):
             z_exec = float(terrain.height_at(*executed))
             z_pred = float(terrain.height_at(*predicted))
             unsafe = bool(terrain.is_unsafe_foothold(executed[0], executed[1]))
-            predicted_distance = None
+            predicted_distance = map_height = None
             if costmap is not None:
                 query = costmap.query(predicted[None, :])
                 predicted_distance = float(np.asarray(query.distance_m).ravel()[0])
+                map_height = float(np.asarray(query.height_m).ravel()[0])
             rows.append({
                 "t": float(plan.time_s), "foot": int(foot),
                 "command_vx": float(plan.commands[0][0]),
@@ -111,6 +112,10 @@ def one_run(scenario_text, name, map_source, planner_set, models):
                                           if np.isfinite(z_exec * lift_z[foot]) else None),
                 "predicted_distance_m": predicted_distance,
                 "predicted_unsafe": bool(terrain.is_unsafe_foothold(*predicted)),
+                # The map's height at the prediction minus the terrain's (NaN: unknown there).
+                "map_height_error_m": (map_height - z_pred if map_height is not None
+                                       and np.isfinite(map_height) and np.isfinite(z_pred)
+                                       else None),
                 "unsafe": unsafe,
                 "kind": edge_kind(terrain, *executed) if unsafe else None,
             })
@@ -181,6 +186,16 @@ def summarise(runs):
                      f"across the heading {np.corrcoef(pa[:, 0], pa[:, 1])[0, 1]:.2f} over "
                      f"{len(pairs)} pairs (half their difference: median "
                      f"{np.median(np.abs(pa[:, 0] - pa[:, 1])) / 2:.3f} m).")
+    for map_source in sorted({r["map"] for r in rows}):
+        e = np.array([r["map_height_error_m"] for r in rows if r["map"] == map_source
+                      and r.get("map_height_error_m") is not None])
+        if len(e):
+            q = np.percentile(np.abs(e), [50, 90, 99])
+            lines.append("")
+            lines.append(f"The {map_source} map's height at the predicted footholds against the "
+                         f"terrain's: |error| median {q[0]:.3f} m, 90 % {q[1]:.3f} m, 99 % "
+                         f"{q[2]:.3f} m; more than 2 cm off at {int(np.sum(np.abs(e) > 0.02))} "
+                         f"of {len(e)} footholds.")
     falls = [run for run in runs if run.get("fell")]
     if falls:
         lines.append("")
