@@ -38,6 +38,8 @@ RESULTS = os.path.join(HERE, "results")
 FIRST_SEED = 3000
 sys.path.insert(0, HERE)
 
+# Distances at which the tails are compared (m): the planner's foothold clearances.
+TAIL_DISTANCES_M = (0.04, 0.06, 0.08, 0.10)
 FEATURES = ("1", "|dv| (m/s)", "up (m)", "down (m)", "|vy| (m/s)", "|yaw rate| (rad/s)")
 
 
@@ -157,7 +159,32 @@ def main(argv=None) -> int:
     coef, _ = nnls(X[fit_mask], norm[fit_mask])
     predicted = X @ coef
     ratio = norm / np.maximum(predicted, 1e-9)
+    # The error's distribution about the prediction, per axis (the planner's risk price
+    # reads it): the family whose tail predicts the held-out walks' share of errors beyond
+    # the distances the planner keeps feet from hazards (TAIL_DISTANCES_M) best, by the mean
+    # |log(predicted / observed)|. (The log-likelihood, reported beside it, is dominated by
+    # the small errors, not the misses the price is for.)
+    from scipy.special import erfc
+
+    from quadstep.motion_models.foothold_error import (GAUSSIAN_MEAN_NORM, LAPLACE_MEAN_NORM,
+                                                       TAILS, FootholdErrorModel)
+    even_model = FootholdErrorModel(coef)
+    log_likelihood = {tail: even_model.axis_log_likelihood(X[test_mask], rows[test_mask, :2], tail)
+                      for tail in TAILS}
+    sigma_test = np.maximum(X[test_mask] @ coef, 1e-9)
+    beyond = {"observed": [], "gaussian": [], "laplace": []}
+    for d in TAIL_DISTANCES_M:
+        beyond["observed"].append(float(np.mean(np.abs(rows[test_mask, :2]) > d)))
+        beyond["gaussian"].append(float(np.mean(erfc(d / (sigma_test / GAUSSIAN_MEAN_NORM
+                                                          * np.sqrt(2.0))))))
+        beyond["laplace"].append(float(np.mean(np.exp(-d / (sigma_test / LAPLACE_MEAN_NORM)))))
+    observed = np.maximum(beyond["observed"], 1e-6)
+    calibration = {tail: float(np.mean(np.abs(np.log(np.maximum(beyond[tail], 1e-9) / observed))))
+                   for tail in TAILS}
+    tail = min(TAILS, key=lambda name: calibration[name])
     result = {"walks": len(walks), "footsteps": int(len(rows)), "features": FEATURES,
+              "tail": tail, "held_out_log_likelihood_per_axis": log_likelihood,
+              "held_out_tail_calibration": calibration, "held_out_beyond": beyond,
               "coef": coef.tolist(), "conditions": table,
               "reasons": {r: sum(w[1] == r for w in walks) for r in sorted({w[1] for w in walks})},
               "held_out": {"mae": float(np.abs(norm[test_mask] - predicted[test_mask]).mean()),
@@ -179,11 +206,22 @@ def main(argv=None) -> int:
               f"against {result['held_out']['constant_mae']:.4f} m for a constant; error / "
               "model quantiles " + ", ".join(f"{q} %: {v:.2f}" for q, v in
                                              result["held_out"]["ratio_quantiles"].items()) + ".",
-              "", "Walk outcomes: " + "; ".join(f"{r}: {n}" for r, n in result["reasons"].items()) + "."]
+              "Per-axis error distribution on the held-out walks: the share of errors beyond "
+              "d, observed against each tail's prediction (the tail whose mean |log(predicted / "
+              "observed)| is smaller is the model's):", "",
+              "| d (m) | observed | " + " | ".join(TAILS) + " |",
+              "| --- | --- | " + " | ".join("---" for _ in TAILS) + " |"]
+    for k, d in enumerate(TAIL_DISTANCES_M):
+        lines.append(f"| {d:.2f} | {beyond['observed'][k]:.4f} | "
+                     + " | ".join(f"{beyond[name][k]:.4f}" for name in TAILS) + " |")
+    lines += ["", "Mean |log(predicted / observed)|: " + ", ".join(
+        f"{name} {calibration[name]:.3f}" for name in TAILS) + "; mean log-likelihood per axis: "
+        + ", ".join(f"{name} {log_likelihood[name]:.3f}" for name in TAILS)
+        + f". The model's tail: **{tail}**."]
+    lines += ["", "Walk outcomes: " + "; ".join(f"{r}: {n}" for r, n in result["reasons"].items()) + "."]
     # The model the planner uses: fitted on every walk.
     from quadstep.motion_models import default_model_set_dir
-    from quadstep.motion_models.foothold_error import FootholdErrorModel
-    model = FootholdErrorModel.fit(X, norm, {
+    model = FootholdErrorModel.fit(X, norm, tail=tail, meta={
         "source": "analysis/foothold_error.py", "walks": len(walks),
         "seeds": [seeds[0], seeds[-1]], "swing_feet": int(len(rows)),
         "generator": ("analysis/terrain_correction.py benchmark_training_scenario"
@@ -191,7 +229,9 @@ def main(argv=None) -> int:
                       "analysis/terrain_correction.py training_scenario"),
         "planner": (f"PlannerConfig defaults with {args.walk_set or 'no overrides'}"
                     if args.source == "benchmark" else "PlannerConfig defaults (scenario_1)")
-        + ", N = 5, truth map"})
+        + ", N = 5, truth map",
+        "tail": f"chosen by the held-out tail calibration (mean |log(predicted / observed)|): "
+                f"{calibration}"})
     result["model_coef"] = model.coef.tolist()
     lines += ["", "Written to the model set (fitted on every walk): "
               + ", ".join(f"{c:.4f} x {f}" for c, f in zip(model.coef, FEATURES)) + "."]

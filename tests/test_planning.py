@@ -737,6 +737,53 @@ def test_unsafe_risk_is_the_gaussian_tail_of_the_error_model_and_is_in_the_step_
     assert np.any(expected > 1.0 + 1e-6)      # some foothold is near enough to the gap to count
 
 
+def test_unsafe_risk_with_a_laplace_tail_is_its_exponential_tail():
+    # The same, with the error model's Laplace tail: per-axis scale b = 0.02 / (1 + asinh(1)
+    # / sqrt(2)) (the scale whose 2-D error has mean norm 0.02), a miss beyond d with
+    # probability exp(-d / b) / 2; a heavier tail than the Gaussian's at the same mean norm.
+    from scipy.stats import laplace, norm
+
+    from quadstep.motion_models.foothold_error import LAPLACE_MEAN_NORM, FootholdErrorModel
+    rng = np.random.default_rng(1)
+    assert abs(np.hypot(*rng.laplace(size=(2, 400000))).mean() - LAPLACE_MEAN_NORM) < 0.01
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
+    models = linear_models()
+    models.foothold_error = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0], tail="laplace")
+    weight = 40.0
+    plan = astar_plan(start_state(), (3.0, 0.0), models, cm,
+                      Config(horizon=5, foot_weight_per_m=0.0, unsafe_risk_weight=weight))
+    assert plan.depth == 5
+    b = 0.02 / LAPLACE_MEAN_NORM
+    d = clearance_of(cm, plan.footholds_W).reshape(-1, 2)
+    expected = 1.0 + weight * laplace.sf(d, scale=b).sum(axis=1)
+    np.testing.assert_allclose(plan.step_costs, expected, rtol=1e-9, atol=1e-12)
+    assert np.any(expected > 1.0 + 1e-6)
+    far = 0.08    # beyond 4 spreads the Laplace tail is far above the Gaussian's
+    assert laplace.sf(far, scale=b) > 20 * norm.sf(far / (0.02 / math.sqrt(math.pi / 2.0)))
+    with pytest.raises(UsageError, match="tail"):
+        FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0], tail="cauchy")
+
+
+def test_foothold_error_model_tail_round_trips_and_is_chosen_by_likelihood(tmp_path):
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    model = FootholdErrorModel([0.02, 0.01, 0.0, 0.0, 0.0, 0.0], {"k": 1}, "laplace")
+    model.save(tmp_path)
+    loaded = FootholdErrorModel.load(tmp_path)
+    assert loaded.tail == "laplace" and loaded.meta == {"k": 1}
+    assert_allclose(loaded.coef, model.coef)
+    # Errors drawn from a Laplace law are likelier under the Laplace tail, Gaussian ones
+    # under the Gaussian (the same mean norm, 0.02 m).
+    rng = np.random.default_rng(2)
+    features = np.tile([1.0, 0.0, 0.0, 0.0, 0.0, 0.0], (20000, 1))
+    flat = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
+    from quadstep.motion_models.foothold_error import GAUSSIAN_MEAN_NORM, LAPLACE_MEAN_NORM
+    for draw, better in ((rng.laplace(0.0, 0.02 / LAPLACE_MEAN_NORM, (20000, 2)), "laplace"),
+                         (rng.normal(0.0, 0.02 / GAUSSIAN_MEAN_NORM, (20000, 2)), "gaussian")):
+        other = "gaussian" if better == "laplace" else "laplace"
+        assert (flat.axis_log_likelihood(features, draw, better)
+                > flat.axis_log_likelihood(features, draw, other))
+
+
 def test_unsafe_risk_keeps_the_feet_further_from_a_gap():
     # With a 2 cm clearance the cheapest plan past the gap puts a foot 2-3 cm from it; pricing
     # the risk (a 3 cm error) slows down a little more and keeps every foot >= 6 cm clear.

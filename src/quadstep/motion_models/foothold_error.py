@@ -10,7 +10,12 @@ it predicts the footstep:
                     |command vy| (m/s), |command yaw rate| (rad/s))
 
 with step up / down the positive / negative part of the foot's level change at its
-predicted foothold (a change beyond MAX_LEVEL_CHANGE_M, into a gap, counts as none). The
+predicted foothold (a change beyond MAX_LEVEL_CHANGE_M, into a gap, counts as none). Its
+`tail` names the distribution of each axis's error about the prediction, with that mean
+norm: "gaussian" (per-axis spread sigma / sqrt(pi / 2)) or "laplace" (scale sigma /
+LAPLACE_MEAN_NORM: heavier tails, P(error > d) = exp(-d / scale) / 2), whichever predicts
+the share of held-out walks' errors beyond the planner's foothold clearances better
+(analysis/foothold_error.py); the planner's risk price reads it. The
 planner can require a foothold to be `min_foot_clearance_m + k * sigma` clear of unsafe
 cells (PlannerConfig.foothold_rules.error_margin_sigmas = k). It is fitted by
 analysis/foothold_error.py and stored as ``foothold_error.json`` beside a model set.
@@ -25,6 +30,12 @@ from quadstep.errors import UsageError
 from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M
 
 FOOTHOLD_ERROR_FILE = "foothold_error.json"
+TAILS = ("gaussian", "laplace")
+# E|e| of a 2-D error whose axes are independent Laplace(scale 1): 1 + asinh(1) / sqrt(2)
+# (the integral of r^2 exp(-r (cos t + sin t)) over the quarter plane, times 4 / 4).
+LAPLACE_MEAN_NORM = 1.0 + float(np.arcsinh(1.0)) / float(np.sqrt(2.0))
+# The same for standard Gaussian axes: sqrt(pi / 2).
+GAUSSIAN_MEAN_NORM = float(np.sqrt(np.pi / 2.0))
 FEATURES = ("constant", "speed_change_mps", "step_up_m", "step_down_m", "lateral_mps",
             "yaw_rate_radps")
 
@@ -41,8 +52,12 @@ def error_features(speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
 class FootholdErrorModel:
     coef: np.ndarray            # (6,) m per feature unit, non-negative
     meta: dict = dc.field(default_factory=dict)
+    tail: str = "gaussian"      # one of TAILS (module docstring)
 
     def __post_init__(self):
+        if self.tail not in TAILS:
+            raise UsageError(f"foothold error model: tail must be one of {', '.join(TAILS)}, "
+                             f"got {self.tail!r}")
         coef = np.asarray(self.coef, float).reshape(len(FEATURES))
         if not np.all(np.isfinite(coef)) or np.any(coef < 0):
             raise UsageError(f"foothold error model: coefficients must be finite and "
@@ -54,19 +69,31 @@ class FootholdErrorModel:
         """(n,) the error's size (m) per foot."""
         return error_features(speed_change, level_change, lateral, yaw_rate) @ self.coef
 
+    def axis_log_likelihood(self, features, error_xy, tail=None) -> float:
+        """Mean log-likelihood per axis of errors (n, 2) under `tail` (default its own),
+        each row's scale from its features (n, 6)."""
+        tail = tail or self.tail
+        sigma = np.maximum(np.asarray(features, float) @ self.coef, 1e-9)[:, None]
+        e = np.asarray(error_xy, float)
+        if tail == "laplace":
+            b = sigma / LAPLACE_MEAN_NORM
+            return float(np.mean(-np.abs(e) / b - np.log(2.0 * b)))
+        s = sigma / GAUSSIAN_MEAN_NORM
+        return float(np.mean(-0.5 * (e / s) ** 2 - np.log(s * np.sqrt(2.0 * np.pi))))
+
     @classmethod
-    def fit(cls, features, error_norm, meta=None) -> "FootholdErrorModel":
+    def fit(cls, features, error_norm, meta=None, tail="gaussian") -> "FootholdErrorModel":
         """Non-negative least squares of the error's norm (n,) on the features (n, 6)."""
         from scipy.optimize import nnls
         coef, _ = nnls(np.asarray(features, float), np.asarray(error_norm, float))
-        return cls(coef, dict(meta or {}))
+        return cls(coef, dict(meta or {}), tail)
 
     def save(self, folder) -> str:
         """Writes ``foothold_error.json`` into a model-set folder (atomically)."""
         from quadstep.files import write_json_atomic
         path = os.path.join(folder, FOOTHOLD_ERROR_FILE)
         write_json_atomic(path, {"features": list(FEATURES), "coef": self.coef.tolist(),
-                                 "meta": self.meta})
+                                 "tail": self.tail, "meta": self.meta})
         return path
 
     @classmethod
@@ -79,4 +106,4 @@ class FootholdErrorModel:
             return None
         if document.get("features") != list(FEATURES):
             raise UsageError(f"{path}: features {document.get('features')} are not {list(FEATURES)}")
-        return cls(document["coef"], document.get("meta", {}))
+        return cls(document["coef"], document.get("meta", {}), document.get("tail", "gaussian"))

@@ -461,7 +461,8 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         # The risk's price: only with a foothold error model to give the risk.
         config.unsafe_risk_weight if foothold_error is not None else 0.0,
         *_error_coefficients(rules.error_margin_sigmas, config.unsafe_risk_weight,
-                             foothold_error)), float)
+                             foothold_error),
+        1.0 if foothold_error is not None and foothold_error.tail == "laplace" else 0.0), float)
 
 
 def _error_coefficients(sigmas, risk_weight, foothold_error):

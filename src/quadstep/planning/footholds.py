@@ -10,8 +10,9 @@ import math
 
 from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M
 from quadstep.planning.compiled import jit
+from quadstep.motion_models.foothold_error import LAPLACE_MEAN_NORM
 from quadstep.planning.layout import (C_A, C_B, C_HEIGHT, C_USABLE, CLEARANCE, CLEARANCE_PER_MPS,
-                                      ERROR_COEF, ERROR_SIGMAS, FROM_REST, INV_GRID, LEVEL_DV,
+                                      ERROR_COEF, ERROR_SIGMAS, ERROR_TAIL, FROM_REST, INV_GRID, LEVEL_DV,
                                       MAX_DH, ORIGIN_X, ORIGIN_Y, REVERSE_SPEED, STEP_UP_BOTH,
                                       STEP_UP_H, STEP_UP_MARGIN)
 
@@ -65,15 +66,21 @@ def _clear(t, r, h_a, h_b, dv, vy, wz, p):
 @jit
 def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, p):
     """The probability that either swing foot of successor r lands on an unsafe cell: each
-    foot's error across its distance d to the nearest unsafe cell is Gaussian with the
-    per-axis spread that the foothold error model gives there (sigma / sqrt(pi / 2)), so a
-    foot misses by more than d with probability Q(d / s) (the normal tail). The feet count
-    as independent: the sum of the two (small) probabilities."""
+    foot's error across its distance d to the nearest unsafe cell follows the foothold error
+    model's tail with the size it gives there: Gaussian with per-axis spread s = sigma /
+    sqrt(pi / 2), a miss by more than d with probability Q(d / s) (the normal tail), or
+    Laplace with scale b = sigma / LAPLACE_MEAN_NORM, exp(-d / b) / 2. The feet count as
+    independent: the sum of the two (small) probabilities."""
     risk = 0.0
+    laplace = p[ERROR_TAIL] > 0.0
     for k, h_old in ((0, h_a), (1, h_b)):
-        spread = _error_sigma(t[r, C_HEIGHT + k] - h_old, dv, vy, wz, p) / MEAN_NORM_PER_AXIS_SIGMA
+        sigma = _error_sigma(t[r, C_HEIGHT + k] - h_old, dv, vy, wz, p)
         d = t[r, C_USABLE + k]
-        if spread > 0.0:
+        if sigma > 0.0 and laplace:
+            # The model's Laplace tail: P(error > d) = exp(-d / scale) / 2.
+            risk += 0.5 * math.exp(-max(d, 0.0) / (sigma / LAPLACE_MEAN_NORM))
+        elif sigma > 0.0:
+            spread = sigma / MEAN_NORM_PER_AXIS_SIGMA
             risk += 0.5 * math.erfc(d / (spread * math.sqrt(2.0)))
         elif not d > 0.0:
             risk += 1.0
