@@ -407,7 +407,7 @@ def markdown(doc, command):
     for held, r in doc["held_out"].items():
         lines += [f"## Held-out day {held}", "",
                   "| candidate | n train | n test | CDM x (m) | FDM x (m) | CVM x (m/s) | CVM x on s | CDM x+y | FDM x+y | "
-                  f"CVM x+y | chained CoM x (m) | chained FDM x (m) | goals met |",
+                  "CVM x+y | chained CoM x (m) | chained FDM x (m) | goals met |",
                   "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
                   f"| paper's Table I (random split of one day) | | | {GOAL['cdm']:.4f} | {GOAL['fdm']:.4f} | "
                   f"{GOAL['cvm']:.4f} | | | | | | | |"]

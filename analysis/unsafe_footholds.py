@@ -15,7 +15,6 @@ falling edge (gap or step down). Writes analysis/results/<name>.md and .json.
 
 import argparse
 import dataclasses as dc
-import json
 import os
 import sys
 
