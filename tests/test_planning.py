@@ -810,3 +810,48 @@ def test_unsafe_risk_is_off_without_an_error_model():
                         Config(horizon=5, unsafe_risk_weight=w)) for w in (0.0, 50.0)]
     assert_allclose(plans[0].commands, plans[1].commands)
     assert_allclose(plans[0].step_costs, plans[1].step_costs)
+
+
+def test_fall_risk_is_the_tables_rate_for_the_deeper_step_down_and_the_speed():
+    # The compiled look-up against motion_models.fall_risk.FallRiskTable.rate, on a
+    # successor row whose feet step down 3 and 8 cm, and level; at three CoM speeds.
+    from quadstep.motion_models.fall_risk import FallRiskTable
+    from quadstep.planning.astar import _parameters
+    from quadstep.planning.footholds import fall_risk
+    from quadstep.planning.layout import C_HEIGHT, N_COLUMNS
+    table = FallRiskTable([-0.001, 0.02, 0.06, 0.2], [-1.0, 0.5, 0.8, 2.0],
+                          np.arange(9).reshape(3, 3) / 100.0)
+    config = Config()
+    p = _parameters(config, make_action_set([0.0, 0.5, 1.0]), 0.05, 0.12, None, None, table)
+    t = np.zeros((1, N_COLUMNS))
+    for h_a, h_b, deeper in ((0.0, 0.0, 0.0), (0.03, 0.0, 0.03), (0.03, 0.08, 0.08),
+                             (0.0, 0.30, 0.0)):          # 30 cm: into a gap, not a step down
+        t[0, C_HEIGHT], t[0, C_HEIGHT + 1] = 0.0, 0.0   # the feet land at 0 from h_a, h_b
+        for v in (0.2, 0.6, 1.0):
+            assert fall_risk(t, 0, h_a, h_b, v, p) == pytest.approx(table.rate(deeper, v)[0])
+    assert table.rate(0.08, 1.0)[0] == pytest.approx(0.08)
+    assert table.rate(0.03, 0.6)[0] == pytest.approx(0.04)
+
+
+def test_fall_risk_slows_the_step_down_it_prices():
+    # A step down of 8 cm at x = 0.7: a table that makes deep steps at >= 0.8 m/s fall one
+    # time in two has the planner step down slower than without it.
+    from quadstep.motion_models.fall_risk import FallRiskTable
+    cm = step_up_costmap(edge_x=0.70, height=-0.08)
+    rates = np.zeros((3, 3))
+    rates[2, 2] = 0.5
+    models = linear_models(momentum=0.3)
+    models.fall_risk = FallRiskTable([-0.001, 0.02, 0.06, 0.2], [-1.0, 0.5, 0.8, 2.0], rates)
+
+    def speed_stepping_down(weight):
+        plan = astar_plan(start_state(speed=1.0), (2.5, 0.0), models, cm,
+                          Config(horizon=5, fall_risk_weight=weight))
+        assert plan.depth == 5
+        v = np.concatenate([[1.0], plan.com_velocities_B[:-1, 0]])
+        steps = [k for k, foot, lift, xy in swing_moves(plan, start_state(speed=1.0))
+                 if lift[0] < 0.70 < xy[0]]
+        assert steps
+        return max(v[k] for k in steps)
+
+    assert speed_stepping_down(0.0) >= 0.8
+    assert speed_stepping_down(100.0) < 0.8

@@ -78,7 +78,7 @@ BAD_VALUES = {
     "planner.foothold_rules.level_change_max_speed_change_mps": "-0.7",
     "planner.foothold_rules.error_margin_sigmas": ".inf",
     "planner.step_cost": "-1", "planner.goal_weight_per_m": ".nan",
-    "planner.foot_weight_per_m": "-5", "planner.unsafe_risk_weight": "-1",
+    "planner.foot_weight_per_m": "-5", "planner.unsafe_risk_weight": "-1", "planner.fall_risk_weight": "-1",
     "planner.heading_weight_per_rad": "-20",
     "planner.heading_ramp_m": "-0.5", "planner.steer_cost": "-0.3",
     "planner.time_budget_s": "0", "planner.goal_lateral_tolerance_m": "-1",

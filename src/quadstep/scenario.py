@@ -378,6 +378,11 @@ class PlannerConfig:
     # risk to price: the term is then off. (Chosen on the random-terrain benchmark's tuning
     # seeds 0-29: analysis/results/planner_defaults_tilt.md.)
     unsafe_risk_weight: float = 50.0
+    # Cost g per footstep of the falls per footstep that the model set's fall risk table
+    # (fall_risk.json: by the deeper swing foot's step down and the CoM's speed, measured in
+    # closed loop) gives it (-); 0: off; a model set without one: off. The same price as the
+    # unsafe-foothold risk's: either ends the run.
+    fall_risk_weight: float = 50.0
     # With yaw-rate actions, h adds this times |bearing to the goal - heading| (1/rad); 0: off.
     heading_weight_per_rad: float = 20.0
     # Distance before the goal over which that heading term fades in (m).

@@ -315,6 +315,7 @@ FIELD_RULES = {
     "planner.goal_weight_per_m": NON_NEGATIVE,
     "planner.foot_weight_per_m": NON_NEGATIVE,
     "planner.unsafe_risk_weight": NON_NEGATIVE,
+    "planner.fall_risk_weight": NON_NEGATIVE,
     "planner.heading_weight_per_rad": NON_NEGATIVE,
     "planner.heading_ramp_m": NON_NEGATIVE,
     "planner.steer_cost": NON_NEGATIVE,

@@ -35,6 +35,7 @@ import numpy as np
 
 from quadstep.errors import UsageError
 from quadstep.motion_models.dataset import COM_DISPLACEMENT, SWING_FOOT_DISPLACEMENT, V_COM_NEXT
+from quadstep.motion_models.fall_risk import FallRiskTable
 from quadstep.motion_models.foothold_error import FootholdErrorModel
 from quadstep.motion_models.terrain import TerrainCorrection
 from quadstep.motion_models.features import INPUT_NAMES, LINEAR_KINDS, VARIANTS, poly2_expand, stack_inputs
@@ -229,6 +230,8 @@ class MotionModelSet:
         # (motion_models/foothold_error.py), when the folder has them.
         self.terrain = None
         self.foothold_error = None
+        # The falls per footstep the controller had in closed loop (motion_models/fall_risk.py).
+        self.fall_risk = None
 
     @classmethod
     def load(cls, folder, variant="full"):
@@ -266,6 +269,7 @@ class MotionModelSet:
         model_set = cls(specs, variant, meta or {})
         model_set.terrain = TerrainCorrection.load(folder)
         model_set.foothold_error = FootholdErrorModel.load(folder)
+        model_set.fall_risk = FallRiskTable.load(folder)
         return model_set
 
     @classmethod

@@ -49,8 +49,8 @@ import numpy as np
 from quadstep.motion_models.terrain import HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.compiled import grow, jit, monotonic_s
-from quadstep.planning.footholds import cell, foothold_ok, unsafe_risk
-from quadstep.planning.layout import (B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
+from quadstep.planning.footholds import cell, fall_risk, foothold_ok, unsafe_risk
+from quadstep.planning.layout import (W_FALL, B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
                                       C_GOAL, C_HEIGHT, C_POSE, C_RISK, C_USABLE, C_V, DEADLINE, D_MAX,
                                       FEET_OF_DIAGONAL, GOAL_TOL, GOAL_X, GOAL_Y, HEADING_RAMP,
                                       HORIZON, INV_COM, INV_GRID, INV_YAW, LATERAL_TOL,
@@ -201,6 +201,8 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
             t[r, C_RISK] = unsafe_risk(t, r, h_a, h_b, commands[r, 0] - v_com_x, commands[r, 1],
                                        commands[r, 2], p)
             f += p[W_RISK] * t[r, C_RISK]
+        if p[W_FALL] > 0.0 and safe[r]:
+            f += p[W_FALL] * fall_risk(t, r, h_a, h_b, v_com_x, p)
         t[r, C_F] = f + _heading_h(t, r, p)
         keys[r] = _key(t[r, C_POSE], t[r, C_POSE + 1], t[r, C_POSE + 2], r, p)
 
@@ -392,7 +394,7 @@ class AStarPlanner:
             raise ValueError(f"at most {MAX_ACTIONS} actions, got {len(self.actions)}")
         self._form = models.polynomial
         self._settings = _parameters(config, self.actions, goal_tolerance_m, d_max_m, terrain,
-                                     models.foothold_error)
+                                     models.foothold_error, getattr(models, "fall_risk", None))
         self._budget_s = float(config.time_budget_s)
         self.terrain = terrain
         self._terrain = _terrain_maps(terrain)
@@ -435,7 +437,8 @@ def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
                         actions=actions, terrain=terrain).plan(start, goal_xy, costmap)
 
 
-def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_error):
+def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_error,
+                fall_risk_table=None):
     """The search's scalar settings as one float array, in layout.py's order (the goal, the
     costmap's geometry and the deadline are set per search)."""
     lateral = config.goal_lateral_tolerance_m
@@ -462,7 +465,11 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         config.unsafe_risk_weight if foothold_error is not None else 0.0,
         *_error_coefficients(rules.error_margin_sigmas, config.unsafe_risk_weight,
                              foothold_error),
-        1.0 if foothold_error is not None and foothold_error.tail == "laplace" else 0.0), float)
+        1.0 if foothold_error is not None and foothold_error.tail == "laplace" else 0.0,
+        # The falls' price: only with a fall risk table to give them.
+        config.fall_risk_weight if fall_risk_table is not None else 0.0,
+        *(fall_risk_table.parameters if fall_risk_table is not None
+          else (0.0, 1.0, 2.0, 3.0) * 2 + (0.0,) * 9)), float)
 
 
 def _error_coefficients(sigmas, risk_weight, foothold_error):

@@ -12,7 +12,7 @@ from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M
 from quadstep.planning.compiled import jit
 from quadstep.motion_models.foothold_error import LAPLACE_MEAN_NORM
 from quadstep.planning.layout import (C_A, C_B, C_HEIGHT, C_USABLE, CLEARANCE, CLEARANCE_PER_MPS,
-                                      ERROR_COEF, ERROR_SIGMAS, ERROR_TAIL, FROM_REST, INV_GRID, LEVEL_DV,
+                                      ERROR_COEF, ERROR_SIGMAS, ERROR_TAIL, FALL_TABLE, FROM_REST, INV_GRID, LEVEL_DV,
                                       MAX_DH, ORIGIN_X, ORIGIN_Y, REVERSE_SPEED, STEP_UP_BOTH,
                                       STEP_UP_H, STEP_UP_MARGIN)
 
@@ -85,6 +85,32 @@ def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, p):
         elif not d > 0.0:
             risk += 1.0
     return risk
+
+
+@jit
+def _bin(x, p, first):
+    """The bin (0-2) of x among the 4 increasing edges at p[first:first + 4]; -1 outside."""
+    for i in range(3):
+        if p[first + i] < x <= p[first + i + 1]:
+            return i
+    return -1
+
+
+@jit
+def fall_risk(t, r, h_a, h_b, v_com_x, p):
+    """The falls per footstep that the fall risk table (motion_models/fall_risk.py) gives for
+    successor r: by the deeper swing foot's step down at its predicted foothold (a change
+    beyond MAX_LEVEL_CHANGE_M, into a gap, or unknown, counts as none) and the CoM's forward
+    speed; 0 outside the table."""
+    deeper = 0.0
+    for k, h_old in ((0, h_a), (1, h_b)):
+        dh = t[r, C_HEIGHT + k] - h_old
+        if abs(dh) <= MAX_LEVEL_CHANGE_M and -dh > deeper:
+            deeper = -dh
+    i, j = _bin(deeper, p, FALL_TABLE), _bin(v_com_x, p, FALL_TABLE + 4)
+    if i < 0 or j < 0:
+        return 0.0
+    return p[FALL_TABLE + 8 + 3 * i + j]
 
 
 @jit

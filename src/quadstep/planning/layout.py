@@ -10,8 +10,10 @@ from quadstep.interfaces import DIAGONAL_FEET
  INV_GRID, STEP_COST, W_GOAL, W_FOOT, D_MAX, W_HEADING, HEADING_RAMP, CLEARANCE,
  CLEARANCE_PER_MPS, MAX_DH, STEP_UP_H, STEP_UP_MARGIN, STEP_UP_BOTH, LEVEL_DV, FROM_REST,
  REVERSE_SPEED, TERRAIN, STEER, DEADLINE, ERROR_SIGMAS, W_RISK, ERROR_COEF, ERROR_TAIL,
- N_PARAMS) = (*range(31), 36, 37)   # ERROR_COEF: 6 slots, the foothold error model's
-# coefficients; ERROR_TAIL: 1 for its Laplace tail, 0 for the Gaussian
+ W_FALL, FALL_TABLE, N_PARAMS) = (*range(31), 36, 37, 38, 55)   # ERROR_COEF: 6 slots, the
+# foothold error model's coefficients; ERROR_TAIL: 1 for its Laplace tail, 0 for the
+# Gaussian; FALL_TABLE: 17 slots, the fall risk table (4 step-down edges, 4 speed edges,
+# 3 x 3 rates)
 # a node (expanded: its state, g, and where it came from; the start is node 0),
 (N_POSE, N_FEET, N_HEIGHTS, N_V, N_VPREV, N_VREF, N_SWING, N_DEPTH, N_G, N_BATCH, N_ROW,
  N_NODE) = 0, 3, 11, 15, 18, 21, 24, 25, 26, 27, 28, 29
