@@ -8,7 +8,7 @@ random-terrain benchmark's distribution at training seeds 7000 on (none of the t
 0-59, the test seeds 1000-1099, the terrain correction's 5000-5199, the foothold error's
 6000 on). Every replan with a footstep is a row: what the planner knew when it chose it (each
 swing foot's level change at its predicted foothold, from the ground truth, against the
-ground it lifted off; the command; the CoM's forward speed). A run's last LAST_STEPS
+ground it lifted off; the CoM's forward speed). A run's last LAST_STEPS
 replans before a fall are the footsteps it fell after (after the last replan the robot
 often staggers for a second without a full stance, so no time window serves). Writes
 analysis/results/fall_footsteps.md and .json: the fall rate per footstep by the deeper swing
@@ -35,8 +35,8 @@ SPEED_BINS_MPS = ((-1.0, 0.5), (0.5, 0.8), (0.8, 2.0))
 
 
 def walk(seed):
-    """One walk's rows [deeper step down, other step down, higher step up, command vx, CoM
-    vx] (m, m/s) per replan, and its outcome."""
+    """One walk's rows [deeper step down, other step down, CoM vx] (m, m, m/s) per replan,
+    and its outcome."""
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.motion_models.dataset import DIAGONAL_FEET
     from terrain_correction import benchmark_training_scenario
@@ -58,8 +58,7 @@ def walk(seed):
         to_z = terrain.height_at(to[:, 0], to[:, 1])
         dh = np.where(np.isfinite(to_z * lift_z) & (np.abs(to_z - lift_z) < 0.2), to_z - lift_z, 0.0)
         down = np.sort(np.maximum(-dh, 0.0))[::-1]
-        rows.append([float(down[0]), float(down[1]), float(np.max(np.maximum(dh, 0.0))),
-                     float(plan.commands[0][0]), float(state.v_com_B[0])])
+        rows.append([float(down[0]), float(down[1]), float(state.v_com_B[0])])
     return {"seed": seed, "rows": rows, "fell": bool(outcome.result["fell"]),
             "reason": outcome.result["reason"]}
 
@@ -97,7 +96,7 @@ def main(argv=None) -> int:
                 continue
             walks.append(result)
     walks.sort(key=lambda w: w["seed"])
-    X = np.array([r for w in walks for r in w["rows"]], float).reshape(-1, 5)
+    X = np.array([r for w in walks for r in w["rows"]], float).reshape(-1, 3)
     y = np.concatenate([np.arange(len(w["rows"])) >= len(w["rows"]) - LAST_STEPS if w["fell"]
                         else np.zeros(len(w["rows"]), bool) for w in walks])
     falls = sum(w["fell"] for w in walks)
@@ -116,7 +115,7 @@ def main(argv=None) -> int:
     for lo, hi in DOWN_BINS_M:
         cells = []
         for vlo, vhi in SPEED_BINS_MPS:
-            m = (X[:, 0] > lo) & (X[:, 0] <= hi) & (X[:, 4] > vlo) & (X[:, 4] <= vhi)
+            m = (X[:, 0] > lo) & (X[:, 0] <= hi) & (X[:, 2] > vlo) & (X[:, 2] <= vhi)
             rate = 100.0 * y[m].mean() if m.any() else float("nan")
             table.append({"down_m": [lo, hi], "com_vx_mps": [vlo, vhi], "footsteps": int(m.sum()),
                           "falls_per_100": rate})

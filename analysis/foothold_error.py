@@ -164,20 +164,15 @@ def main(argv=None) -> int:
     # the distances the planner keeps feet from hazards (TAIL_DISTANCES_M) best, by the mean
     # |log(predicted / observed)|. (The log-likelihood, reported beside it, is dominated by
     # the small errors, not the misses the price is for.)
-    from scipy.special import erfc
-
-    from quadstep.motion_models.foothold_error import (GAUSSIAN_MEAN_NORM, LAPLACE_MEAN_NORM,
-                                                       TAILS, FootholdErrorModel)
+    from quadstep.motion_models.foothold_error import TAILS, FootholdErrorModel
     even_model = FootholdErrorModel(coef)
     log_likelihood = {tail: even_model.axis_log_likelihood(X[test_mask], rows[test_mask, :2], tail)
                       for tail in TAILS}
-    sigma_test = np.maximum(X[test_mask] @ coef, 1e-9)
-    beyond = {"observed": [], "gaussian": [], "laplace": []}
-    for d in TAIL_DISTANCES_M:
-        beyond["observed"].append(float(np.mean(np.abs(rows[test_mask, :2]) > d)))
-        beyond["gaussian"].append(float(np.mean(erfc(d / (sigma_test / GAUSSIAN_MEAN_NORM
-                                                          * np.sqrt(2.0))))))
-        beyond["laplace"].append(float(np.mean(np.exp(-d / (sigma_test / LAPLACE_MEAN_NORM)))))
+    beyond = {"observed": [float(np.mean(np.abs(rows[test_mask, :2]) > d))
+                           for d in TAIL_DISTANCES_M]}
+    for name in TAILS:
+        beyond[name] = [float(np.mean(even_model.beyond(X[test_mask], d, name)))
+                        for d in TAIL_DISTANCES_M]
     observed = np.maximum(beyond["observed"], 1e-6)
     calibration = {tail: float(np.mean(np.abs(np.log(np.maximum(beyond[tail], 1e-9) / observed))))
                    for tail in TAILS}

@@ -495,11 +495,10 @@ def main(argv=None):
     parser.add_argument("--logs", required=True, metavar="LOGS", help="folder holding the three real logs")
     parser.add_argument("--out", default=OUT, help=f"output path without extension (default {OUT})")
     args = parser.parse_args(argv)
-    for files in DAYS.values():
-        for f in files:
-            if not os.path.isfile(os.path.join(args.logs, f)):
-                print(f"error: {os.path.join(args.logs, f)}: no such file", file=sys.stderr)
-                return 2
+    missing = labels.missing_log(args.logs)
+    if missing:
+        print(f"error: {missing}: no such file", file=sys.stderr)
+        return 2
     doc = run(args.logs)
     command = "python analysis/real_day_transfer.py --logs LOGS"
     doc["command"] = command

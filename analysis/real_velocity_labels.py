@@ -155,15 +155,23 @@ def name(candidate):
     return f"{candidate[0]}, turn rule {candidate[1]}"
 
 
+def missing_log(logs):
+    """The first of DAYS' log files that the folder `logs` lacks (its path), or None."""
+    for files in DAYS.values():
+        for f in files:
+            if not os.path.isfile(os.path.join(logs, f)):
+                return os.path.join(logs, f)
+    return None
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--logs", required=True, metavar="LOGS", help="folder holding the three real logs")
     args = parser.parse_args(argv)
-    for files in DAYS.values():
-        for f in files:
-            if not os.path.isfile(os.path.join(args.logs, f)):
-                print(f"error: {os.path.join(args.logs, f)}: no such file", file=sys.stderr)
-                return 2
+    missing = missing_log(args.logs)
+    if missing:
+        print(f"error: {missing}: no such file", file=sys.stderr)
+        return 2
     results = {}
     for candidate in CANDIDATES:
         days, counts = {}, {}

@@ -771,12 +771,19 @@ def test_foothold_error_model_tail_round_trips_and_is_chosen_by_likelihood(tmp_p
     loaded = FootholdErrorModel.load(tmp_path)
     assert loaded.tail == "laplace" and loaded.meta == {"k": 1}
     assert_allclose(loaded.coef, model.coef)
+    # beyond: P(|one axis's error| > d) under each tail, the scale from the features.
+    from scipy.stats import laplace, norm
+
+    from quadstep.motion_models.foothold_error import GAUSSIAN_MEAN_NORM, LAPLACE_MEAN_NORM
+    row = np.array([[1.0, 2.0, 0.0, 0.0, 0.0, 0.0]])          # sigma = 0.02 + 0.01 * 2
+    assert_allclose(model.beyond(row, 0.05), 2 * laplace.sf(0.05, scale=0.04 / LAPLACE_MEAN_NORM))
+    assert_allclose(model.beyond(row, 0.05, "gaussian"),
+                    2 * norm.sf(0.05, scale=0.04 / GAUSSIAN_MEAN_NORM))
     # Errors drawn from a Laplace law are likelier under the Laplace tail, Gaussian ones
     # under the Gaussian (the same mean norm, 0.02 m).
     rng = np.random.default_rng(2)
     features = np.tile([1.0, 0.0, 0.0, 0.0, 0.0, 0.0], (20000, 1))
     flat = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
-    from quadstep.motion_models.foothold_error import GAUSSIAN_MEAN_NORM, LAPLACE_MEAN_NORM
     for draw, better in ((rng.laplace(0.0, 0.02 / LAPLACE_MEAN_NORM, (20000, 2)), "laplace"),
                          (rng.normal(0.0, 0.02 / GAUSSIAN_MEAN_NORM, (20000, 2)), "gaussian")):
         other = "gaussian" if better == "laplace" else "laplace"

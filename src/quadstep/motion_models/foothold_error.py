@@ -69,6 +69,16 @@ class FootholdErrorModel:
         """(n,) the error's size (m) per foot."""
         return error_features(speed_change, level_change, lateral, yaw_rate) @ self.coef
 
+    def beyond(self, features, distance_m, tail=None) -> np.ndarray:
+        """(n,) the probability that one axis's error exceeds distance_m in magnitude, under
+        `tail` (default its own), each row's scale from its features (n, 6): twice the
+        one-sided miss that the planner's risk price counts (planning/footholds.unsafe_risk)."""
+        from scipy.special import erfc
+        sigma = np.maximum(np.asarray(features, float) @ self.coef, 1e-9)
+        if (tail or self.tail) == "laplace":
+            return np.exp(-distance_m / (sigma / LAPLACE_MEAN_NORM))
+        return erfc(distance_m / (sigma / GAUSSIAN_MEAN_NORM * np.sqrt(2.0)))
+
     def axis_log_likelihood(self, features, error_xy, tail=None) -> float:
         """Mean log-likelihood per axis of errors (n, 2) under `tail` (default its own),
         each row's scale from its features (n, 6)."""

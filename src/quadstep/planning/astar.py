@@ -394,7 +394,7 @@ class AStarPlanner:
             raise ValueError(f"at most {MAX_ACTIONS} actions, got {len(self.actions)}")
         self._form = models.polynomial
         self._settings = _parameters(config, self.actions, goal_tolerance_m, d_max_m, terrain,
-                                     models.foothold_error, getattr(models, "fall_risk", None))
+                                     models.foothold_error, models.fall_risk)
         self._budget_s = float(config.time_budget_s)
         self.terrain = terrain
         self._terrain = _terrain_maps(terrain)
