@@ -176,6 +176,10 @@ def summarise(runs):
             q = np.percentile(across[m], [50, 90, 99])
             lines.append(f"| {lo:g}-{hi:g} | {int(m.sum())} | {q[0]:.3f} | {q[1]:.3f} | {q[2]:.3f} | "
                          f"{sum(r['unsafe'] for r, k in zip(rows, m) if k)} |")
+    vy = np.array([abs(r["com_vy"]) for r in rows])
+    lines.append("")
+    lines.append(f"The CoM's sideways speed when each footstep was planned: |vy| median "
+                 f"{np.median(vy):.2f} m/s, 90 % {np.percentile(vy, 90):.2f} m/s.")
     pairs = [(a, b) for a, b in zip(rows, rows[1:])
              if (a["name"], a["map"], a["t"]) == (b["name"], b["map"], b["t"])]
     if len(pairs) > 2:
