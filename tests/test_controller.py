@@ -273,7 +273,8 @@ def test_controller_surrogate_bounded_forces_do_not_push_the_trunk_up_while_it_r
     rolling[19] = -4.0   # rolling right at 4 rad/s: the right feet would have to pull
     totals = {}
     for bounded in (False, True):
-        dut = ControllerSurrogate(ControllerConfig(force_distribution_bounded=bounded))
+        dut = ControllerSurrogate(ControllerConfig(force_distribution_bounded=bounded,
+                                                   force_distribution_friction_cone=False))
         context = dut.CreateDefaultContext()
         dut.GetInputPort("robot_state").FixValue(context, rolling)
         dut.GetInputPort("foot_forces").FixValue(context, np.full(4, 57.0))
@@ -285,3 +286,94 @@ def test_controller_surrogate_bounded_forces_do_not_push_the_trunk_up_while_it_r
     # clipped: the right feet are raised to the floor and the left keep their share.
     assert abs(totals[True] - m_g) < 0.12 * m_g
     assert totals[False] > 1.3 * m_g
+
+
+# Three feet down on a stair descent (the force distribution's inputs recorded at 2.925 s of
+# tuning seed 7's A* run with the clipped distribution, 5 ms before its 45 deg roll): FR and RR
+# just beside the CoM on the right, RL far behind on the left, FL late in the air; the centre
+# of mass lies beside their triangle.
+STAIR_R = np.array([[0.425, 0.133, -0.394], [0.061, -0.122, -0.396],
+                    [-0.419, 0.151, -0.355], [-0.059, -0.135, -0.392]])
+STAIR_STANCE = np.array([False, True, True, True])
+STAIR_WRENCH = np.array([-20.1, -25.1, 235.2, 3.57, -7.30, 3.71])
+
+
+def _moment(r, f):
+    return sum(np.cross(r[i], f[i]) for i in range(4))
+
+
+def _nnls_reference(r, stance, wrench, rotational_weight, regularisation, mu, floor, edges):
+    """The friction-cone force distribution built explicitly and solved by scipy's bounded
+    least squares (BVLS; scipy's own nnls is avoided: it corrupts the heap on some inputs in
+    scipy 1.17: a double free)."""
+    from scipy.optimize import lsq_linear
+    legs = np.flatnonzero(stance)
+    n = len(legs)
+    angle = 2 * np.pi * np.arange(edges) / edges
+    E = np.stack([mu * np.cos(angle), mu * np.sin(angle), np.ones(edges)])
+    A = np.zeros((6, 3 * n))
+    B = np.zeros((3 * n, edges * n))
+    f0 = np.zeros(3 * n)
+    for i, leg in enumerate(legs):
+        x, y, z = r[leg]
+        A[:3, 3 * i:3 * i + 3] = np.eye(3)
+        A[3:, 3 * i:3 * i + 3] = [[0, -z, y], [z, 0, -x], [-y, x, 0]]
+        B[3 * i:3 * i + 3, edges * i:edges * (i + 1)] = E
+        f0[3 * i + 2] = floor
+    W = np.array([1, 1, 1, rotational_weight, rotational_weight, rotational_weight])
+    M = np.vstack([W[:, None] * A @ B, np.sqrt(regularisation) * B, 1e-4 * np.eye(edges * n)])
+    d = np.concatenate([W * (wrench - A @ f0), -np.sqrt(regularisation) * f0,
+                        np.zeros(edges * n)])
+    c = lsq_linear(M, d, bounds=(0.0, np.inf), method="bvls", tol=1e-12).x
+    forces = np.zeros((4, 3))
+    forces[legs] = (f0 + B @ c).reshape(n, 3)
+    return forces
+
+
+def test_friction_cone_distribution_keeps_the_moment_that_clipping_loses():
+    args = (STAIR_R, STAIR_STANCE, STAIR_WRENCH, 20.0, 1e-4, 0.6, 25.0)
+    clipped = distribute_forces(*args, bounded=True)
+    cone = distribute_forces(*args, bounded=True, friction_cone=True)
+    # The bounded least squares leans on tangential forces far beyond the cone; clipped into
+    # it, the roll moment they balanced turns into a large one of the other sign.
+    assert _moment(STAIR_R, clipped)[0] < -30.0
+    # Inside the cone by construction, the roll moment is the one asked for, within 1 N m,
+    # and the horizontal force gives way instead.
+    np.testing.assert_allclose(_moment(STAIR_R, cone), STAIR_WRENCH[3:], atol=1.0)
+    tangential = np.hypot(cone[:, 0], cone[:, 1])
+    assert np.all(tangential <= 0.6 * cone[:, 2] + 1e-9)
+    assert np.all(cone[STAIR_STANCE, 2] >= 25.0 - 1e-9)
+    np.testing.assert_array_equal(cone[~STAIR_STANCE], 0.0)
+
+
+def test_friction_cone_distribution_is_the_bounded_one_where_no_constraint_binds():
+    m_g = aliengo.TOTAL_MASS_KG * 9.81
+    r = aliengo.STAND_FEET_B
+    for stance in (ALL_DOWN, np.array([True, False, False, True])):
+        wrench = np.array([8.0, -5.0, m_g, 1.0, -2.0, 0.5])
+        bounded = distribute_forces(r, stance, wrench, 20.0, 1e-4, 0.6, 25.0, bounded=True)
+        cone = distribute_forces(r, stance, wrench, 20.0, 1e-4, 0.6, 25.0, friction_cone=True)
+        np.testing.assert_allclose(cone, bounded, atol=0.05)
+
+
+def test_friction_cone_distribution_is_the_nonnegative_least_squares_of_its_pyramid():
+    from hypothesis import given, settings, strategies as st
+    from quadstep.controller.stance import FRICTION_EDGES
+
+    @settings(max_examples=150, deadline=None, database=None)
+    @given(st.integers(0, 2 ** 32 - 1))
+    def check(seed):
+        rng = np.random.default_rng(seed)
+        r = aliengo.STAND_FEET_B + rng.normal(0.0, 0.12, (4, 3))
+        stance = rng.random(4) < 0.7
+        wrench = np.concatenate([rng.normal(0.0, 60.0, 3) + [0, 0, 200.0],
+                                 rng.normal(0.0, 40.0, 3)])
+        mu, floor = rng.uniform(0.3, 1.0), rng.uniform(0.0, 40.0)
+        f = distribute_forces(r, stance, wrench, 20.0, 1e-4, mu, floor, friction_cone=True)
+        np.testing.assert_array_equal(f[~stance], 0.0)
+        assert np.all(np.hypot(f[:, 0], f[:, 1]) <= mu * f[:, 2] + 1e-6)
+        assert np.all(f[stance, 2] >= floor - 1e-9)
+        expected = _nnls_reference(r, stance, wrench, 20.0, 1e-4, mu, floor, FRICTION_EDGES)
+        np.testing.assert_allclose(f, expected, atol=0.05)
+
+    check()

@@ -23,7 +23,10 @@ def test_tick_equals_the_pinned_outputs():
     from quadstep.scenario import ControllerConfig
 
     data = np.load(DATA)
-    dut = TrotController(ControllerConfig(**json.loads(str(data["config"]))))
+    # The pins predate the friction-cone force distribution: they hold for the distribution
+    # they were recorded with (test_controller.py tests the cone's own solve).
+    config = {"force_distribution_friction_cone": False, **json.loads(str(data["config"]))}
+    dut = TrotController(ControllerConfig(**config))
     got = np.array([dut.tick(*inputs) for inputs in zip(
         data["memory"], data["time_s"], data["robot_state"], data["foot_forces"],
         data["command"])])

@@ -43,6 +43,7 @@ BAD_VALUES = {
     "controller.orientation_kd": "-1", "controller.rotational_weight": "-1",
     "controller.force_regularisation": "-1e-4", "controller.friction_coefficient": "0",
     "controller.min_normal_force_n": "-25", "controller.force_distribution_bounded": None,
+    "controller.force_distribution_friction_cone": None,
     "sensing.velocity_noise_std": "-0.1", "sensing.position_noise_std": ".nan",
     "sensing.liftoff_force_n": "-5", "sensing.touchdown_force_n": "-10",
     "sensing.stance_hold_s": "-0.01", "sensing.sensing_period_s": "0", "sensing.noise_seed": "-1",

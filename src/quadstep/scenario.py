@@ -189,13 +189,18 @@ class ControllerConfig:
     rotational_weight: float = 20.0
     # Force distribution: Tikhonov regularisation of the foot forces (-).
     force_regularisation: float = 1e-4
-    # Friction coefficient that the controller assumes: the force cone it clips to (-).
+    # Friction coefficient that the controller assumes: the cone of its stance forces (-).
     friction_coefficient: float = 0.6
     # Smallest normal force that a stance foot is asked for (N).
     min_normal_force_n: float = 25.0
     # Stance forces by least squares bounded by that normal force, as a QP force distribution
     # solves them, instead of solved and then clipped (which pushes the trunk up) (-).
     force_distribution_bounded: bool = True
+    # Stance forces with the friction cone as a constraint of that solve too (an inscribed
+    # pyramid, non-negative least squares; implies the normal-force bound), instead of
+    # clipped into the cone afterwards, which loses the moment that large tangential forces
+    # were to make (controller/stance.py) (-).
+    force_distribution_friction_cone: bool = True
 
 
 @dc.dataclass

@@ -243,6 +243,7 @@ FIELD_RULES = {
     "controller.friction_coefficient": Number(0.0, 10.0, low_open=True),
     "controller.min_normal_force_n": NON_NEGATIVE,
     "controller.force_distribution_bounded": Flag(),
+    "controller.force_distribution_friction_cone": Flag(),
     # Sensing.
     "sensing.velocity_noise_std": NON_NEGATIVE,
     "sensing.position_noise_std": NON_NEGATIVE,

@@ -219,7 +219,8 @@ class TrotController:
             float(c.stand_height), float(self.mass), float(c.orientation_kp),
             float(c.orientation_kd), float(c.rotational_weight), float(c.force_regularisation),
             float(c.friction_coefficient), float(c.min_normal_force_n),
-            bool(c.force_distribution_bounded), float(self.dt))
+            bool(c.force_distribution_bounded), float(self.dt),
+            bool(c.force_distribution_friction_cone))
 
     def tick(self, memory, time_s, robot_state, foot_forces, command) -> np.ndarray:
         """The memory after one tick at `time_s` (a new array)."""
@@ -429,7 +430,7 @@ def _stance_and_outputs(out, q_joints, v_joints, J, legs, q_swing, v_des_B, swin
     the position reference) mapped to torques, the limits."""
     (position_kp, velocity_kd, height_kp, height_kd, stand_height, mass, orientation_kp,
      orientation_kd, rotational_weight, force_regularisation, friction_coefficient,
-     min_normal_force_n, force_distribution_bounded, dt) = parameters
+     min_normal_force_n, force_distribution_bounded, dt, friction_cone) = parameters
     q_des = q_joints.copy().reshape(4, 3)
     v_des = np.zeros((4, 3))
     tau = np.zeros((4, 3))
@@ -461,7 +462,8 @@ def _stance_and_outputs(out, q_joints, v_joints, J, legs, q_swing, v_des_B, swin
     stance = ~swinging
     f_W = distribute_forces_kernel(p_WF - p_WB, stance, wrench, rotational_weight,
                                    force_regularisation, friction_coefficient,
-                                   min_normal_force_n, force_distribution_bounded)
+                                   min_normal_force_n, force_distribution_bounded,
+                                   friction_cone)
     f_B = f_W @ R_WB                       # (4, 3) forces in the trunk frame
     # tau = -J^T f on the stance legs; their PD targets follow the measured motion (the
     # force distribution does the work; the PD only damps within a control period).
