@@ -39,6 +39,7 @@ def walk(seed):
     and its outcome."""
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.motion_models.dataset import DIAGONAL_FEET
+    from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M
     from terrain_correction import benchmark_training_scenario
     outcome = RunTraversal(benchmark_training_scenario(seed), f"train{seed}", map_source="truth",
                            seed=0, keep_plans=True)
@@ -56,7 +57,10 @@ def walk(seed):
         lift_z = terrain.height_at(lift[pair, 0], lift[pair, 1])
         to = np.asarray(plan.footholds_W[0], float)
         to_z = terrain.height_at(to[:, 0], to[:, 1])
-        dh = np.where(np.isfinite(to_z * lift_z) & (np.abs(to_z - lift_z) < 0.2), to_z - lift_z, 0.0)
+        # A level change beyond the planner's MAX_LEVEL_CHANGE_M (into a gap) counts as none,
+        # as the planner's own terrain features count it.
+        dh = np.where(np.isfinite(to_z * lift_z) & (np.abs(to_z - lift_z) <= MAX_LEVEL_CHANGE_M),
+                      to_z - lift_z, 0.0)
         down = np.sort(np.maximum(-dh, 0.0))[::-1]
         rows.append([float(down[0]), float(down[1]), float(state.v_com_B[0])])
     return {"seed": seed, "rows": rows, "fell": bool(outcome.result["fell"]),

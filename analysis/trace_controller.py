@@ -5,6 +5,14 @@ feed-forward joint torques. How the stair-descent falls were traced (analysis/RE
     .venv/bin/python analysis/trace_controller.py --scenario-file DUMP/tuning_7.yaml \
         --scenario tuning_7 --from 2.85 --to 3.05
 
+`--forces` also prints, at every controller tick in the window, the stance force
+distribution's inputs and output: which feet it served, the wrench it was asked for (force,
+then moment about the CoM, world frame), the moment the forces it returned make, and the
+forces (the tick's compiled stance step then runs as plain Python, with the same compiled
+force distribution inside, so the trace is the same run). `--controller-set YAML` overrides
+ControllerConfig fields, e.g. "{force_distribution_friction_cone: false}" for the clipped
+distribution the stair-descent falls were traced with.
+
 DUMP: `quadstep benchmark --terrains 30 --first-seed 0 --tag tuning --dump DUMP ...` writes
 the tuning terrains as scenario files.
 """
@@ -25,9 +33,21 @@ def main(argv=None) -> int:
     parser.add_argument("--to", dest="end", type=float, default=1.0, metavar="S")
     parser.add_argument("--every", type=float, default=0.005, metavar="S",
                         help="print period (s; default the controller's 5 ms)")
+    parser.add_argument("--forces", action="store_true",
+                        help="print the stance force distribution at every tick in the window")
+    parser.add_argument("--controller-set", default=None, metavar="YAML",
+                        help="ControllerConfig overrides, as a scenario's controller: block")
     args = parser.parse_args(argv)
     if not args.end > args.start >= 0.0 or args.every <= 0.0:
         parser.error("need 0 <= --from < --to and --every > 0")
+    overrides = {}
+    if args.controller_set:
+        import yaml
+        overrides = yaml.safe_load(args.controller_set)
+        if not isinstance(overrides, dict):
+            parser.error("--controller-set must be a YAML mapping")
+    if args.forces:
+        _trace_force_distribution(args.start, args.end)
 
     from pydrake.systems.analysis import Simulator
 
@@ -37,6 +57,10 @@ def main(argv=None) -> int:
     from quadstep.evaluation.runs import PerturbedStart
     from quadstep.scenario import LoadScenario
     scenario = PerturbedStart(LoadScenario(args.scenario_file, args.scenario), args.seed)
+    for key, value in overrides.items():
+        if not hasattr(scenario.controller, key):
+            parser.error(f"--controller-set: ControllerConfig has no field {key!r}")
+        setattr(scenario.controller, key, value)
     traversal = MakeTraversalDiagram(scenario, planner="astar", horizon=scenario.planner.horizon,
                                      map_source=args.map, models=None, blind_speed=0.5,
                                      seed=args.seed, meshcat=None)
@@ -77,6 +101,32 @@ def main(argv=None) -> int:
               + " ".join(f"{x:.2f}" for x in p[:, 0]) + "  "
               + str(np.round(memory.tau_feedforward, 0).astype(int).tolist()))
     return 0
+
+
+def _trace_force_distribution(start_s, end_s):
+    """Prints the stance force distribution's calls between start_s and end_s (simulated)."""
+    import quadstep.controller.trot as trot
+    clock = {"t": -1.0}
+    tick = trot.TrotController.tick
+
+    def timed_tick(self, memory, time_s, *rest):
+        clock["t"] = float(time_s)
+        return tick(self, memory, time_s, *rest)
+
+    kernel = trot.distribute_forces_kernel
+
+    def traced_kernel(r_feet_W, in_stance, wrench_W, *rest):
+        forces = kernel(r_feet_W, in_stance, wrench_W, *rest)
+        if start_s - 1e-9 <= clock["t"] <= end_s + 1e-9:
+            made = np.cross(r_feet_W, forces).sum(axis=0)
+            print(f"  {clock['t']:5.3f} forces: stance {in_stance.astype(int).tolist()}  asked "
+                  f"F {np.round(wrench_W[:3], 1).tolist()} M {np.round(wrench_W[3:], 1).tolist()}"
+                  f"  made M {np.round(made, 1).tolist()}  f_W {np.round(forces, 1).tolist()}")
+        return forces
+
+    trot.TrotController.tick = timed_tick
+    trot.distribute_forces_kernel = traced_kernel
+    trot._stance_and_outputs = trot._stance_and_outputs.py_func
 
 
 if __name__ == "__main__":
