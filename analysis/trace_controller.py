@@ -11,7 +11,9 @@ then moment about the CoM, world frame), the moment the forces it returned make,
 forces (the tick's compiled stance step then runs as plain Python, with the same compiled
 force distribution inside, so the trace is the same run). `--controller-set YAML` overrides
 ControllerConfig fields, e.g. "{force_distribution_friction_cone: false}" for the clipped
-distribution the stair-descent falls were traced with.
+distribution the stair-descent falls were traced with; `--models DIR` plans with another model
+set (the falls' trace: DIR = `git show 8f7d455:models/motion/surrogate/...`, the models of the
+time, each file into DIR).
 
 DUMP: `quadstep benchmark --terrains 30 --first-seed 0 --tag tuning --dump DUMP ...` writes
 the tuning terrains as scenario files.
@@ -33,6 +35,8 @@ def main(argv=None) -> int:
     parser.add_argument("--to", dest="end", type=float, default=1.0, metavar="S")
     parser.add_argument("--every", type=float, default=0.005, metavar="S",
                         help="print period (s; default the controller's 5 ms)")
+    parser.add_argument("--models", default=None, metavar="DIR",
+                        help="the planner's model set (default: the surrogate's)")
     parser.add_argument("--forces", action="store_true",
                         help="print the stance force distribution at every tick in the window")
     parser.add_argument("--controller-set", default=None, metavar="YAML",
@@ -62,7 +66,7 @@ def main(argv=None) -> int:
             parser.error(f"--controller-set: ControllerConfig has no field {key!r}")
         setattr(scenario.controller, key, value)
     traversal = MakeTraversalDiagram(scenario, planner="astar", horizon=scenario.planner.horizon,
-                                     map_source=args.map, models=None, blind_speed=0.5,
+                                     map_source=args.map, models=args.models, blind_speed=0.5,
                                      seed=args.seed, meshcat=None)
 
     def systems(diagram):
