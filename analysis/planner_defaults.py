@@ -77,6 +77,8 @@ CANDIDATES = {
     "the 2nd-order models (Table I's lowest held-out error)": "{model_variant: poly2}",
     "the defaults, the risk priced at 20": "{unsafe_risk_weight: 20.0}",
     "the defaults, the risk of an unsafe foothold priced at 100": "{unsafe_risk_weight: 100.0}",
+    "the defaults, the risk of an unsafe foothold priced at 500 (a failed run's worth of progress, 5 m)":
+        "{unsafe_risk_weight: 500.0}",
     "the defaults, clearance 0.07 m": "{min_foot_clearance_m: 0.07}",
     "the terrain correction, the risk priced at 50":
         "{terrain_correction: true, unsafe_risk_weight: 50.0}",

@@ -237,6 +237,9 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--name", default="unsafe_footholds")
     parser.add_argument("--no-write", action="store_true")
+    parser.add_argument("--rows", default=None, metavar="OUT.json",
+                        help="also write every executed swing foot's row here (with its run's "
+                             "name and map)")
     args = parser.parse_args(argv)
 
     from quadstep.evaluation.terrain_suite import LoadTerrainDistribution, TerrainSuite
@@ -247,6 +250,8 @@ def main(argv=None) -> int:
     if not args.no_write:
         for path in (out_md, out_json):
             check_output_file(path)
+    if args.rows:
+        check_output_file(args.rows, "--rows")
     distribution = LoadTerrainDistribution()
     terrains = TerrainSuite(distribution, range(args.first_seed, args.first_seed + args.terrains),
                             "tuning", distribution_folder=os.path.join(ROOT, "scenarios"))
@@ -278,6 +283,9 @@ def main(argv=None) -> int:
             "command": command, "swing_feet": sum(len(run["rows"]) for run in runs),
             "runs": [dict({k: v for k, v in run.items() if k != "rows"},
                           unsafe=[r for r in run["rows"] if r["unsafe"]]) for run in runs]})
+    if args.rows:
+        write_json_atomic(args.rows, [dict(r, name=run["name"], map=run["map"])
+                                      for run in runs for r in run["rows"]])
     return 0
 
 
