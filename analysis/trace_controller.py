@@ -1,5 +1,6 @@
 """One closed-loop run's controller surrogate, tick by tick over a time window: the trunk's
-position, roll and pitch, each foot's height above the terrain and x, the gait's state and the
+position, roll and pitch, each foot's height above the terrain and x, the gait's state, the
+integrated position reference's lead over the trunk (the controller's hidden state) and the
 feed-forward joint torques. How the stair-descent falls were traced (analysis/README.md).
 
     .venv/bin/python analysis/trace_controller.py --scenario-file DUMP/tuning_7.yaml \
@@ -86,7 +87,7 @@ def main(argv=None) -> int:
     from quadstep.aliengo import FOOT_FRAME_NAMES
     feet = [plant.GetFrameByName(name, traversal.world.robot) for name in FOOT_FRAME_NAMES]
     print("time   trunk x, y       roll  pitch  gait swing phase  feet above ground (FL FR RL RR)  feet x"
-          "                      tau feed-forward (N m, FL FR RL RR x 3)")
+          "                      p_ref - p (x, y)  tau feed-forward (N m, FL FR RL RR x 3)")
     t = args.start
     simulator.AdvanceTo(t)
     while t < args.end - 1e-9:
@@ -103,6 +104,8 @@ def main(argv=None) -> int:
               f"{float(memory.gait_diagonal):+.0f}   {float(memory.swing_phase):4.2f}   "
               + " ".join(f"{z:+.3f}" for z in above) + "  "
               + " ".join(f"{x:.2f}" for x in p[:, 0]) + "  "
+              + f"{float(memory.p_ref_xy[0] - p_trunk[0]):+.3f} "
+              + f"{float(memory.p_ref_xy[1] - p_trunk[1]):+.3f}  "
               + str(np.round(memory.tau_feedforward, 0).astype(int).tolist()))
     return 0
 
