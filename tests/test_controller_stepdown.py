@@ -35,6 +35,17 @@ platform_7cm:
   terrain:
     features:
     - !Step {x: 1.0, length: 0.6, height: 0.07}
+stairs_long_top:
+  start: {x: 0.0, y: 0.0, yaw: 0.0}
+  goal: {x: 3.8, y: 0.0}
+  time_limit: 4.0
+  terrain:
+    features:
+    - !Step {x: 1.0, length: 0.3, height: 0.04}
+    - !Step {x: 1.3, length: 0.3, height: 0.08}
+    - !Step {x: 1.6, length: 0.546, height: 0.12}
+    - !Step {x: 2.146, length: 0.3, height: 0.08}
+    - !Step {x: 2.446, length: 0.3, height: 0.04}
 """
 
 
@@ -66,21 +77,6 @@ def test_without_either_behaviour_the_stairs_down_fall(without):
     assert result["fell"] or not result["reached_goal"]
 
 
-LONG_TOP = """
-stairs_long_top:
-  start: {x: 0.0, y: 0.0, yaw: 0.0}
-  goal: {x: 3.8, y: 0.0}
-  time_limit: 4.0
-  terrain:
-    features:
-    - !Step {x: 1.0, length: 0.3, height: 0.04}
-    - !Step {x: 1.3, length: 0.3, height: 0.08}
-    - !Step {x: 1.6, length: 0.546, height: 0.12}
-    - !Step {x: 2.146, length: 0.3, height: 0.08}
-    - !Step {x: 2.446, length: 0.3, height: 0.04}
-"""
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("cone", [False, True])
 def test_friction_cone_in_the_solve_walks_down_a_long_topped_flight_at_1_mps(cone):
@@ -88,11 +84,7 @@ def test_friction_cone_in_the_solve_walks_down_a_long_topped_flight_at_1_mps(con
     # risers down with its partner already down, three feet carry the trunk with the centre of
     # mass beside their triangle, and forces clipped into the cone roll it over (both starts
     # fell at x = 2.46 m); solved inside the cone, neither falls.
-    from quadstep.evaluation.runs import RunTraversal
-    scenario = LoadScenarioFromString(LONG_TOP, "stairs_long_top")
-    scenario.controller.force_distribution_friction_cone = cone
-    result = RunTraversal(scenario, "stairs_long_top", planner="blind", blind_speed=1.0,
-                          seed=0).result
+    result = _blind("stairs_long_top", 1.0, force_distribution_friction_cone=cone)
     assert result["fell"] != cone, result["reason"]
     if cone:
         assert result["final_com_W"][0] > 3.0, result["reason"]
