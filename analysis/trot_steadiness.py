@@ -5,9 +5,10 @@ analysis/results/trot_steadiness.md.
 
 One data-collection episode on open ground (forward commands 0.3, 1.0, 0.2, 0.8 m/s, 2.5 s
 each, seed 3; evaluation/collect.RunEpisode, the protocol's own runner) per controller
-variant: the committed defaults, and with late-contact handling (late_descent_speed_mps) and
-the bounded force distribution (force_distribution_bounded) each set back to what they were
-before. For each held command: the footstep-to-footstep spread (standard deviation) of the
+variant: the committed defaults, the same with the forces clipped into the friction cone
+afterwards (force_distribution_friction_cone off), and with late-contact handling
+(late_descent_speed_mps) and the bounded force distribution (force_distribution_bounded) each
+set back to what they were before. For each held command: the footstep-to-footstep spread (standard deviation) of the
 swing feet's displacement and of the CoM's forward speed, over footsteps whose command was
 held for the two footsteps before. This is what explains Table I's change with them.
 """
@@ -21,12 +22,14 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 RESULTS = os.path.join(HERE, "results")
 COMMANDS_MPS = (0.3, 1.0, 0.2, 0.8)
 HOLD_S = 2.5
-BEFORE = {"force_distribution_bounded": False, "late_descent_speed_mps": 0.3}
+BEFORE = {"force_distribution_bounded": False, "late_descent_speed_mps": 0.3,
+          "force_distribution_friction_cone": False}
 VARIANTS = (
     ("before issue 14 (clipped forces, late descent 0.3 m/s)", BEFORE),
     ("bounded force distribution only", {**BEFORE, "force_distribution_bounded": True}),
     ("late-contact handling only (0.9 m/s)", {**BEFORE, "late_descent_speed_mps": 0.9}),
-    ("the defaults (both)", {}),
+    ("both, the forces clipped into the friction cone", {"force_distribution_friction_cone": False}),
+    ("the defaults (both, the forces solved inside the friction cone)", {}),
 )
 
 
