@@ -8,9 +8,11 @@ each, seed 3; evaluation/collect.RunEpisode, the protocol's own runner) per cont
 variant: the committed defaults, the same with the forces clipped into the friction cone
 afterwards (force_distribution_friction_cone off), and with late-contact handling
 (late_descent_speed_mps) and the bounded force distribution (force_distribution_bounded) each
-set back to what they were before. For each held command: the footstep-to-footstep spread (standard deviation) of the
-swing feet's displacement and of the CoM's forward speed, over footsteps whose command was
-held for the two footsteps before. This is what explains Table I's change with them.
+set back to what they were before. For each held command: the footstep-to-footstep spread
+(standard deviation) of the swing feet's displacement and of the CoM's forward speed, over
+footsteps whose command was held for the two footsteps before, both diagonals together. It
+explains Table I's change with the bounded distribution; the friction cone's is not a smaller
+spread (analysis/README.md).
 """
 
 import os

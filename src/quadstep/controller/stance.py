@@ -54,7 +54,8 @@ def distribute_forces(r_feet_W, in_stance, wrench_W, rotational_weight, regulari
         wrench_W: (6,) desired force (3) then moment about the CoM (3), world frame.
         rotational_weight: weight of the moment rows (the force rows weigh 1).
         regularisation: lambda.
-        friction_coefficient: mu of the cone the forces are clipped into.
+        friction_coefficient: mu of the friction cone (the forces are clipped into it, or
+            with friction_cone solved inside its inscribed pyramid).
         min_normal_force: smallest normal (z) force of a stance foot.
         bounded: solve with that floor as a constraint rather than clip to it afterwards.
         friction_cone: solve with the floor and the friction cone (an inscribed pyramid) as
