@@ -22,7 +22,9 @@ walks instead over the random-terrain benchmark's distribution (analysis/terrain
 `benchmark_training_scenario`, seeds 6000 on: none of the tuning, test or correction
 walks), with PlannerConfig's defaults and --walk-set's overrides, the model set DIR; with
 the terrain correction on, the error is that of the corrected prediction (what the planner
-uses), and the model is written to DIR.
+uses), and the model is written to DIR. Likewise with a model set that has an attitude
+correction (attitude.json, on by default): the error is that of the first footstep as the
+planner predicts it, bent by the trunk's tilt at its touchdown.
 """
 
 import argparse
@@ -78,6 +80,16 @@ def _walk(job):
         # features as the correction was fitted on, one row per sample of `data`).
         features, _, _ = terrain_samples(records, terrain.height_at, models, f"walk{seed}")
         predicted += correction.correction(features)
+    attitude = models.attitude if scenario.planner.attitude_correction else None
+    if attitude is not None:
+        # The planner's first footstep: bent by the trunk's tilt at its touchdown, in the
+        # regime of the level changes under it (the features as the correction was fitted on).
+        from quadstep.motion_models.attitude import ANGLE_SCALE_RAD, attitude_samples
+        features, _, regime, _ = attitude_samples(records, terrain.height_at, models,
+                                                  f"walk{seed}")
+        predicted += attitude.correction(features[:, 1] * ANGLE_SCALE_RAD,
+                                         features[:, 2] * ANGLE_SCALE_RAD,
+                                         data.swing_diagonal, regime)
     index = {float(r.time_s): k for k, r in enumerate(records)}
     rows = []      # one per swing foot: its error (x, y), dv, its level change, vy, yaw rate
     for row, t in enumerate(data.time_s):

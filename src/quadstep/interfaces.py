@@ -72,3 +72,12 @@ def yaw_of_rotation(R):
     """Yaw (rad) of a rotation matrix (3, 3), or of a stack (..., 3, 3): atan2(R10, R00)."""
     R = np.asarray(R)
     return np.arctan2(R[..., 1, 0], R[..., 0, 0])
+
+
+def tilt_of_rotation(R):
+    """(roll, pitch) (rad) of a rotation matrix (3, 3), as (2,), or of a stack (..., 3, 3),
+    as (..., 2): the base's tilt about its heading frame's x and y axes (the Z-Y-X Euler
+    angles' last two): roll = atan2(R21, R22), pitch = -asin(R20)."""
+    R = np.asarray(R, float)
+    return np.stack([np.arctan2(R[..., 2, 1], R[..., 2, 2]),
+                     -np.arcsin(np.clip(R[..., 2, 0], -1.0, 1.0))], axis=-1)

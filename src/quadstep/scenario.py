@@ -359,6 +359,9 @@ class PlannerConfig:
     yaw_rates_radps: typing.List[float] = dc.field(default_factory=list)
     # Whether predicted footsteps get the model set's learned terrain correction, if it has one.
     terrain_correction: bool = False
+    # Apply the model set's learned attitude correction (attitude.json) to the first footstep:
+    # the CoM and the feet bent by the trunk's roll and pitch at the touchdown.
+    attitude_correction: bool = True
     # Whether the command after a zero one is at most one action step in each component.
     limit_start_from_rest: bool = False
     # Largest CoM forward speed at which a backward command is a successor (m/s).

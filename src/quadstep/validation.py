@@ -299,6 +299,7 @@ FIELD_RULES = {
     "planner.lateral_max_forward_speed_mps": Number(0.0, 2.0),
     "planner.yaw_rates_radps": NumberList(Number(-2.0, 2.0)),
     "planner.terrain_correction": Flag(),
+    "planner.attitude_correction": Flag(),
     "planner.limit_start_from_rest": Flag(),
     "planner.reverse_max_speed_mps": NON_NEGATIVE,
     # Duplicate keys hold 2^19 CoM cells either side of the origin.

@@ -37,6 +37,7 @@ from quadstep.errors import UsageError
 from quadstep.motion_models.dataset import COM_DISPLACEMENT, SWING_FOOT_DISPLACEMENT, V_COM_NEXT
 from quadstep.motion_models.fall_risk import FallRiskTable
 from quadstep.motion_models.foothold_error import FootholdErrorModel
+from quadstep.motion_models.attitude import AttitudeCorrection
 from quadstep.motion_models.terrain import TerrainCorrection
 from quadstep.motion_models.features import INPUT_NAMES, LINEAR_KINDS, VARIANTS, poly2_expand, stack_inputs
 
@@ -229,6 +230,8 @@ class MotionModelSet:
         # The learned terrain correction (motion_models/terrain.py) and foothold error model
         # (motion_models/foothold_error.py), when the folder has them.
         self.terrain = None
+        # The attitude correction of the first footstep (motion_models/attitude.py).
+        self.attitude = None
         self.foothold_error = None
         # The falls per footstep the controller had in closed loop (motion_models/fall_risk.py).
         self.fall_risk = None
@@ -268,6 +271,7 @@ class MotionModelSet:
                              f"got {meta['controller']!r}")
         model_set = cls(specs, variant, meta or {})
         model_set.terrain = TerrainCorrection.load(folder)
+        model_set.attitude = AttitudeCorrection.load(folder)
         model_set.foothold_error = FootholdErrorModel.load(folder)
         model_set.fall_risk = FallRiskTable.load(folder)
         return model_set

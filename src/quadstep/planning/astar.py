@@ -46,6 +46,7 @@ import typing
 
 import numpy as np
 
+from quadstep.motion_models.attitude import LEVEL_CHANGE_M
 from quadstep.motion_models.terrain import HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.compiled import grow, jit, monotonic_s
@@ -82,6 +83,16 @@ def _terrain_features(dh_a, dh_b, tilt, out):
     out[0], out[1] = max(dh_a, 0.0) / HEIGHT_SCALE_M, min(dh_a, 0.0) / HEIGHT_SCALE_M
     out[2], out[3] = max(dh_b, 0.0) / HEIGHT_SCALE_M, min(dh_b, 0.0) / HEIGHT_SCALE_M
     out[4] = tilt / HEIGHT_SCALE_M
+
+
+@jit
+def _attitude_regime(dh_a, dh_b, tilt):
+    """motion_models.attitude.regime_of for one successor: 1 (level_change) when a level
+    change is at least LEVEL_CHANGE_M and at most MAX_LEVEL_CHANGE_M (NaN: none), else 0."""
+    for h in (dh_a, dh_b, tilt):
+        if abs(h) >= LEVEL_CHANGE_M and abs(h) <= MAX_LEVEL_CHANGE_M:
+            return 1
+    return 0
 
 
 @jit
@@ -166,8 +177,9 @@ def _place(nodes, n, a, b, c, s, y, r, p, usable, height, t):
 
 @jit
 def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrain, t, keys,
-            safe):
-    """Expands node n: every successor's row of table t, key and f, and whether it is safe."""
+            safe, first_offsets, first):
+    """Expands node n: every successor's row of table t, key and f, and whether it is safe.
+    With `first` (n is the start) each prediction gets first_offsets[its regime] added."""
     swing = int(nodes[n, N_SWING])
     a, b = FEET_OF_DIAGONAL[swing]
     c_, d_ = FEET_OF_DIAGONAL[1 - swing]
@@ -188,6 +200,13 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
             if np.any(base != 0.0):
                 y[r] += base @ terrain[swing, 0] + (base * commands[r, 0]) @ terrain[swing, 1]
                 _place(nodes, n, a, b, c, s, y, r, p, usable, height, t)
+        if first:
+            # The attitude correction of the first footstep, in the regime of the level
+            # changes under its footholds (motion_models/attitude.py); then placed again.
+            g = _attitude_regime(t[r, C_HEIGHT] - h_a, t[r, C_HEIGHT + 1] - h_b,
+                                 nodes[n, N_HEIGHTS + c_] - nodes[n, N_HEIGHTS + d_])
+            y[r] += first_offsets[g]
+            _place(nodes, n, a, b, c, s, y, r, p, usable, height, t)
         safe[r] = foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p,
                               usable)
         # f = g + step cost + h (module docstring).
@@ -246,9 +265,12 @@ def _order_safe(table, safe, last_level, order):
 
 
 @jit
-def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable, height, terrain):
-    """The search of the module docstring from the start node. Returns (status index,
-    expansions, the plan's footsteps (k, N_PLAN))."""
+def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable, height, terrain,
+            first_offsets):
+    """The search of the module docstring from the start node; first_offsets (2, 8) are
+    added to the predictions of the start's own footsteps, by their regime (the attitude
+    correction, _expand). Returns (status index, expansions, the plan's footsteps (k,
+    N_PLAN))."""
     m, horizon = commands.shape[0], int(p[HORIZON])
     if _at_goal(p[GOAL_X] - start[N_POSE], p[GOAL_Y] - start[N_POSE + 1], start[N_POSE + 2], p):
         return 0, 0, np.zeros((0, N_PLAN))
@@ -299,7 +321,7 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
         _predict(nodes, node, bias[swing], weights[swing], quad[swing], action_terms[swing],
                  commands, y)
         _expand(nodes, node, p, y, commands, from_rest, turning, usable, height, terrain,
-                tables[batch], keys[batch], safe)
+                tables[batch], keys[batch], safe, first_offsets, node == 0)
         n_safe = _order_safe(tables[batch], safe, depth + 1 >= horizon, orders[batch])
         if depth + 1 >= horizon and n_safe:
             keys[batch, orders[batch, 0]] = -1   # the last level: a terminal, no key
@@ -383,11 +405,14 @@ class AStarPlanner:
         actions: the action set; default `action_set_from_config(config)`.
         terrain: a motion_models.terrain.TerrainCorrection to apply to each predicted
             footstep from the costmap's heights (None: the flat-ground models alone).
+        attitude: a motion_models.attitude.AttitudeCorrection to apply to the first
+            footstep from the start's roll and pitch, in the regime of the level changes
+            under its predicted footholds (None: none).
     """
 
     def __init__(self, models, config, *, goal_tolerance_m: float = 0.05,
                  d_max_m: float = 0.12, actions: typing.Optional[ActionSet] = None,
-                 terrain=None):
+                 terrain=None, attitude=None):
         _compiled()
         self.actions = action_set_from_config(config) if actions is None else actions
         if len(self.actions) > MAX_ACTIONS:
@@ -398,6 +423,7 @@ class AStarPlanner:
         self._budget_s = float(config.time_budget_s)
         self.terrain = terrain
         self._terrain = _terrain_maps(terrain)
+        self.attitude = attitude
 
     def plan(self, start: PlannerState, goal_xy, costmap) -> Plan:
         """Up to `config.horizon` footsteps from `start` towards `goal_xy` (2,) on a
@@ -409,10 +435,16 @@ class AStarPlanner:
         p[INV_GRID] = 1.0 / costmap.geometry.resolution
         p[DEADLINE] = t0 + self._budget_s
         form, actions = self._form, self.actions
+        if self.attitude is None:
+            first_offsets = _NO_OFFSETS
+        else:   # read-only, as the compiled signature's (no second compilation)
+            first_offsets = self.attitude.offsets(start.roll, start.pitch,
+                                                  start.next_swing_diagonal)
+            first_offsets.setflags(write=False)
         status, expansions, rows = _search(
             _start_node(start), p, form.bias, form.weights, form.quad, actions.commands,
             actions.from_rest, actions.turning, costmap.usable_distance_m,
-            np.ascontiguousarray(costmap.height_m, float), self._terrain)
+            np.ascontiguousarray(costmap.height_m, float), self._terrain, first_offsets)
         elapsed_ms = (time.perf_counter() - t0) * 1e3
         if len(rows) == 0:
             return Plan.empty(STATUSES[status], expansions, elapsed_ms)
@@ -430,11 +462,13 @@ class AStarPlanner:
 
 def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
                goal_tolerance_m: float = 0.05, d_max_m: float = 0.12,
-               actions: typing.Optional[ActionSet] = None, terrain=None) -> Plan:
+               actions: typing.Optional[ActionSet] = None, terrain=None,
+               attitude=None) -> Plan:
     """One search: `AStarPlanner(models, config, ...).plan(start, goal_xy, costmap)` (see
     AStarPlanner for the arguments)."""
     return AStarPlanner(models, config, goal_tolerance_m=goal_tolerance_m, d_max_m=d_max_m,
-                        actions=actions, terrain=terrain).plan(start, goal_xy, costmap)
+                        actions=actions, terrain=terrain,
+                        attitude=attitude).plan(start, goal_xy, costmap)
 
 
 def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_error,
@@ -492,6 +526,8 @@ def _start_node(start: PlannerState) -> np.ndarray:
 
 _NO_HEIGHTS, _NO_TERRAIN = np.full(4, math.nan), np.zeros((2, 2, 5, 8))
 _NO_TERRAIN.setflags(write=False)
+_NO_OFFSETS = np.zeros((2, 8))
+_NO_OFFSETS.setflags(write=False)
 
 
 def _terrain_maps(terrain) -> np.ndarray:
@@ -517,5 +553,5 @@ def _compiled() -> bool:
     p[HORIZON], p[DEADLINE] = 1, math.inf
     _search(np.zeros(N_NODE), p, read_only(2, 8), read_only(2, 20, 8), read_only(2, 0, 20, 20),
             read_only(1, 3), read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid,
-            _NO_TERRAIN)
+            _NO_TERRAIN, _NO_OFFSETS)
     return True

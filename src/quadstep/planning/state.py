@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 # Feet order everywhere: FL, FR, RL, RR. Diagonal 0 = FL + RR, diagonal 1 = FR + RL.
-from quadstep.interfaces import DIAGONAL_FEET
+from quadstep.interfaces import DIAGONAL_FEET, tilt_of_rotation
 
 __all__ = ["DIAGONAL_FEET", "PlannerState", "rotation_2d"]
 
@@ -36,6 +36,8 @@ class PlannerState:
         v_ref_prev: (3,) the command before it.
         feet_W: (4, 2) feet x, y in the world frame, order FL, FR, RL, RR.
         next_swing_diagonal: 0 (FL+RR) or 1 (FR+RL): the pair that swings next.
+        roll, pitch: the base's tilt at this touchdown (rad; 0 when unknown), for the
+            attitude correction of the first footstep (motion_models/attitude.py).
     """
     p_com_W: np.ndarray
     yaw: float
@@ -45,10 +47,13 @@ class PlannerState:
     v_ref_prev: np.ndarray
     feet_W: np.ndarray
     next_swing_diagonal: int = 0
+    roll: float = 0.0
+    pitch: float = 0.0
 
     def __post_init__(self):
         self.p_com_W = np.asarray(self.p_com_W, float).reshape(2)
         self.yaw = float(self.yaw)
+        self.roll, self.pitch = float(self.roll), float(self.pitch)
         for name in ("v_com_B", "v_com_prev_B", "v_ref", "v_ref_prev"):
             setattr(self, name, np.asarray(getattr(self, name), float).reshape(3))
         self.feet_W = np.asarray(self.feet_W, float).reshape(4, 2)
@@ -62,14 +67,16 @@ class PlannerState:
 
     @classmethod
     def from_feet_rel_B(cls, p_com_W, yaw, feet_rel_B, v_com_B=(0, 0, 0), v_com_prev_B=(0, 0, 0),
-                        v_ref=(0, 0, 0), v_ref_prev=(0, 0, 0), next_swing_diagonal=0):
+                        v_ref=(0, 0, 0), v_ref_prev=(0, 0, 0), next_swing_diagonal=0,
+                        roll=0.0, pitch=0.0):
         """A state from feet relative to the CoM in the base frame ((4, 2), (4, 3) or (8,))."""
         feet = np.asarray(feet_rel_B, float)
         feet = feet.reshape(4, -1)[:, :2]
         p = np.asarray(p_com_W, float).reshape(-1)[:2]
         feet_W = p + feet @ rotation_2d(float(yaw)).T
         return cls(p_com_W=p, yaw=yaw, v_com_B=v_com_B, v_com_prev_B=v_com_prev_B, v_ref=v_ref,
-                   v_ref_prev=v_ref_prev, feet_W=feet_W, next_swing_diagonal=next_swing_diagonal)
+                   v_ref_prev=v_ref_prev, feet_W=feet_W, next_swing_diagonal=next_swing_diagonal,
+                   roll=roll, pitch=pitch)
 
     @classmethod
     def from_high_level_state(cls, state) -> "PlannerState":
@@ -81,10 +88,13 @@ class PlannerState:
         is in the tilted base frame, and a trunk rolled or pitched by a few degrees moves a
         foot 0.37 m below it by centimetres across or along (0.37 m * sin(tilt)), which a
         rotation by the yaw alone would put into every predicted foothold. Without R_WB the
-        base counts as level."""
+        base counts as level (roll and pitch 0)."""
         last = int(getattr(state, "last_swing_diagonal", -1))
         feet_rel_B = np.asarray(state.feet_rel_B, float).reshape(4, -1)
         R_WB = getattr(state, "R_WB", None)
+        roll = pitch = 0.0
+        if R_WB is not None:
+            roll, pitch = (float(a) for a in tilt_of_rotation(np.asarray(R_WB, float).reshape(3, 3)))
         if R_WB is not None and feet_rel_B.shape[1] == 3:
             # The feet's true horizontal offsets from the CoM, in the heading frame.
             offsets_W = (np.asarray(R_WB, float).reshape(3, 3) @ feet_rel_B.T).T[:, :2]
@@ -92,4 +102,5 @@ class PlannerState:
         return cls.from_feet_rel_B(
             p_com_W=state.p_com_W, yaw=state.yaw, feet_rel_B=feet_rel_B,
             v_com_B=state.v_com_B, v_com_prev_B=state.v_com_prev_B, v_ref=state.v_ref,
-            v_ref_prev=state.v_ref_prev, next_swing_diagonal=1 - last if last in (0, 1) else 0)
+            v_ref_prev=state.v_ref_prev, next_swing_diagonal=1 - last if last in (0, 1) else 0,
+            roll=roll, pitch=pitch)
