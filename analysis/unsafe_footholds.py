@@ -47,6 +47,16 @@ def edge_kind(terrain, x, y):
     return "brink of a step down"
 
 
+def truth_clearance(terrain, x, y, reach=0.12, step=0.01):
+    """Distance (m) from (x, y) to the nearest ground-truth unsafe point on a 1 cm grid
+    within `reach` (reach when there is none)."""
+    offsets = np.arange(-reach, reach + step / 2, step)
+    dx, dy = np.meshgrid(offsets, offsets, indexing="ij")
+    unsafe = terrain.is_unsafe_foothold(x + dx, y + dy)
+    distance = np.hypot(dx, dy)
+    return float(np.min(np.where(unsafe, distance, reach))) if unsafe.any() else reach
+
+
 def one_run(scenario_text, name, map_source, planner_set, models):
     """One run's result and its swing-foot rows (plain values only)."""
     from pydrake.common.yaml import yaml_load_typed
@@ -95,6 +105,10 @@ def one_run(scenario_text, name, map_source, planner_set, models):
                 map_height = float(np.asarray(query.height_m).ravel()[0])
             rows.append({
                 "t": float(plan.time_s), "foot": int(foot),
+                "predicted_xy": [float(predicted[0]), float(predicted[1])],
+                "executed_xy": [float(executed[0]), float(executed[1])],
+                # Distance from the prediction to the nearest ground-truth unsafe point.
+                "truth_clearance_m": truth_clearance(terrain, *predicted),
                 "command_vx": float(plan.commands[0][0]),
                 "command_vy": float(plan.commands[0][1]),
                 "com_vx": float(before.v_com_B[0]),
