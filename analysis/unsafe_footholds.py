@@ -243,6 +243,9 @@ def summarise(runs):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--distribution", default=None, metavar="FILE",
+                        help="terrain distribution YAML (default: the packaged "
+                             "scenarios/random_terrain.yaml)")
     parser.add_argument("--terrains", type=int, default=30)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--maps", nargs="+", default=["truth"], choices=["truth", "camera"])
@@ -266,9 +269,16 @@ def main(argv=None) -> int:
             check_output_file(path)
     if args.rows:
         check_output_file(args.rows, "--rows")
-    distribution = LoadTerrainDistribution()
+    from quadstep.errors import UsageError
+    try:
+        distribution = LoadTerrainDistribution(args.distribution)
+    except UsageError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    folder = (os.path.dirname(os.path.abspath(args.distribution)) if args.distribution
+              else os.path.join(ROOT, "scenarios"))
     terrains = TerrainSuite(distribution, range(args.first_seed, args.first_seed + args.terrains),
-                            "tuning", distribution_folder=os.path.join(ROOT, "scenarios"))
+                            "tuning", distribution_folder=folder)
     tasks = [(i, (DumpScenario(t.scenario, t.name, ""), t.name, m, args.planner_set, args.models))
              for i, (t, m) in enumerate((t, m) for t in terrains for m in args.maps)]
     runs = []
@@ -280,7 +290,9 @@ def main(argv=None) -> int:
             runs.append(result)
             print(f"{result['name']} {result['map']}: {result['reason']}", flush=True)
     runs.sort(key=lambda r: (r["map"], int(r["name"].rsplit("_", 1)[1])))
-    command = ("`.venv/bin/python analysis/unsafe_footholds.py --terrains "
+    command = ("`.venv/bin/python analysis/unsafe_footholds.py "
+               + (f"--distribution {args.distribution} " if args.distribution else "")
+               + "--terrains "
                f"{args.terrains} --first-seed {args.first_seed} --maps {' '.join(args.maps)}"
                + (f" --planner-set \"{args.planner_set}\"" if args.planner_set else "")
                + (f" --models {args.models}" if args.models else "")
