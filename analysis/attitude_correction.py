@@ -20,6 +20,7 @@ Writes analysis/results/<name>.md and .json.
 """
 
 import argparse
+import json
 import os
 import sys
 
@@ -37,15 +38,51 @@ DEFAULT_MODELS = os.path.join(ROOT, "models", "motion", "surrogate")
 ROLL_BINS_DEG = (-90.0, -0.75, -0.25, 0.25, 0.75, 90.0)
 
 
-def walk(seed, model_dir):
+def controller_block(spec):
+    """The controller block (a dict) of scenario NAME in FILE, from "FILE:NAME"; None for
+    None. Raises UsageError for a missing file or scenario or one without such a block."""
+    if spec is None:
+        return None
+    from pydrake.common.yaml import yaml_load
+
+    from quadstep.errors import UsageError
+    path, _, name = spec.rpartition(":")
+    if not path or not name:
+        raise UsageError(f"--controller-from {spec!r}: give FILE:NAME")
+    if not os.path.isfile(path):
+        raise UsageError(f"--controller-from {spec!r}: no such file {path}")
+    document = yaml_load(filename=path)
+    block = document.get(name, {}).get("controller") if isinstance(document, dict) else None
+    if not isinstance(block, dict):
+        raise UsageError(f"--controller-from {spec!r}: {path} has no scenario {name!r} with a "
+                         "controller block")
+    return block
+
+
+def with_controller(scenario, block):
+    """The scenario with the controller block's fields over its controller's."""
+    if not block:
+        return scenario
+    import dataclasses as dc
+
+    from pydrake.common.yaml import yaml_load_typed
+
+    from quadstep.scenario import ControllerConfig
+    return dc.replace(scenario, controller=yaml_load_typed(
+        schema=ControllerConfig, data=json.dumps(block), defaults=scenario.controller,
+        allow_yaml_with_no_schema=False))
+
+
+def walk(seed, model_dir, controller=None):
     """One walk's seed, reason, features (n, 3), swing diagonals (n,), regimes (n,) and
-    residuals (n, 8)."""
+    residuals (n, 8); controller: a controller block over the scenario's (None: none)."""
     import dataclasses as dc
 
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.evaluation.terrain_suite import GenerateTerrain, LoadTerrainDistribution
     from quadstep.motion_models.attitude import attitude_samples
     scenario = GenerateTerrain(LoadTerrainDistribution(), seed, f"attitude{seed}").scenario
+    scenario = with_controller(scenario, controller)
     scenario = dc.replace(scenario, planner=dc.replace(scenario.planner, attitude_correction=False))
     outcome = RunTraversal(scenario, f"attitude{seed}", map_source="truth", seed=0,
                            models=model_dir)
@@ -116,6 +153,9 @@ def main(argv=None) -> int:
                         help="results file name under analysis/results")
     parser.add_argument("--no-write", action="store_true",
                         help="report only; write neither the results nor DIR/attitude.json")
+    parser.add_argument("--controller-from", default=None, metavar="FILE:NAME",
+                        help="walk with the controller block of scenario NAME in FILE (e.g. "
+                             "models/controller/aliengo_real.yaml:calibrated, the twin)")
     parser.add_argument("--cache", default=None, metavar="WALKS.json",
                         help="reuse the walks saved here (or walk and save them)")
     args = parser.parse_args(argv)
@@ -129,6 +169,7 @@ def main(argv=None) -> int:
         parser.error("--walks must be at least 2 (a fitting and a held-out half)")
     try:
         MotionModelSet.load(args.models)
+        controller = controller_block(args.controller_from)
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -138,7 +179,8 @@ def main(argv=None) -> int:
         for path in (out_md, out_json, os.path.join(args.models, ATTITUDE_FILE)):
             check_output_file(path)
     seeds = list(range(args.first_seed, args.first_seed + args.walks))
-    tasks = [(i, (seed, os.path.abspath(args.models))) for i, seed in enumerate(seeds)]
+    tasks = [(i, (seed, os.path.abspath(args.models), controller))
+             for i, seed in enumerate(seeds)]
     walks = []
     if args.cache and os.path.isfile(args.cache):
         import json
@@ -173,6 +215,7 @@ def main(argv=None) -> int:
     weights[:, [not k for k in kept]] = 0.0
     model = AttitudeCorrection(weights, dict(fitted.meta, regimes_kept=kept))
     model.meta.update({"walks": len(walks), "seeds": [seeds[0], seeds[-1]],
+                       "controller_from": args.controller_from,
                        "models": os.path.relpath(os.path.abspath(args.models), ROOT)})
     reasons = {}
     for w in walks:
@@ -182,11 +225,14 @@ def main(argv=None) -> int:
                + (f" --first-seed {args.first_seed}" if args.first_seed != FIRST_SEED else "")
                + (f" --models {os.path.relpath(os.path.abspath(args.models), ROOT)}"
                   if os.path.abspath(args.models) != DEFAULT_MODELS else "")
+               + (f" --controller-from {args.controller_from}" if args.controller_from else "")
                + (f" --name {args.name}" if args.name != "attitude_correction" else "") + "`")
     w = model.weights
     text = (f"# The attitude correction of the first footstep\n\nProduced by {command}: "
             f"{len(walks)} walks (seeds {seeds[0]}-{seeds[-1]} of the benchmark's packaged "
-            f"distribution, A* with PlannerConfig's defaults, ground-truth map), {len(X)} "
+            f"distribution, A* with PlannerConfig's defaults, ground-truth map"
+            + (f", the controller of {args.controller_from}" if args.controller_from else "")
+            + f"), {len(X)} "
             f"footsteps.\n\nHeld out (fitted on even seeds, tested on odd), before / after the "
             f"correction, by the trunk's roll at the touchdown:\n\n{table_md}\n"
             "A regime keeps its correction where it predicts the held-out swing feet better "

@@ -55,13 +55,15 @@ def _walk(job):
     from quadstep.scenario import LoadScenario
     from terrain_correction import benchmark_training_scenario, training_scenario
 
-    seed, source, walk_set, model_dir = job
+    seed, source, walk_set, model_dir, controller = job
     if source == "benchmark":
         scenario, run_seed = benchmark_training_scenario(seed, walk_set), 0
     else:
         scenario = dc.replace(training_scenario(seed),
                               planner=LoadScenario(None, "scenario_1").planner)
         run_seed = seed % 3
+    from attitude_correction import with_controller
+    scenario = with_controller(scenario, controller)
     outcome = RunTraversal(scenario, f"walk{seed}", map_source="truth", seed=run_seed,
                            models=model_dir)
     correction = outcome.traversal.models.terrain if scenario.planner.terrain_correction else None
@@ -128,6 +130,9 @@ def main(argv=None) -> int:
                         help="with --source benchmark: the walks' planner overrides")
     parser.add_argument("--models", default=None, metavar="DIR",
                         help="the model set walked with and written to (default: the surrogate's)")
+    parser.add_argument("--controller-from", default=None, metavar="FILE:NAME",
+                        help="walk with the controller block of scenario NAME in FILE (e.g. "
+                             "models/controller/aliengo_real.yaml:calibrated, the twin)")
     parser.add_argument("--name", default="foothold_error",
                         help="results file name under analysis/results")
     parser.add_argument("--no-write", action="store_true",
@@ -135,6 +140,13 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     from scipy.optimize import nnls
 
+    from attitude_correction import controller_block
+    from quadstep.errors import UsageError
+    try:
+        controller = controller_block(args.controller_from)
+    except UsageError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     first = args.first_seed if args.first_seed is not None else (
         6000 if args.source == "benchmark" else FIRST_SEED)
     seeds = [first + k for k in range(args.walks)]
@@ -143,7 +155,7 @@ def main(argv=None) -> int:
         walks = [(int(s), str(r), cached[f"w{s}"]) for s, r in zip(cached["seeds"], cached["reasons"])]
     else:
         with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-            walks = pool.map(_walk, [(seed, args.source, args.walk_set, args.models)
+            walks = pool.map(_walk, [(seed, args.source, args.walk_set, args.models, controller)
                                      for seed in seeds], chunksize=1)
         if args.cache:
             np.savez(args.cache, seeds=[w[0] for w in walks], reasons=[w[1] for w in walks],
@@ -236,7 +248,8 @@ def main(argv=None) -> int:
                       "analysis/terrain_correction.py training_scenario"),
         "planner": (f"PlannerConfig defaults with {args.walk_set or 'no overrides'}"
                     if args.source == "benchmark" else "PlannerConfig defaults (scenario_1)")
-        + ", N = 5, truth map",
+        + ", N = 5, truth map"
+        + (f", the controller of {args.controller_from}" if args.controller_from else ""),
         "tail": f"chosen by the held-out tail calibration (mean |log(predicted / observed)|): "
                 f"{calibration}"})
     result["model_coef"] = model.coef.tolist()
