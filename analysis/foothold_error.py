@@ -24,7 +24,9 @@ walks), with PlannerConfig's defaults and --walk-set's overrides, the model set 
 the terrain correction on, the error is that of the corrected prediction (what the planner
 uses), and the model is written to DIR. Likewise with a model set that has an attitude
 correction (attitude.json, on by default): the error is that of the first footstep as the
-planner predicts it, bent by the trunk's tilt at its touchdown.
+planner predicts it, bent by the trunk's tilt at its touchdown. With
+`--controller-from FILE:NAME` the walks use that scenario's controller block (the twin:
+models/controller/aliengo_real.yaml:calibrated, with `--models models/motion/aliengo_twin`).
 """
 
 import argparse
