@@ -26,6 +26,7 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
+sys.path.insert(0, os.path.join(ROOT, "analysis"))
 
 from quadstep.evaluation.cluster import ClusterOptions, RunTasks, SweepClient, is_crashed  # noqa: E402
 
@@ -40,7 +41,6 @@ def trace(scenario_text, name, attitude, models):
     from pydrake.systems.analysis import Simulator
 
     from quadstep.aliengo import FOOT_FRAME_NAMES
-    from quadstep.controller.surrogate import ControllerSurrogate
     from quadstep.controller.trot import TrotMemory
     from quadstep.diagram import MakeTraversalDiagram
     from quadstep.evaluation import metrics
@@ -54,13 +54,8 @@ def trace(scenario_text, name, attitude, models):
                                      map_source="truth", models=models, blind_speed=0.5, seed=0,
                                      meshcat=None)
 
-    def systems(diagram):
-        for system in diagram.GetSystems():
-            yield system
-            if hasattr(system, "GetSystems"):
-                yield from systems(system)
-
-    controller = next(s for s in systems(traversal.diagram) if isinstance(s, ControllerSurrogate))
+    from trace_controller import controller_surrogate
+    controller = controller_surrogate(traversal.diagram)
     simulator = Simulator(traversal.diagram)
     context = simulator.get_mutable_context()
     simulator.Initialize()

@@ -26,6 +26,18 @@ import sys
 import numpy as np
 
 
+def controller_surrogate(diagram):
+    """The ControllerSurrogate inside a traversal diagram (searched through its subdiagrams)."""
+    from quadstep.controller.surrogate import ControllerSurrogate
+
+    def systems(d):
+        for system in d.GetSystems():
+            yield system
+            if hasattr(system, "GetSystems"):
+                yield from systems(system)
+    return next(s for s in systems(diagram) if isinstance(s, ControllerSurrogate))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario-file", default=None)
@@ -56,7 +68,6 @@ def main(argv=None) -> int:
 
     from pydrake.systems.analysis import Simulator
 
-    from quadstep.controller.surrogate import ControllerSurrogate
     from quadstep.controller.trot import TrotMemory
     from quadstep.diagram import MakeTraversalDiagram
     from quadstep.evaluation.runs import PerturbedStart
@@ -70,13 +81,7 @@ def main(argv=None) -> int:
                                      map_source=args.map, models=args.models, blind_speed=0.5,
                                      seed=args.seed, meshcat=None)
 
-    def systems(diagram):
-        for system in diagram.GetSystems():
-            yield system
-            if hasattr(system, "GetSystems"):
-                yield from systems(system)
-
-    controller = next(s for s in systems(traversal.diagram) if isinstance(s, ControllerSurrogate))
+    controller = controller_surrogate(traversal.diagram)
     simulator = Simulator(traversal.diagram)
     context = simulator.get_mutable_context()
     simulator.Initialize()

@@ -45,9 +45,7 @@ import numpy as np
 
 from quadstep.errors import UsageError
 from quadstep.interfaces import tilt_of_rotation
-from quadstep.motion_models.dataset import DIAGONAL_FEET, FootstepDataset
-from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M
-from quadstep.motion_models.touchdowns import samples_from_touchdowns
+from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M, checked_weights, footstep_levels
 
 ATTITUDE_FILE = "attitude.json"
 ANGLE_SCALE_RAD = 0.01
@@ -130,14 +128,8 @@ class AttitudeCorrection:
             raise UsageError(f"{path}: its features, outputs, regimes, angle scale or level "
                              f"change are not this version's ({', '.join(FEATURE_NAMES)}; "
                              f"{', '.join(REGIMES)}; {ANGLE_SCALE_RAD} rad; {LEVEL_CHANGE_M} m)")
-        try:
-            weights = np.asarray(document.get("weights"), float)
-        except (TypeError, ValueError):
-            weights = np.zeros(0)
-        shape = (2, len(REGIMES), len(FEATURE_NAMES), len(OUTPUTS))
-        if weights.shape != shape or not np.isfinite(weights).all():
-            raise UsageError(f"{path}: weights must be a finite {' x '.join(map(str, shape))} "
-                             f"array, got shape {weights.shape}")
+        weights = checked_weights(document, path,
+                                  (2, len(REGIMES), len(FEATURE_NAMES), len(OUTPUTS)))
         return cls(weights, document.get("meta", {}))
 
 
@@ -183,29 +175,11 @@ def attitude_samples(records, height_at, models, run_id="run"):
         (features (n, 3), swing_diagonal (n,), regime (n,), residuals (n, 8) = measured -
         predicted); the regime from the level changes at the models' predicted footholds.
     """
-    samples, _ = samples_from_touchdowns(records, run_id=run_id)
-    data = FootstepDataset(samples, {})
-    n = len(data)
-    if n == 0:
+    data, touchdowns, residuals, h_from, h_to, h_stance = footstep_levels(
+        records, height_at, models, run_id)
+    if len(data) == 0:
         return (np.zeros((0, len(FEATURE_NAMES))), np.zeros(0, int), np.zeros(0, int),
-                np.zeros((0, len(OUTPUTS))))
-    index = {float(r.time_s): k for k, r in enumerate(records)}
-    chosen = [records[index[float(t)]] for t in data.time_s]
-    tilt = tilt_of_rotation(np.array([r.R_WB for r in chosen]))
-    predicted = models.predict_inputs(data.inputs, swing_diagonal=data.swing_diagonal)
-    measured = np.concatenate([data.com_displacement_B, data.swing_foot_displacement_B,
-                               data.v_com_next_B], axis=1)
-    dh, stance_tilt = np.zeros((n, 2)), np.zeros(n)
-    for row, record in enumerate(chosen):
-        feet_W = record.p_com_W[:2] + (record.R_WB @ record.feet_rel_B.T).T[:, :2]
-        swing = list(DIAGONAL_FEET[int(data.swing_diagonal[row])])
-        stance = list(DIAGONAL_FEET[1 - int(data.swing_diagonal[row])])
-        c, s = np.cos(record.yaw), np.sin(record.yaw)
-        dx, dy = predicted[row, 3:5]
-        target = feet_W[swing] + np.array([c * dx - s * dy, s * dx + c * dy])
-        dh[row] = (height_at(target[:, 0], target[:, 1])
-                   - height_at(feet_W[swing, 0], feet_W[swing, 1]))
-        h_stance = height_at(feet_W[stance, 0], feet_W[stance, 1])
-        stance_tilt[row] = h_stance[0] - h_stance[1]
+                residuals)
+    tilt = tilt_of_rotation(np.array([r.R_WB for r in touchdowns]))
     return (attitude_features(tilt[:, 0], tilt[:, 1]), data.swing_diagonal.copy(),
-            regime_of(dh, stance_tilt), measured - predicted)
+            regime_of(h_to - h_from, h_stance[:, 0] - h_stance[:, 1]), residuals)

@@ -132,14 +132,21 @@ class TerrainCorrection:
                 or document.get("height_scale_m") != HEIGHT_SCALE_M):
             raise UsageError(f"{path}: its features, outputs or height scale are not this "
                              f"version's ({', '.join(FEATURE_NAMES[:5])}, ...)")
-        try:
-            weights = np.asarray(document.get("weights"), float)
-        except (TypeError, ValueError):
-            weights = np.zeros(0)
-        if weights.shape != (len(FEATURE_NAMES), len(OUTPUTS)) or not np.isfinite(weights).all():
-            raise UsageError(f"{path}: weights must be a finite {len(FEATURE_NAMES)} x "
-                             f"{len(OUTPUTS)} array, got shape {weights.shape}")
+        weights = checked_weights(document, path, (len(FEATURE_NAMES), len(OUTPUTS)))
         return cls(weights, document.get("meta", {}))
+
+
+def checked_weights(document, path, shape) -> np.ndarray:
+    """A correction file's "weights" as a float array of `shape`; UsageError naming the file
+    when they are missing, not numbers, of another shape or not finite."""
+    try:
+        weights = np.asarray(document.get("weights"), float)
+    except (TypeError, ValueError):
+        weights = np.zeros(0)
+    if weights.shape != tuple(shape) or not np.isfinite(weights).all():
+        raise UsageError(f"{path}: weights must be a finite {' x '.join(map(str, shape))} "
+                         f"array, got shape {weights.shape}")
+    return weights
 
 
 def fit_terrain_correction(features, residuals, alpha: float = 1.0,
@@ -172,6 +179,44 @@ def fit_terrain_correction(features, residuals, alpha: float = 1.0,
                                                    if n in base_features]})
 
 
+def footstep_levels(records, height_at, models, run_id="run"):
+    """A walk's footsteps with the models' residuals and the heights under them.
+
+    Args:
+        records: the walk's TouchdownRecords (motion_models.touchdowns).
+        height_at: height_at(x (n,), y (n,)) -> (n,) terrain heights (the ground truth).
+        models: the MotionModelSet whose predictions are scored.
+
+    Returns:
+        (data: the FootstepDataset of the footsteps, touchdowns: each footstep's record,
+        residuals (n, 8) = measured - predicted, h_from (n, 2): heights where the swing
+        pair's front and rear foot lifted off, h_to (n, 2): at their predicted footholds,
+        h_stance (n, 2): under the stance pair's front and rear foot).
+    """
+    samples, _ = samples_from_touchdowns(records, run_id=run_id)
+    data = FootstepDataset(samples, {})
+    index = {float(r.time_s): k for k, r in enumerate(records)}
+    touchdowns = [records[index[float(t)]] for t in data.time_s]
+    n = len(data)
+    h_from, h_to, h_stance = (np.zeros((n, 2)) for _ in range(3))
+    if n == 0:
+        return data, touchdowns, np.zeros((0, len(OUTPUTS))), h_from, h_to, h_stance
+    predicted = models.predict_inputs(data.inputs, swing_diagonal=data.swing_diagonal)
+    measured = np.concatenate([data.com_displacement_B, data.swing_foot_displacement_B,
+                               data.v_com_next_B], axis=1)
+    for row, record in enumerate(touchdowns):
+        feet_W = record.p_com_W[:2] + (record.R_WB @ record.feet_rel_B.T).T[:, :2]
+        swing = list(DIAGONAL_FEET[int(data.swing_diagonal[row])])
+        stance = list(DIAGONAL_FEET[1 - int(data.swing_diagonal[row])])
+        c, s = np.cos(record.yaw), np.sin(record.yaw)
+        dx, dy = predicted[row, 3:5]
+        target = feet_W[swing] + np.array([c * dx - s * dy, s * dx + c * dy])
+        h_from[row] = height_at(feet_W[swing, 0], feet_W[swing, 1])
+        h_to[row] = height_at(target[:, 0], target[:, 1])
+        h_stance[row] = height_at(feet_W[stance, 0], feet_W[stance, 1])
+    return data, touchdowns, measured - predicted, h_from, h_to, h_stance
+
+
 def terrain_samples(records, height_at, models, run_id="run"):
     """Features and flat-ground-model residuals of a walk's footsteps.
 
@@ -184,27 +229,10 @@ def terrain_samples(records, height_at, models, run_id="run"):
         (features (n, 20), residuals (n, 8) = measured - predicted, dh (n, 2): the swing
         pair's front and rear level changes at their predicted footholds).
     """
-    samples, _ = samples_from_touchdowns(records, run_id=run_id)
-    data = FootstepDataset(samples, {})
+    data, _, residuals, h_from, h_to, h_stance = footstep_levels(records, height_at, models,
+                                                                 run_id)
     if len(data) == 0:
-        return np.zeros((0, len(FEATURE_NAMES))), np.zeros((0, len(OUTPUTS))), np.zeros((0, 2))
-    index = {float(r.time_s): k for k, r in enumerate(records)}
-    ks = np.array([index[float(t)] for t in data.time_s])
-    predicted = models.predict_inputs(data.inputs, swing_diagonal=data.swing_diagonal)
-    measured = np.concatenate([data.com_displacement_B, data.swing_foot_displacement_B,
-                               data.v_com_next_B], axis=1)
-    h_from, h_to, h_stance = (np.zeros((len(ks), 2)) for _ in range(3))
+        return np.zeros((0, len(FEATURE_NAMES))), residuals, np.zeros((0, 2))
     side = np.where(data.swing_diagonal == 0, 1.0, -1.0)
-    for row, k in enumerate(ks):
-        record = records[k]
-        feet_W = record.p_com_W[:2] + (record.R_WB @ record.feet_rel_B.T).T[:, :2]
-        swing = list(DIAGONAL_FEET[int(data.swing_diagonal[row])])
-        stance = list(DIAGONAL_FEET[1 - int(data.swing_diagonal[row])])
-        c, s = np.cos(record.yaw), np.sin(record.yaw)
-        dx, dy = predicted[row, 3:5]
-        target = feet_W[swing] + np.array([c * dx - s * dy, s * dx + c * dy])
-        h_from[row] = height_at(feet_W[swing, 0], feet_W[swing, 1])
-        h_to[row] = height_at(target[:, 0], target[:, 1])
-        h_stance[row] = height_at(feet_W[stance, 0], feet_W[stance, 1])
     features = terrain_features(h_from, h_to, h_stance, side, data.v_ref[:, 0])
-    return features, measured - predicted, h_to - h_from
+    return features, residuals, h_to - h_from

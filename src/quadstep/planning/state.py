@@ -94,10 +94,11 @@ class PlannerState:
         R_WB = getattr(state, "R_WB", None)
         roll = pitch = 0.0
         if R_WB is not None:
-            roll, pitch = (float(a) for a in tilt_of_rotation(np.asarray(R_WB, float).reshape(3, 3)))
+            R_WB = np.asarray(R_WB, float).reshape(3, 3)
+            roll, pitch = (float(a) for a in tilt_of_rotation(R_WB))
         if R_WB is not None and feet_rel_B.shape[1] == 3:
             # The feet's true horizontal offsets from the CoM, in the heading frame.
-            offsets_W = (np.asarray(R_WB, float).reshape(3, 3) @ feet_rel_B.T).T[:, :2]
+            offsets_W = (R_WB @ feet_rel_B.T).T[:, :2]
             feet_rel_B = offsets_W @ rotation_2d(float(state.yaw))
         return cls.from_feet_rel_B(
             p_com_W=state.p_com_W, yaw=state.yaw, feet_rel_B=feet_rel_B,
