@@ -203,6 +203,28 @@ def summarise(runs):
                      f"across the heading {np.corrcoef(pa[:, 0], pa[:, 1])[0, 1]:.2f} over "
                      f"{len(pairs)} pairs (half their difference: median "
                      f"{np.median(np.abs(pa[:, 0] - pa[:, 1])) / 2:.3f} m).")
+    lines += ["", "The map's clearance at each prediction (its distance to the nearest unsafe "
+              "cell) against the ground truth's (the distance to the nearest point the contract "
+              "calls unsafe, on a 1 cm grid), and how often a foot planned that clear landed "
+              "unsafe:", "",
+              "| map | map clearance (m) | swing feet | unsafe | share | truth clearance median "
+              "(m) | truth clearance <= 0.02 m |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for map_source in sorted({r["map"] for r in rows}):
+        mine = [r for r in rows if r["map"] == map_source and r["predicted_distance_m"] is not None]
+        d = np.array([r["predicted_distance_m"] for r in mine])
+        truth = np.array([r["truth_clearance_m"] for r in mine])
+        unsafe_ = np.array([r["unsafe"] for r in mine])
+        for lo, hi in ((0.055, 0.065), (0.065, 0.085), (0.085, 0.105), (0.105, 0.13), (0.13, np.inf)):
+            m = (d >= lo) & (d < hi)
+            if m.any():
+                lines.append(f"| {map_source} | {lo:g}-{hi:g} | {int(m.sum())} | "
+                             f"{int(unsafe_[m].sum())} | {100 * unsafe_[m].mean():.2f} % | "
+                             f"{np.median(truth[m]):.3f} | {int(np.sum(truth[m] <= 0.0201))} |")
+        near = truth < 0.10
+        if near.any():
+            q = np.percentile(d[near] - truth[near], [50, 90])
+            lines.append(f"| {map_source} | within 0.10 m of a hazard: map minus truth clearance "
+                         f"median {q[0]:+.3f}, 90 % {q[1]:+.3f} m | {int(near.sum())} | | | | |")
     for map_source in sorted({r["map"] for r in rows}):
         e = np.array([r["map_height_error_m"] for r in rows if r["map"] == map_source
                       and r.get("map_height_error_m") is not None])
