@@ -119,6 +119,27 @@ def test_single_sampling_holes_are_filled_but_occlusions_are_not():
     assert costmap.unsafe[19].all() and not costmap.unsafe[17].any()
 
 
+
+def test_a_hole_between_two_levels_stays_unknown_and_the_edge_stays_unsafe():
+    # A step down seen from above leaves a one-cell shadow between the two levels. Filled
+    # with its neighbours' mean (6 cm between 8 and 4) it would make two 2 cm steps, each
+    # under the 2.5 cm threshold: the upper level's last cell would pass as safe.
+    grid = flat_grid(height=0.04)
+    grid.height_m[:20, :] = 0.08
+    grid.height_m[20, :] = np.nan
+    grid.in_view = np.zeros(grid.height_m.shape, dtype=bool)
+    costmap = build_costmap(grid, CostmapConfig())
+    assert not costmap.known[20].any() and costmap.unsafe[20].all()
+    # The upper level's last cell stands at an edge once the shadow counts as a drop.
+    grid.in_view[20, :] = True
+    costmap = build_costmap(grid, CostmapConfig())
+    assert costmap.unsafe[19].all() and not costmap.unsafe[17].any()
+    # Within the threshold the two sides are one surface: the hole is filled.
+    grid.height_m[:20, :] = 0.05
+    costmap = build_costmap(grid, CostmapConfig())
+    assert costmap.known[20, 1:-1].all()
+    assert_allclose(costmap.height_m[20, 1:-1], 0.045)
+
 def test_query_inside_and_outside_the_window():
     costmap = build_costmap(synthetic_grid(), CostmapConfig())
     centers = costmap.geometry.cell_centers()

@@ -18,12 +18,17 @@ from quadstep.perception.grid import ElevationGrid, FootCostmap
 _UNKNOWN_HEIGHT_M = -1.0e3
 
 
-def fill_sampling_holes(height_m: np.ndarray, min_known_neighbours: int) -> np.ndarray:
-    """Fills unknown cells that have at least `min_known_neighbours` of 8 neighbours known.
+def fill_sampling_holes(height_m: np.ndarray, min_known_neighbours: int,
+                        max_spread_m: float = np.inf) -> np.ndarray:
+    """Fills unknown cells that have at least `min_known_neighbours` of 8 neighbours known,
+    where those neighbours agree within `max_spread_m` (their highest minus their lowest).
 
     A far-away floor seen at a grazing angle leaves single unobserved cells between
-    observed ones; an occlusion (a gap's inside) leaves a region known on one side only.
-    Filled cells get the mean of their known neighbours. Returns a new array.
+    observed ones; an occlusion (a gap's inside, the shadow behind a step down) leaves a
+    region known on one side only, or a one-cell shadow between two levels. Filled cells
+    get the mean of their known neighbours. A hole whose neighbours disagree lies on an
+    edge: filled, it would turn the step into a ramp of two smaller steps that the
+    variation test passes, so it stays unknown. Returns a new array.
     """
     known = np.isfinite(height_m)
     if min_known_neighbours > 8 or known.all() or not known.any():
@@ -33,6 +38,13 @@ def fill_sampling_holes(height_m: np.ndarray, min_known_neighbours: int) -> np.n
     count = ndimage.convolve(known.astype(float), kernel, mode="constant", cval=0.0)
     total = ndimage.convolve(np.where(known, height_m, 0.0), kernel, mode="constant", cval=0.0)
     fill = ~known & (count >= min_known_neighbours - 0.5)
+    if np.isfinite(max_spread_m) and fill.any():
+        # The centre is unknown, so a 3 x 3 window's extremes are its neighbours'.
+        spread = (ndimage.maximum_filter(np.where(known, height_m, -np.inf), size=3,
+                                         mode="constant", cval=-np.inf)
+                  - ndimage.minimum_filter(np.where(known, height_m, np.inf), size=3,
+                                           mode="constant", cval=np.inf))
+        fill &= spread <= max_spread_m
     filled = height_m.copy()
     filled[fill] = total[fill] / count[fill]
     return filled
@@ -76,7 +88,8 @@ def distance_to_unsafe_m(unsafe: np.ndarray, resolution: float) -> np.ndarray:
 def build_costmap(grid: ElevationGrid, config) -> FootCostmap:
     """The foot costmap of an elevation grid.
 
-    A cell is unsafe when it is unknown (after filling single sampling holes), when the
+    A cell is unsafe when it is unknown (after filling single sampling holes whose known
+    neighbours agree within `config.gradient_threshold`), when the
     heights within its (2 r + 1)^2 neighbourhood differ by more than
     `config.gradient_threshold` (unknown neighbours with no ground, see
     ElevationGrid.in_view, count as a drop), or when it lies
@@ -89,7 +102,8 @@ def build_costmap(grid: ElevationGrid, config) -> FootCostmap:
         config: a quadstep.scenario.CostmapConfig.
     """
     resolution = grid.geometry.resolution
-    height_m = fill_sampling_holes(grid.height_m, int(config.fill_min_known_neighbours))
+    height_m = fill_sampling_holes(grid.height_m, int(config.fill_min_known_neighbours),
+                                   float(config.gradient_threshold))
     known = np.isfinite(height_m)
     unsafe = unsafe_mask(height_m, resolution, config, grid.no_ground())
     return FootCostmap(geometry=grid.geometry, height_m=height_m, known=known, unsafe=unsafe,
