@@ -187,6 +187,14 @@ def test_a_step_under_the_footholds_selects_the_level_change_regime():
                         attitude=sideways_correction(cdm_dy=0.02, regimes=(1,)))
     assert_allclose(level.com_poses_W, plain.com_poses_W)
     assert_allclose(change.com_poses_W[0, 1] - plain.com_poses_W[0, 1], 0.02, atol=1e-12)
+    # The regime picks an offset; it is not a price (it once overwrote the start's cost so
+    # far, g, in the search): f = the footsteps' costs + h, with the first step in the
+    # level-change regime as in any other.
+    h = config.goal_weight_per_m * np.hypot(*(change.com_poses_W[-1, :2] - (3.0, 0.0)))
+    assert_allclose(change.cost, change.step_costs.sum() + h, rtol=1e-12)
+    assert_allclose(plain.cost, plain.step_costs.sum()
+                    + config.goal_weight_per_m * np.hypot(*(plain.com_poses_W[-1, :2] - (3.0, 0.0))),
+                    rtol=1e-12)
 
 
 def test_planner_system_reads_the_tilt_and_applies_the_model_sets_correction():

@@ -203,9 +203,9 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
         if first:
             # The attitude correction of the first footstep, in the regime of the level
             # changes under its footholds (motion_models/attitude.py); then placed again.
-            g = _attitude_regime(t[r, C_HEIGHT] - h_a, t[r, C_HEIGHT + 1] - h_b,
-                                 nodes[n, N_HEIGHTS + c_] - nodes[n, N_HEIGHTS + d_])
-            y[r] += first_offsets[g]
+            regime = _attitude_regime(t[r, C_HEIGHT] - h_a, t[r, C_HEIGHT + 1] - h_b,
+                                      nodes[n, N_HEIGHTS + c_] - nodes[n, N_HEIGHTS + d_])
+            y[r] += first_offsets[regime]
             _place(nodes, n, a, b, c, s, y, r, p, usable, height, t)
         safe[r] = foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p,
                               usable)
