@@ -2,6 +2,7 @@
 
     .venv/bin/python analysis/random_terrains.py              # 36 terrains, both maps
     .venv/bin/python analysis/random_terrains.py --terrains 6 # a quick look
+    .venv/bin/python analysis/random_terrains.py --only defaults --out analysis/results/random_terrains_defaults
 
 The paper's three scenarios are few, and the planner's settings were chosen on them
 (analysis/planner_tuning.py); this checks a choice on terrains it was not made on. Each
@@ -30,15 +31,17 @@ sys.path.insert(0, HERE)
 from planner_tuning import QUADSTEP, paper_planner_block  # noqa: E402
 from terrain_correction import training_scenario  # noqa: E402
 SETTINGS = [
-    ("yaw rates and backward speeds near rest, no step-up margin, no speed-change limit",
+    ("defaults", "PlannerConfig's defaults, what a user's own scenario gets", "{}"),
+    ("turns", "yaw rates and backward speeds near rest, no step-up margin, no speed-change limit",
      QUADSTEP + "}"),
-    ("step-up margin 0.05 m where both swing feet step up",
+    ("step_up_margin", "step-up margin 0.05 m where both swing feet step up",
      QUADSTEP + ", foothold_rules: {step_up_margin_m: 0.05}}"),
-    ("quadstep's (scenarios/paper.yaml): the same and speed changes of at most 0.7 m/s where a "
-     "swing foot changes level", paper_planner_block()),
-    ("step-up margin 0.05 m for every foot that steps up",
+    ("paper_yaml", "scenarios/paper.yaml's planner block", paper_planner_block()),
+    ("step_up_margin_any", "step-up margin 0.05 m for every foot that steps up",
      QUADSTEP + ", foothold_rules: {step_up_margin_m: 0.05, step_up_margin_feet: any}}"),
 ]
+# The settings run when --only is not given: those of the committed random_terrains.md.
+HISTORY = ("turns", "step_up_margin", "paper_yaml", "step_up_margin_any")
 
 
 def _feature_yaml(feature):
@@ -73,13 +76,23 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--terrains", type=int, default=36)
     parser.add_argument("--out", default=os.path.join(RESULTS, "random_terrains"))
+    parser.add_argument("--only", nargs="+", default=list(HISTORY),
+                        choices=[key for key, _, _ in SETTINGS],
+                        help="the settings to run (default: the four of the committed "
+                             "random_terrains.md)")
     args = parser.parse_args(argv)
+    out_dir = os.path.dirname(os.path.abspath(args.out))
+    if not os.path.isdir(out_dir):
+        parser.error(f"--out {args.out}: no directory {out_dir}")
     seeds = list(range(FIRST_SEED, FIRST_SEED + args.terrains))
     names = [f"random_{s}" for s in seeds]
     quadstep = os.path.join(ROOT, ".venv", "bin", "quadstep")
     command = [quadstep] if os.path.exists(quadstep) else [sys.executable, "-m", "quadstep"]
     lines = ["# Planner settings on random terrains", "",
-             f"Made by `.venv/bin/python analysis/random_terrains.py --terrains {args.terrains}`: "
+             f"Made by `.venv/bin/python analysis/random_terrains.py --terrains {args.terrains}"
+             + (f" --only {' '.join(args.only)}" if args.only != list(HISTORY) else "")
+             + (f" --out {os.path.relpath(args.out, ROOT)}" if os.path.abspath(args.out)
+                != os.path.join(RESULTS, "random_terrains") else "") + "`: "
              f"{args.terrains} random terrains of the paper's kind (analysis/terrain_correction.py's "
              f"generator, seeds {seeds[0]}-{seeds[-1]}, which its training walks do not use), "
              "one attempt each at the nominal start, A* at horizon 5, as "
@@ -88,7 +101,9 @@ def main(argv=None):
              "| setting | truth map | camera map | both | wall (s) |", "| --- | --- | --- | --- | --- |"]
     record = {"terrains": names, "settings": []}
     failures = []
-    for label, planner_yaml in SETTINGS:
+    for key, label, planner_yaml in SETTINGS:
+        if key not in args.only:
+            continue
         counts, runs_by_map, started = {}, {}, time.perf_counter()
         with tempfile.TemporaryDirectory() as folder:
             path = scenario_file(seeds, planner_yaml, folder)
@@ -112,7 +127,6 @@ def main(argv=None):
         record["settings"].append({"label": label, "planner": planner_yaml, "runs": runs_by_map})
         print(lines[-1], flush=True)
     lines += ["", "Failures:", ""] + [f"- {f}" for f in failures]
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out + ".md", "w") as f:
         f.write("\n".join(lines) + "\n")
     with open(args.out + ".json", "w") as f:
