@@ -29,7 +29,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
-from quadstep.evaluation.cluster import ClusterOptions, RunTasks, SweepClient, is_crashed  # noqa: E402
+from quadstep.evaluation.cluster import FinishedResults  # noqa: E402
 
 FIRST_SEED = 8000
 ALPHA = 1.0
@@ -187,12 +187,7 @@ def main(argv=None) -> int:
         with open(args.cache) as f:
             walks = [w for w in json.load(f) if w["seed"] in seeds]
     else:
-        with SweepClient(ClusterOptions(workers=args.workers), len(tasks)) as client:
-            for _, result in RunTasks(client, walk, tasks):
-                if is_crashed(result) or not isinstance(result, dict):
-                    print("crashed:", result, file=sys.stderr)
-                    continue
-                walks.append(result)
+        walks = FinishedResults(walk, tasks, args.workers)
         if args.cache:
             write_json_atomic(args.cache, walks)
     walks.sort(key=lambda w: w["seed"])

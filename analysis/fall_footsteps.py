@@ -26,7 +26,7 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
-from quadstep.evaluation.cluster import ClusterOptions, RunTasks, SweepClient, is_crashed  # noqa: E402
+from quadstep.evaluation.cluster import FinishedResults  # noqa: E402
 
 FIRST_SEED = 7000
 LAST_STEPS = 2
@@ -92,13 +92,7 @@ def main(argv=None) -> int:
     for path in (out_md, out_json):
         check_output_file(path)
     seeds = list(range(args.first_seed, args.first_seed + args.walks))
-    walks = []
-    with SweepClient(ClusterOptions(workers=args.workers), len(seeds)) as client:
-        for _, result in RunTasks(client, walk, [(i, (s,)) for i, s in enumerate(seeds)]):
-            if is_crashed(result):
-                print(result, file=sys.stderr)
-                continue
-            walks.append(result)
+    walks = FinishedResults(walk, [(i, (s,)) for i, s in enumerate(seeds)], args.workers)
     walks.sort(key=lambda w: w["seed"])
     X = np.array([r for w in walks for r in w["rows"]], float).reshape(-1, 3)
     y = np.concatenate([np.arange(len(w["rows"])) >= len(w["rows"]) - LAST_STEPS if w["fell"]

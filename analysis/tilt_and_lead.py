@@ -28,7 +28,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
 sys.path.insert(0, os.path.join(ROOT, "analysis"))
 
-from quadstep.evaluation.cluster import ClusterOptions, RunTasks, SweepClient, is_crashed  # noqa: E402
+from quadstep.evaluation.cluster import FinishedResults  # noqa: E402
 
 LEAD_LIMIT_M = 0.10     # the proxy's hold, as the surrogate's position_error_limit_m
 ROLL_BINS_DEG = (-90.0, -0.75, -0.25, 0.25, 0.75, 90.0)
@@ -38,9 +38,6 @@ def trace(scenario_text, name, attitude, models):
     """One run's replans: plain values (see the module docstring)."""
     import dataclasses as dc
 
-    from pydrake.systems.analysis import Simulator
-
-    from quadstep.aliengo import FOOT_FRAME_NAMES
     from quadstep.controller.trot import TrotMemory
     from quadstep.diagram import MakeTraversalDiagram
     from quadstep.evaluation import metrics
@@ -54,18 +51,11 @@ def trace(scenario_text, name, attitude, models):
                                      map_source="truth", models=models, blind_speed=0.5, seed=0,
                                      meshcat=None)
 
-    from trace_controller import controller_surrogate
-    controller = controller_surrogate(traversal.diagram)
-    simulator = Simulator(traversal.diagram)
-    context = simulator.get_mutable_context()
-    simulator.Initialize()
-    plant, terrain = traversal.world.plant, traversal.world.terrain
-    plant_context = plant.GetMyContextFromRoot(context)
-    controller_context = controller.GetMyContextFromRoot(context)
+    from trace_controller import start_trace
+    (simulator, context, plant, terrain, plant_context, controller_context, trunk,
+     feet) = start_trace(traversal)
     planner_context = traversal.planner.GetMyContextFromRoot(context)
     plan_port = traversal.planner.GetOutputPort("plan")
-    trunk = plant.GetBodyByName("trunk", traversal.world.robot)
-    feet = [plant.GetFrameByName(n, traversal.world.robot) for n in FOOT_FRAME_NAMES]
     goal = np.array([scenario.goal.x, scenario.goal.y])
     rows, last, t = [], -1, 0.0
     while t < scenario.time_limit - 1e-9:
@@ -229,13 +219,7 @@ def main(argv=None) -> int:
                             "tuning", distribution_folder=os.path.join(ROOT, "scenarios"))
     tasks = [(i, (DumpScenario(t.scenario, t.name, ""), t.name, args.attitude == "on",
                   args.models)) for i, t in enumerate(terrains)]
-    runs = []
-    with SweepClient(ClusterOptions(workers=args.workers), len(tasks)) as client:
-        for _, result in RunTasks(client, trace, tasks):
-            if is_crashed(result) or not isinstance(result, dict):
-                print("crashed:", result, file=sys.stderr)
-                continue
-            runs.append(result)
+    runs = FinishedResults(trace, tasks, args.workers)
     command = (f"`.venv/bin/python analysis/tilt_and_lead.py --terrains {args.terrains}"
                + (f" --first-seed {args.first_seed}" if args.first_seed else "")
                + (f" --models {args.models}" if args.models else "")

@@ -38,6 +38,24 @@ def controller_surrogate(diagram):
     return next(s for s in systems(diagram) if isinstance(s, ControllerSurrogate))
 
 
+def start_trace(traversal):
+    """An initialized Simulator of a traversal (MakeTraversalDiagram) and what a trace reads
+    at every step: (simulator, context, plant, terrain, plant_context, controller_context,
+    trunk body, foot frames in FOOT_FRAME_NAMES order)."""
+    from pydrake.systems.analysis import Simulator
+
+    from quadstep.aliengo import FOOT_FRAME_NAMES
+    controller = controller_surrogate(traversal.diagram)
+    simulator = Simulator(traversal.diagram)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    plant, robot = traversal.world.plant, traversal.world.robot
+    feet = [plant.GetFrameByName(name, robot) for name in FOOT_FRAME_NAMES]
+    return (simulator, context, plant, traversal.world.terrain,
+            plant.GetMyContextFromRoot(context), controller.GetMyContextFromRoot(context),
+            plant.GetBodyByName("trunk", robot), feet)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario-file", default=None)
@@ -66,8 +84,6 @@ def main(argv=None) -> int:
     if args.forces:
         _trace_force_distribution(args.start, args.end)
 
-    from pydrake.systems.analysis import Simulator
-
     from quadstep.controller.trot import TrotMemory
     from quadstep.diagram import MakeTraversalDiagram
     from quadstep.evaluation.runs import PerturbedStart
@@ -81,16 +97,8 @@ def main(argv=None) -> int:
                                      map_source=args.map, models=args.models, blind_speed=0.5,
                                      seed=args.seed, meshcat=None)
 
-    controller = controller_surrogate(traversal.diagram)
-    simulator = Simulator(traversal.diagram)
-    context = simulator.get_mutable_context()
-    simulator.Initialize()
-    plant, terrain = traversal.world.plant, traversal.world.terrain
-    plant_context = plant.GetMyContextFromRoot(context)
-    controller_context = controller.GetMyContextFromRoot(context)
-    trunk = plant.GetBodyByName("trunk", traversal.world.robot)
-    from quadstep.aliengo import FOOT_FRAME_NAMES
-    feet = [plant.GetFrameByName(name, traversal.world.robot) for name in FOOT_FRAME_NAMES]
+    (simulator, context, plant, terrain, plant_context, controller_context, trunk,
+     feet) = start_trace(traversal)
     print("time   trunk x, y       roll  pitch  gait swing phase  feet above ground (FL FR RL RR)  feet x"
           "                      p_ref - p (x, y)  tau feed-forward (N m, FL FR RL RR x 3)")
     t = args.start

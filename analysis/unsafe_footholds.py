@@ -23,7 +23,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
-from quadstep.evaluation.cluster import ClusterOptions, RunTasks, SweepClient, is_crashed  # noqa: E402
+from quadstep.evaluation.cluster import FinishedResults  # noqa: E402
 
 PROBE_M = 0.03  # how far around an unsafe touchdown the terrain is read for its kind
 
@@ -303,14 +303,8 @@ def main(argv=None) -> int:
                             "tuning", distribution_folder=folder)
     tasks = [(i, (DumpScenario(t.scenario, t.name, ""), t.name, m, args.planner_set, args.models))
              for i, (t, m) in enumerate((t, m) for t in terrains for m in args.maps)]
-    runs = []
-    with SweepClient(ClusterOptions(workers=args.workers), len(tasks)) as client:
-        for _, result in RunTasks(client, one_run, tasks):
-            if is_crashed(result) or not isinstance(result, dict):
-                print("crashed:", result, file=sys.stderr)
-                continue
-            runs.append(result)
-            print(f"{result['name']} {result['map']}: {result['reason']}", flush=True)
+    runs = FinishedResults(one_run, tasks, args.workers, each=lambda result: print(
+        f"{result['name']} {result['map']}: {result['reason']}", flush=True))
     runs.sort(key=lambda r: (r["map"], int(r["name"].rsplit("_", 1)[1])))
     command = ("`.venv/bin/python analysis/unsafe_footholds.py "
                + (f"--distribution {args.distribution} " if args.distribution else "")

@@ -15,7 +15,7 @@ import quadstep
 from quadstep.cli import main
 from quadstep.evaluation.cli import RunSweep
 from quadstep.evaluation.cluster import (ALLOWED_FAILURES, SCHEDULER_ENV, ClusterOptions,
-                                         LocalSweepCluster, is_crashed)
+                                         FinishedResults, LocalSweepCluster, is_crashed)
 from quadstep.evaluation.result_stream import ResultStream
 
 SOURCE = os.path.dirname(os.path.dirname(os.path.abspath(quadstep.__file__)))
@@ -140,3 +140,13 @@ def test_evaluate_on_dask_scheduler_and_workers_started_apart(embedded_runs, tmp
             process.terminate()
         for process in processes:
             process.wait(timeout=60)
+
+
+def test_finished_results_keeps_the_records_and_reports_the_crashed(capsys):
+    # dict() of pairs is a record; dict(5) raises, so that task is recorded as crashed.
+    seen = []
+    records = FinishedResults(dict, [(0, ([("run", 0)],)), (1, (5,)), (2, ([("run", 2)],))], 1,
+                              each=seen.append)
+    assert sorted(r["run"] for r in records) == [0, 2] and seen == records
+    err = capsys.readouterr().err
+    assert "crashed:" in err and "TypeError" in err

@@ -303,3 +303,20 @@ def RunTasks(client, function, tasks: typing.Sequence[typing.Tuple[int, tuple]],
         pending = [f for f in submitted if not f.done()]
         if pending:
             client.cancel(pending)
+
+
+def FinishedResults(function, tasks: typing.Sequence[typing.Tuple[int, tuple]], workers: int,
+                    each: typing.Optional[typing.Callable[[dict], None]] = None) -> list:
+    """The records (dicts) of every task in `tasks` that finished, in the order they did, run
+    on an embedded cluster of `workers`; a crashed task (or one that returned no record) is
+    reported on stderr and left out. `each(record)`, when given, sees each as it arrives."""
+    records = []
+    with SweepClient(ClusterOptions(workers=workers), len(tasks)) as client:
+        for _, result in RunTasks(client, function, tasks):
+            if is_crashed(result) or not isinstance(result, dict):
+                print("crashed:", result, file=sys.stderr)
+                continue
+            records.append(result)
+            if each is not None:
+                each(result)
+    return records

@@ -28,7 +28,6 @@ as ``terrain.json`` beside the model set's cdm/fdm/cvm.json.
 """
 
 import dataclasses as dc
-import json
 import os
 
 import numpy as np
@@ -111,12 +110,9 @@ class TerrainCorrection:
 
     def save(self, folder):
         """Writes ``terrain.json`` into a model-set folder (atomically)."""
+        from quadstep.files import write_json_atomic
         path = os.path.join(folder, TERRAIN_FILE)
-        tmp = path + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(self.to_document(), f, indent=1)
-            f.write("\n")
-        os.replace(tmp, path)
+        write_json_atomic(path, self.to_document())
         return path
 
     @classmethod
