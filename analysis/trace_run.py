@@ -2,6 +2,7 @@
 
     .venv/bin/python analysis/trace_run.py --scenario scenario_2 --map camera --seed 0
     .venv/bin/python analysis/trace_run.py --scenario scenario_3 --planner-set "{min_foot_clearance_m: 0.07}"
+    .venv/bin/python analysis/trace_run.py --scenario-file DIR/tuning_59.yaml --scenario tuning_59 --map camera --plans
 
 For every replan: its time, first command and status, the CoM at that touchdown, the swing
 pair's predicted footholds for the next footstep, where those feet touched down (error =
@@ -28,6 +29,8 @@ def main(argv=None):
                              "block, e.g. \"{horizon: 7, foothold_rules: {step_up_margin_m: 0}}\"")
     parser.add_argument("--models", default=None, metavar="DIR",
                         help="the planner's model set (default: models/motion/surrogate)")
+    parser.add_argument("--plans", action="store_true",
+                        help="also print each plan's forward commands, footstep by footstep")
     args = parser.parse_args(argv)
 
     from pydrake.common.yaml import yaml_load_typed
@@ -75,7 +78,8 @@ def main(argv=None):
               f"({predicted[0, 0]:.3f}, {predicted[0, 1]:+.3f}) ({predicted[1, 0]:.3f}, "
               f"{predicted[1, 1]:+.3f})  ({error[0, 0]:+.3f}, {error[0, 1]:+.3f}) "
               f"({error[1, 0]:+.3f}, {error[1, 1]:+.3f})  "
-              f"{feet_W[pair, 2].round(3).tolist()}{flag}")
+              f"{feet_W[pair, 2].round(3).tolist()}{flag}"
+              + (f"  plan vx {np.round(plan.commands[:, 0], 2).tolist()}" if args.plans else ""))
     return 0
 
 
