@@ -36,7 +36,14 @@ PAPER = {"cdm": {"full": 0.0110, "no_history": 0.0193, "no_feet": 0.0115, "poly2
 UNITS = {"cdm": "m", "fdm": "m", "cvm": "m/s"}
 X_COMPONENT = {"cdm": "dx_m", "fdm": "dx_m", "cvm": "vx_mps"}
 VARIANT_LABEL = {"full": "linear (paper's input)", "no_history": "w/o v(t-1) terms",
-                 "no_feet": "w/o feet", "poly2": "2nd order", "bayes": "Bayesian linear"}
+                 "no_feet": "w/o feet", "poly2": "2nd order", "bayes": "Bayesian linear",
+                 "hinged": "linear + speed-change hinges (ours)"}
+
+
+def variants_of(report):
+    """The variants a model set's report scores, in VARIANTS order (a set fitted before a
+    variant existed lacks it)."""
+    return [v for v in VARIANTS if v in report["rmse"]["cdm"]]
 
 
 def test_samples(models_dir, data_dir, test_dir=None):
@@ -54,10 +61,10 @@ def test_samples(models_dir, data_dir, test_dir=None):
     return data.subset(np.isin(data.run_id, runs)), meta
 
 
-def rescore(models_dir, test):
-    """fit --report shaped dict from scoring every variant of the committed models on `test`."""
+def rescore(models_dir, test, variants=VARIANTS):
+    """fit --report shaped dict from scoring each variant of the committed models on `test`."""
     rmse, mae, components = ({n: {} for n in UNITS} for _ in range(3))
-    for variant in VARIANTS:
+    for variant in variants:
         result = score(MotionModelSet.load(models_dir, variant), test)
         for n in UNITS:
             rmse[n][variant] = result["rmse"][n]
@@ -135,7 +142,7 @@ def markdown_table(report, paper=True):
     lines = ["| model | variant | ours: RMSE (x, y pooled) | ours: x only | paper's Table I (x) |",
              "| --- | --- | ---: | ---: | ---: |"]
     for n in UNITS:
-        for variant in VARIANTS:
+        for variant in variants_of(report):
             p = PAPER[n].get(variant) if paper else None
             lines.append(f"| {n.upper()} ({UNITS[n]}) | {VARIANT_LABEL[variant]} | {report['rmse'][n][variant]:.4f} | "
                          f"{report['rmse_components'][n][variant][X_COMPONENT[n]]:.4f} | "
@@ -165,9 +172,9 @@ def build(models_dir, data_dir, test_dir, out, figure, title, refit=False, poole
             raise SystemExit("fit failed")
     test, meta = test_samples(models_dir, data_dir, test_dir)
     stored = meta["report"]
-    rmse, mae, components = rescore(models_dir, test)
+    rmse, mae, components = rescore(models_dir, test, variants_of(stored))
     for n in UNITS:
-        for v in VARIANTS:
+        for v in variants_of(stored):
             if not np.isclose(rmse[n][v], stored["rmse"][n][v], rtol=1e-9, atol=1e-12):
                 raise SystemExit(f"committed {n}/{v} scores {rmse[n][v]} but its report says {stored['rmse'][n][v]}")
     report = dict(stored)

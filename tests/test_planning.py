@@ -306,13 +306,13 @@ def test_time_budget_returns_the_deepest_node_after_one_expansion():
     assert_allclose(plan.first_command, [1.0, 0.0, 0.0])
 
 
-@pytest.mark.parametrize("kind", ["linear", "quadratic", "per_diagonal"])
+@pytest.mark.parametrize("kind", ["linear", "quadratic", "per_diagonal", "hinged"])
 def test_plan_follows_the_models_predictions(kind):
     # Replays the plan footstep by footstep with MotionModelSet.predict_actions and
     # equations (3)-(5): the search's CoM poses, footholds and velocities must be these.
     cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
     models = {"linear": linear_models(momentum=0.3), "quadratic": quadratic_models(),
-              "per_diagonal": per_diagonal_models()}[kind]
+              "per_diagonal": per_diagonal_models(), "hinged": hinged_models()}[kind]
     plan = astar_plan(start_state(speed=0.6), (3.0, 0.0), models, cm,
                       Config(horizon=5, yaw_rates_radps=[-0.2, 0.2]))
     assert plan.depth == 5
@@ -406,6 +406,41 @@ def test_planner_state_places_the_feet_with_the_trunks_tilt():
     assert np.abs(state.feet_W - yaw_only).max() > 0.05
 
 
+def test_the_models_read_the_feet_in_the_tilted_base_frame_as_the_data_recorded_them():
+    # A rolled trunk (0.05 rad): the feet's y in the base frame differ from their planar
+    # offsets by 0.38 m * sin(0.05). A model whose swing feet move -10 x the feet's summed y
+    # (as the surrogate's FDM roughly does) must be given the base-frame y, the footstep
+    # data's definition: the plan's first footholds follow from them, not from the planar.
+    from scipy.spatial.transform import Rotation
+    R_WB = Rotation.from_euler("ZYX", [0.0, 0.0, 0.05]).as_matrix()
+
+    class HLS:
+        p_com_W = np.array([0.0, 0.0, 0.4])
+        yaw = 0.0
+        v_com_B = v_com_prev_B = v_ref = v_ref_prev = np.array([0.5, 0.0, 0.0])
+        feet_rel_B = np.c_[FEET, -0.38 * np.ones(4)]
+        last_swing_diagonal = 1
+    HLS.R_WB = R_WB
+    start = PlannerState.from_high_level_state(HLS())
+    assert_allclose(start.feet_rel_B, FEET.ravel(), atol=1e-12)       # as measured
+    linear = linear_models(momentum=0.3)
+    specs = {}
+    for name, model in linear.models.items():
+        coef = np.array(model.coef)
+        if name == "fdm":
+            coef[1, [13, 15, 17, 19]] = -10.0 / 4       # dy per m of each foot's y
+        specs[name] = {"kind": "linear", "inputs": model.inputs, "coef": coef.tolist(),
+                       "intercept": model.intercept.tolist()}
+    models = MotionModelSet(specs)
+    plan = astar_plan(start, (3.0, 0.0), models, costmap(corridor), Config(horizon=1))
+    z = np.concatenate([HLS.v_com_B, HLS.v_com_prev_B, np.zeros(3), HLS.v_ref, FEET.ravel()])
+    y = models.predict_actions(z, plan.commands[:1], swing_diagonal=0)[0]
+    expected = start.feet_W[list(DIAGONAL_FEET[0])] + y[3:5]
+    assert_allclose(plan.footholds_W[0], expected, atol=1e-12)
+    planar = ((start.feet_W - start.p_com_W)).ravel()
+    assert np.abs(planar - FEET.ravel()).max() > 0.015      # the case tells them apart
+
+
 @pytest.mark.parametrize("outside", [(-2.0, 0.0), (10.0, 0.0), (0.5, 5.0), (0.5, -5.0)])
 def test_footholds_outside_the_map_are_unsafe(outside):
     # A tiny map around the start only, with nothing unsafe on it: every step that leaves it
@@ -473,6 +508,28 @@ def quadratic_models() -> MotionModelSet:
     return MotionModelSet(specs)
 
 
+def hinged_models() -> MotionModelSet:
+    """The linear test models (momentum 0.3) whose response to the forward speed change dv =
+    v_ref vx - v_com vx saturates, as a "hinged" set (knots 0.2, 0.5 m/s): beyond 0.5 m/s of
+    change the CoM's dx and the next vx gain nothing more (-STEP_S, -0.7 per m/s past the knot),
+    braking harder than 0.2 m/s moves the feet 0.1 m per m/s past it further forward, and
+    speeding up by more than 0.2 m/s moves them 0.05 m per m/s past it less far."""
+    linear = linear_models(momentum=0.3)
+    specs = {}
+    for name, model in linear.models.items():
+        hinges = np.zeros((model.coef.shape[0], 4))      # up 0.2, up 0.5, down 0.2, down 0.5
+        if name == "cdm":
+            hinges[0, 1] = -STEP_S * 0.7
+        if name == "fdm":
+            hinges[0, 0], hinges[0, 2] = -0.05, 0.1
+        if name == "cvm":
+            hinges[0, 1] = -0.7
+        specs[name] = {"kind": "linear", "inputs": model.inputs, "speed_change_knots": [0.2, 0.5],
+                       "coef": np.hstack([model.coef, hinges]).tolist(),
+                       "intercept": model.intercept.tolist()}
+    return MotionModelSet(specs, "hinged")
+
+
 def per_diagonal_models() -> MotionModelSet:
     """The linear test models (momentum 0.3), but when FR+RL swing the CoM and the feet also
     drift 2 cm to the left (+y) per footstep: a model set with one model per diagonal."""
@@ -498,6 +555,7 @@ def test_polynomial_form_is_exact_for_linear_quadratic_and_per_diagonal_models()
     assert quad[0, 4, 6, 6] == pytest.approx(0.1)          # foot dy: output 4
     assert np.count_nonzero(quad) == 2 * 3                # the same for both diagonals
     assert linear_models().polynomial.quad.shape == (2, 0, 20, 20)   # linear: no quadratic part
+    assert linear_models().polynomial.hinge.shape == (2, 0, 8)         # and no hinges
     split = per_diagonal_models()
     assert split.per_diagonal and not linear_models().per_diagonal
     both = split.predict_inputs(X[:2], swing_diagonal=[0, 1])
@@ -862,3 +920,45 @@ def test_fall_risk_slows_the_step_down_it_prices():
 
     assert speed_stepping_down(0.0) >= 0.8
     assert speed_stepping_down(100.0) < 0.8
+
+
+def test_hinged_models_saturate_the_response_to_a_speed_change():
+    # From a CoM at 0.0 m/s, the linear part gives the next vx 0.7 * command; past a change
+    # of 0.5 m/s the hinge takes 0.7 per m/s off again: 0.35 for every command above 0.5.
+    models = hinged_models()
+    z = np.zeros(20)
+    commands = np.array([[0.2, 0, 0], [0.5, 0, 0], [0.8, 0, 0], [1.0, 0, 0]])
+    y = models.predict_actions(z, commands)
+    assert_allclose(y[:, 5], [0.14, 0.35, 0.35, 0.35], atol=1e-12)
+    assert_allclose(y[:, 0], STEP_S * np.array([0.14, 0.35, 0.35, 0.35]), atol=1e-12)
+    # Braking from 0.8 m/s to 0.0: dv = -0.8, 0.6 m/s past the 0.2 knot -> the feet 6 cm on.
+    z[0] = 0.8
+    brake = models.predict_actions(z, np.zeros((1, 3)))[0]
+    plain = linear_models(momentum=0.3).predict_actions(z, np.zeros((1, 3)))[0]
+    assert brake[3] - plain[3] == pytest.approx(0.06)
+    # The planner's form is the same function.
+    rng = np.random.default_rng(5)
+    X = rng.uniform(-1, 1, (40, 20))
+    form = models.polynomial
+    dv = X[:, 6] - X[:, 0]
+    H = np.column_stack([np.maximum(dv - 0.2, 0), np.maximum(dv - 0.5, 0),
+                         np.maximum(-dv - 0.2, 0), np.maximum(-dv - 0.5, 0)])
+    assert_allclose(models.predict_inputs(X), form.bias[0] + X @ form.weights[0] + H @ form.hinge[0],
+                    atol=1e-12)
+
+
+def test_a_model_set_has_one_set_of_hinge_knots():
+    specs = {name: spec for name, spec in hinged_models_specs().items()}
+    specs["cvm"] = dict(specs["cvm"], speed_change_knots=[0.3, 0.5])
+    with pytest.raises(UsageError, match="speed_change_knots differ"):
+        MotionModelSet(specs, "hinged")
+    specs["cvm"] = dict(specs["cvm"], speed_change_knots=[0.5, 0.3])
+    with pytest.raises(UsageError, match="increasing"):
+        MotionModelSet(specs, "hinged")
+
+
+def hinged_models_specs() -> dict:
+    models = hinged_models()
+    return {name: {"kind": "linear", "inputs": m.inputs, "speed_change_knots": m.knots.tolist(),
+                   "coef": m.coef.tolist(), "intercept": m.intercept.tolist()}
+            for name, m in models.models.items()}

@@ -25,7 +25,7 @@ import typing
 
 # The motion-model variants of the paper's Table I that PlannerConfig.model_variant names
 # (motion_models/features.py builds each one's inputs; the fitter writes every one).
-VARIANTS = ("full", "no_history", "no_feet", "poly2", "bayes")
+VARIANTS = ("full", "no_history", "no_feet", "poly2", "bayes", "hinged")
 # FootholdRulesConfig.step_up_margin_feet's values.
 STEP_UP_MARGIN_FEET = ("both", "any")
 

@@ -17,7 +17,8 @@ import numpy as np
 from quadstep.errors import UsageError
 from quadstep.motion_models.dataset import (FEET, UNITS, FootstepDataset, check_velocity_definition,
                                             velocity_definition)
-from quadstep.motion_models.features import INPUT_NAMES, constant_columns, poly2_expand, variant_inputs
+from quadstep.motion_models.features import (INPUT_NAMES, SPEED_CHANGE_KNOTS_MPS, constant_columns,
+                                             poly2_expand, speed_change_hinges, variant_inputs)
 from quadstep.motion_models.model_set import MODELS, MotionModelSet
 from quadstep.motion_models.score import score
 from quadstep.scenario import VARIANTS
@@ -122,6 +123,11 @@ def _fit_variant(variant, X, Y, ridge_alpha=0.0, drop_inputs=()):
             noise.append(float(1.0 / reg.alpha_))
         spec.update(kind="bayes_linear", coef=coef, intercept=intercept, x_offset=offset,
                     coef_cov=cov, noise_var=noise)
+    elif variant == "hinged":
+        knots = list(SPEED_CHANGE_KNOTS_MPS)
+        reg = LinearRegression().fit(np.concatenate([Z, speed_change_hinges(X, knots)], axis=1), Y)
+        spec.update(kind="linear", speed_change_knots=knots, coef=reg.coef_.tolist(),
+                    intercept=np.atleast_1d(reg.intercept_).tolist())
     elif ridge_alpha > 0:
         coef, intercept = _ridge(Z, Y, ridge_alpha)
         spec.update(kind="linear", coef=coef.tolist(), intercept=intercept.tolist(), ridge_alpha=float(ridge_alpha))

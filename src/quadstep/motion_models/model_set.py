@@ -20,10 +20,11 @@ set needs each row's swing diagonal to predict (`swing_diagonal=`, 0: FL+RR, 1: 
 pair that swings from this touchdown to the next).
 
 Linear variants are one (n,20) x (20,8) product for all three models at once. Every
-variant is a polynomial of degree at most two in the 20 inputs, and `polynomial` holds that
-form per swing diagonal, y = bias[d] + z @ weights[d] + [z @ quad[d, o] @ z]_o, exactly (the
-planner evaluates it); `predict_actions` predicts one state's footstep under each of many
-commands.
+variant is a polynomial of degree at most two in the 20 inputs plus, for the ``hinged``
+variant, hinge functions of the forward speed change (features.speed_change_hinges), and
+`polynomial` holds that form per swing diagonal, y = bias[d] + z @ weights[d] + [z @ quad[d,
+o] @ z]_o + hinges(z, knots) @ hinge[d], exactly (the planner evaluates it);
+`predict_actions` predicts one state's footstep under each of many commands.
 """
 
 import dataclasses as dc
@@ -39,7 +40,8 @@ from quadstep.motion_models.fall_risk import FallRiskTable
 from quadstep.motion_models.foothold_error import FootholdErrorModel
 from quadstep.motion_models.attitude import AttitudeCorrection
 from quadstep.motion_models.terrain import TerrainCorrection
-from quadstep.motion_models.features import INPUT_NAMES, LINEAR_KINDS, VARIANTS, poly2_expand, stack_inputs
+from quadstep.motion_models.features import (INPUT_NAMES, LINEAR_KINDS, VARIANTS, poly2_expand,
+                                             speed_change_hinges, stack_inputs)
 
 MODELS = {"cdm": list(COM_DISPLACEMENT), "fdm": list(SWING_FOOT_DISPLACEMENT), "cvm": list(V_COM_NEXT)}
 MODEL_FILE = "{}.json"
@@ -66,6 +68,8 @@ class PolynomialForm(typing.NamedTuple):
     bias: np.ndarray      # (2, 8)
     weights: np.ndarray   # (2, 20, 8)
     quad: np.ndarray      # (2, 8, 20, 20), symmetric in its last two axes; (2, 0, 20, 20): linear
+    knots: np.ndarray     # (K,) the speed-change hinges' knots (m/s); (0,): no hinges
+    hinge: np.ndarray     # (2, 2K, 8) the hinges' weights (features.speed_change_hinges order)
 
 
 DIAGONALS = (0, 1)
@@ -92,6 +96,17 @@ class _Model:
             expected = len(self.inputs) + len(self.terms)
         else:
             expected = len(self.inputs)
+        # The hinged variant's knots (features.speed_change_hinges): its last 2K coefficients.
+        self.knots = np.asarray(spec.get("speed_change_knots", []), float).reshape(-1)
+        if len(self.knots):
+            if self.kind != "linear":
+                raise UsageError(f"{name} model: speed_change_knots need kind 'linear', "
+                                 f"got {self.kind!r}")
+            if not (np.all(np.isfinite(self.knots)) and np.all(self.knots >= 0)
+                    and np.all(np.diff(self.knots) > 0)):
+                raise UsageError(f"{name} model: speed_change_knots must be finite, >= 0 and "
+                                 f"increasing, got {self.knots.tolist()}")
+            expected += 2 * len(self.knots)
         if self.coef.shape[1] != expected:
             raise UsageError(f"{name} model: {self.coef.shape[1]} coefficients for {expected} features")
         if self.kind == "bayes_linear":
@@ -109,7 +124,8 @@ class _Model:
                                  f"of {np.size(values)} are NaN or infinite)")
 
     def polynomial(self):
-        """(weights (20, n_out), quad (n_out, 20, 20)) of this model on the full input."""
+        """(weights (20, n_out), quad (n_out, 20, 20), hinge (2K, n_out)) of this model on
+        the full input."""
         weights = np.zeros((len(INPUT_NAMES), self.coef.shape[0]))
         weights[self.index] = self.coef[:, :len(self.inputs)].T
         quad = np.zeros((self.coef.shape[0], len(INPUT_NAMES), len(INPUT_NAMES)))
@@ -120,12 +136,15 @@ class _Model:
                 c = self.coef[:, len(self.inputs) + k]
                 quad[:, a, b] += c / 2.0
                 quad[:, b, a] += c / 2.0
-        return weights, quad
+        hinge = self.coef[:, self.coef.shape[1] - 2 * len(self.knots):].T
+        return weights, quad, hinge
 
     def predict(self, X):
         Z = X[:, self.index]
         if self.terms is not None:
             Z = poly2_expand(Z, self.terms)
+        if len(self.knots):
+            Z = np.concatenate([Z, speed_change_hinges(X, self.knots)], axis=1)
         return Z @ self.coef.T + self.intercept
 
     def predict_std(self, X):
@@ -212,17 +231,28 @@ class MotionModelSet:
         # by_diagonal[d][name]: the model that predicts `name` when diagonal d swings.
         self.by_diagonal = [{n: _per_diagonal(self.models[n])[d] for n in MODELS} for d in DIAGONALS]
         self._linear = all(m.kind in LINEAR_KINDS for d in DIAGONALS for m in self.by_diagonal[d].values())
-        biases, weights, quads = [], [], []
+        # One set of hinge knots for the set: a model without hinges has zero hinge weights.
+        knot_sets = {tuple(m.knots) for d in DIAGONALS for m in self.by_diagonal[d].values()
+                     if len(m.knots)}
+        if len(knot_sets) > 1:
+            raise UsageError(f"variant {variant!r}: the models' speed_change_knots differ "
+                             f"({', '.join(map(str, sorted(knot_sets)))}); a set has one")
+        knots = np.array(knot_sets.pop() if knot_sets else (), float)
+        biases, weights, quads, hinges = [], [], [], []
         for d in DIAGONALS:
             parts = [self.by_diagonal[d][n].polynomial() for n in MODELS]
             biases.append(np.concatenate([self.by_diagonal[d][n].intercept for n in MODELS]))
-            weights.append(np.concatenate([w for w, _ in parts], axis=1))
-            quads.append(np.concatenate([q for _, q in parts], axis=0))
+            weights.append(np.concatenate([w for w, _, _ in parts], axis=1))
+            quads.append(np.concatenate([q for _, q, _ in parts], axis=0))
+            hinges.append(np.concatenate([h if h.shape[0] else np.zeros((2 * len(knots), h.shape[1]))
+                                          for _, _, h in parts], axis=1))
         quad = np.array(quads)
         self.polynomial = PolynomialForm(
             bias=np.ascontiguousarray(biases),
             weights=np.ascontiguousarray(weights),
-            quad=np.ascontiguousarray(quad if np.any(quad) else quad[:, :0]))
+            quad=np.ascontiguousarray(quad if np.any(quad) else quad[:, :0]),
+            knots=np.ascontiguousarray(knots),
+            hinge=np.ascontiguousarray(np.array(hinges).reshape(2, 2 * len(knots), 8)))
         for array in self.polynomial:
             array.setflags(write=False)
         self.has_std = all(m.kind == "bayes_linear" for d in DIAGONALS for m in self.by_diagonal[d].values())
@@ -336,6 +366,9 @@ class MotionModelSet:
             Xd = X[rows]
             if self._linear:
                 Y[rows] = Xd @ self.polynomial.weights[d] + self.polynomial.bias[d]
+                if len(self.polynomial.knots):
+                    Y[rows] += (speed_change_hinges(Xd, self.polynomial.knots)
+                                @ self.polynomial.hinge[d])
             else:
                 Y[rows] = np.concatenate([self.by_diagonal[d][n].predict(Xd) for n in MODELS], axis=1)
             if return_std:

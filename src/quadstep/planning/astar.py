@@ -125,18 +125,24 @@ def _at_goal(dx, dy, yaw, p):
 
 
 @jit
-def _predict(nodes, n, bias, weights, quad, action_terms, commands, y):
+def _predict(nodes, n, bias, weights, quad, action_terms, knots, hinge, start_feet, commands,
+             y):
     """Fills y (M, 8) with the models' prediction for each action from node n's state: the
     inputs are v_com, v_com_prev, the action, v_ref, and the feet relative to the CoM in
-    the base frame (eq. (5))."""
+    the base frame (eq. (5): for the start, node 0, start_feet (8,), as measured); knots
+    (K,) and hinge (2K, 8): the hinged variant's terms in the action's forward speed
+    change (none when K = 0)."""
     c, s = math.cos(nodes[n, N_POSE + 2]), math.sin(nodes[n, N_POSE + 2])
     z = np.zeros(20)
     z[0:6] = nodes[n, N_V:N_V + 6]
     z[9:12] = nodes[n, N_VREF:N_VREF + 3]
-    for i in range(4):
-        dx = nodes[n, N_FEET + 2 * i] - nodes[n, N_POSE]
-        dy = nodes[n, N_FEET + 2 * i + 1] - nodes[n, N_POSE + 1]
-        z[12 + 2 * i], z[13 + 2 * i] = c * dx + s * dy, c * dy - s * dx
+    if n == 0:
+        z[12:20] = start_feet
+    else:
+        for i in range(4):
+            dx = nodes[n, N_FEET + 2 * i] - nodes[n, N_POSE]
+            dy = nodes[n, N_FEET + 2 * i + 1] - nodes[n, N_POSE + 1]
+            z[12 + 2 * i], z[13 + 2 * i] = c * dx + s * dy, c * dy - s * dx
     # y = y(z with the action 0) + action @ gradient + the action's own quadratic terms.
     common = bias.copy()
     for i in range(20):
@@ -153,6 +159,14 @@ def _predict(nodes, n, bias, weights, quad, action_terms, commands, y):
                                    * gradient[1, o] + commands[r, 2] * gradient[2, o])
             if action_terms.shape[0]:
                 y[r, o] += action_terms[r, o]
+    n_knots = knots.shape[0]
+    for r in range(commands.shape[0]):
+        dv = commands[r, 0] - z[0]
+        for k in range(n_knots):
+            up, down = max(dv - knots[k], 0.0), max(-dv - knots[k], 0.0)
+            if up > 0.0 or down > 0.0:
+                for o in range(8):
+                    y[r, o] += up * hinge[k, o] + down * hinge[n_knots + k, o]
 
 
 @jit
@@ -265,8 +279,8 @@ def _order_safe(table, safe, last_level, order):
 
 
 @jit
-def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable, height, terrain,
-            first_offsets):
+def _search(start, start_feet, p, bias, weights, quad, knots, hinge, commands, from_rest,
+            turning, usable, height, terrain, first_offsets):
     """The search of the module docstring from the start node; first_offsets (2, 8) are
     added to the predictions of the start's own footsteps, by their regime (the attitude
     correction, _expand). Returns (status index, expansions, the plan's footsteps (k,
@@ -319,7 +333,7 @@ def _search(start, p, bias, weights, quad, commands, from_rest, turning, usable,
         batch = n_batches - 1
         swing = int(nodes[node, N_SWING])     # the models of the diagonal that swings next
         _predict(nodes, node, bias[swing], weights[swing], quad[swing], action_terms[swing],
-                 commands, y)
+                 knots, hinge[swing], start_feet, commands, y)
         _expand(nodes, node, p, y, commands, from_rest, turning, usable, height, terrain,
                 tables[batch], keys[batch], safe, first_offsets, node == 0)
         n_safe = _order_safe(tables[batch], safe, depth + 1 >= horizon, orders[batch])
@@ -442,7 +456,8 @@ class AStarPlanner:
                                                   start.next_swing_diagonal)
             first_offsets.setflags(write=False)
         status, expansions, rows = _search(
-            _start_node(start), p, form.bias, form.weights, form.quad, actions.commands,
+            _start_node(start), start.feet_rel_B, p, form.bias, form.weights, form.quad, form.knots, form.hinge,
+            actions.commands,
             actions.from_rest, actions.turning, costmap.usable_distance_m,
             np.ascontiguousarray(costmap.height_m, float), self._terrain, first_offsets)
         elapsed_ms = (time.perf_counter() - t0) * 1e3
@@ -551,7 +566,7 @@ def _compiled() -> bool:
 
     grid, p = np.zeros((4, 4)), np.zeros(N_PARAMS)
     p[HORIZON], p[DEADLINE] = 1, math.inf
-    _search(np.zeros(N_NODE), p, read_only(2, 8), read_only(2, 20, 8), read_only(2, 0, 20, 20),
-            read_only(1, 3), read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid,
+    _search(np.zeros(N_NODE), np.zeros(8), p, read_only(2, 8), read_only(2, 20, 8), read_only(2, 0, 20, 20),
+            read_only(0), read_only(2, 0, 8), read_only(1, 3), read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid,
             _NO_TERRAIN, _NO_OFFSETS)
     return True
