@@ -337,8 +337,13 @@ class PlannerConfig:
     """The A* planner over velocity commands (see planning/)."""
     # Planning horizon (footsteps).
     horizon: int = 5
-    # The motion-model variant the planner predicts with (one of VARIANTS).
-    model_variant: str = "full"
+    # The motion-model variant the planner predicts with (one of VARIANTS). "hinged": the
+    # paper's linear model plus a saturating response to the forward speed change (a lagged,
+    # acceleration-limited black box); held out it predicts better (surrogate CDM 0.0041 m
+    # against 0.0065), and in closed loop its footholds land nearer their prediction (tuning
+    # seeds 0-59: median error 2.4 cm against 2.6, 12 % beyond 5 cm against 15 %), with the
+    # same successes (98 and 99 of 120): analysis/README.md.
+    model_variant: str = "hinged"
     # Smallest forward speed of the action set (m/s); below 0: backward commands near rest.
     # The defaults add to the paper's set (forward 0.0-1.0 m/s) the moves that undo: backward
     # -0.1 and -0.2 m/s and lateral +-0.1 m/s, both near rest only, so that a robot past or

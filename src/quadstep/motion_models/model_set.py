@@ -285,7 +285,9 @@ class MotionModelSet:
             if not isinstance(variants, dict):
                 raise UsageError(f"{path}: 'variants' must be a JSON object, got {variants!r}")
             if variant not in variants:
-                raise UsageError(f"{path}: no variant {variant!r} (has {', '.join(variants)})")
+                raise UsageError(f"{path}: no variant {variant!r} (has {', '.join(variants)}; "
+                                 f"refit with `quadstep fit`, or choose one with "
+                                 f"planner.model_variant)")
             specs[name] = variants[variant]
             try:
                 _make_model(name, specs[name])
