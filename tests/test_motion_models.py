@@ -27,14 +27,19 @@ def true_models(seed=1):
                                             cvm=(coef(3), [0.0, 0.0, 0.0]))
 
 
-def synthetic_dataset(path, models, n=300, runs=6, seed=0, noise=0.0, lateral=True):
-    """Samples whose labels come from `models` (plus optional noise); vy/yaw commands 0 unless lateral."""
+def synthetic_dataset(path, models, n=300, runs=6, seed=0, noise=0.0, lateral=True,
+                      speed_changes=False):
+    """Samples whose labels come from `models` (plus optional noise); vy/yaw commands 0 unless
+    lateral; with speed_changes the CoM's forward speed is drawn apart from the command's
+    (changes of up to 1 m/s), else it follows the command within a few cm/s."""
     rng = np.random.default_rng(seed)
     v_ref = np.stack([rng.choice(np.arange(0.0, 1.01, 0.1), n), rng.normal(size=n) * lateral,
                       rng.normal(size=n) * lateral], 1)
     v_ref_prev = np.stack([rng.choice(np.arange(0.0, 1.01, 0.1), n), rng.normal(size=n) * lateral,
                            rng.normal(size=n) * lateral], 1)
     v_com, v_com_prev = v_ref + rng.normal(scale=0.05, size=(n, 3)), v_ref_prev + rng.normal(scale=0.05, size=(n, 3))
+    if speed_changes:
+        v_com[:, 0] = rng.uniform(0.0, 1.0, n)
     feet = np.array([0.245, 0.129, 0.246, -0.129, -0.252, 0.131, -0.251, -0.129]) + rng.normal(scale=0.03, size=(n, 8))
     pred = models.predict(v_com, v_com_prev, v_ref, v_ref_prev, feet)
     diagonal = np.arange(n) % 2
@@ -281,3 +286,26 @@ def test_fit_options_ridge_and_dropped_inputs(tmp_path, capsys):
     meta = json.loads((tmp_path / "m" / "meta.json").read_text())
     assert meta["fit_options"] == {"ridge_alpha": {"cdm": 2.0, "fdm": 2.0, "cvm": 2.0},
                                    "drop_inputs": ["v_ref_prev_vx_mps"]}
+
+
+def test_fit_recovers_a_hinged_model_that_the_linear_one_cannot(tmp_path):
+    # Labels from a linear model plus hinges of the forward speed change at the variant's
+    # knots: the hinged fit reproduces them exactly, the linear one does not.
+    from quadstep.motion_models.features import INPUT_NAMES, SPEED_CHANGE_KNOTS_MPS
+    rng = np.random.default_rng(7)
+    linear = true_models()
+    specs = {}
+    for name, model in linear.models.items():
+        hinges = rng.normal(scale=0.05, size=(model.coef.shape[0], 2 * len(SPEED_CHANGE_KNOTS_MPS)))
+        specs[name] = {"kind": "linear", "inputs": list(INPUT_NAMES),
+                       "speed_change_knots": list(SPEED_CHANGE_KNOTS_MPS),
+                       "coef": np.hstack([model.coef, hinges]).tolist(),
+                       "intercept": model.intercept.tolist()}
+    truth = MotionModelSet(specs, "hinged")
+    data = synthetic_dataset(tmp_path / "d", truth, n=600, speed_changes=True)
+    documents, report = fit_model_set(data, variants=("full", "hinged"))
+    fitted = MotionModelSet({n: documents[n]["variants"]["hinged"] for n in ("cdm", "fdm", "cvm")},
+                            "hinged")
+    assert_allclose(fitted.predict_inputs(data.inputs, swing_diagonal=data.swing_diagonal),
+                    truth.predict_inputs(data.inputs), atol=1e-9)
+    assert report["rmse"]["cdm"]["hinged"] < 1e-9 < 1e-3 < report["rmse"]["cdm"]["full"]
