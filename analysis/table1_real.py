@@ -15,7 +15,6 @@ day). Extra checks, each fitted here and not committed:
 """
 
 import argparse
-import json
 import os
 import sys
 
@@ -28,6 +27,8 @@ from quadstep.files import write_json_atomic, write_text_atomic  # noqa: E402
 from quadstep.motion_models import MotionModelSet, read_dataset  # noqa: E402
 from quadstep.motion_models.fitting import fit_model_set  # noqa: E402
 from quadstep.motion_models.score import prediction_errors, score  # noqa: E402
+from quadstep.scenario import VARIANTS  # noqa: E402
+
 MODELS = "models/motion/aliengo_real"
 TRAIN = "data/aliengo_real/train"
 TEST = "data/aliengo_real/test"
@@ -35,9 +36,6 @@ OUT = "analysis/results/table1_real"
 FIGURE = "analysis/figures/table1_real/model_error.png"
 FIGURE_BLOCKS = "analysis/figures/table1_real/model_error_transitions_day.png"
 UNITS = table1.UNITS
-# The variants the committed real-robot set has (it was fitted before `hinged` existed).
-with open(os.path.join(MODELS, "meta.json")) as _f:
-    VARIANTS = table1.variants_of(json.load(_f)["report"])
 
 
 def pooled(reports):

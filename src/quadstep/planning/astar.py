@@ -456,9 +456,9 @@ class AStarPlanner:
                                                   start.next_swing_diagonal)
             first_offsets.setflags(write=False)
         status, expansions, rows = _search(
-            _start_node(start), start.feet_rel_B, p, form.bias, form.weights, form.quad, form.knots, form.hinge,
-            actions.commands,
-            actions.from_rest, actions.turning, costmap.usable_distance_m,
+            _start_node(start), start.feet_rel_B, p, form.bias, form.weights, form.quad,
+            form.knots, form.hinge, actions.commands, actions.from_rest, actions.turning,
+            costmap.usable_distance_m,
             np.ascontiguousarray(costmap.height_m, float), self._terrain, first_offsets)
         elapsed_ms = (time.perf_counter() - t0) * 1e3
         if len(rows) == 0:
@@ -566,7 +566,8 @@ def _compiled() -> bool:
 
     grid, p = np.zeros((4, 4)), np.zeros(N_PARAMS)
     p[HORIZON], p[DEADLINE] = 1, math.inf
-    _search(np.zeros(N_NODE), np.zeros(8), p, read_only(2, 8), read_only(2, 20, 8), read_only(2, 0, 20, 20),
-            read_only(0), read_only(2, 0, 8), read_only(1, 3), read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid,
-            _NO_TERRAIN, _NO_OFFSETS)
+    _search(np.zeros(N_NODE), np.zeros(8), p, read_only(2, 8), read_only(2, 20, 8),
+            read_only(2, 0, 20, 20), read_only(0), read_only(2, 0, 8), read_only(1, 3),
+            read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid, _NO_TERRAIN,
+            _NO_OFFSETS)
     return True

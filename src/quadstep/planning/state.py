@@ -124,5 +124,4 @@ class PlannerState:
             v_com_B=state.v_com_B, v_com_prev_B=state.v_com_prev_B, v_ref=state.v_ref,
             v_ref_prev=state.v_ref_prev, next_swing_diagonal=1 - last if last in (0, 1) else 0,
             roll=roll, pitch=pitch)
-        start.feet_input_B = feet_input
-        return start
+        return dc.replace(start, feet_input_B=feet_input)
