@@ -161,8 +161,16 @@ def main(argv=None) -> int:
             rows = json.load(f)
         errors[label], partners[label] = error_summary(rows), by_partner(rows)
     residuals = speed_change_residuals(args.residuals) if args.residuals else {}
-    command = ".venv/bin/python analysis/foothold_tail.py " + " ".join(
-        sys.argv[1:] if argv is None else argv)
+    def shown(path):
+        # Inside the repository relative to it; a rows file elsewhere by its name.
+        path = os.path.abspath(path)
+        inside = os.path.commonpath([path, ROOT]) == ROOT
+        return os.path.relpath(path, ROOT) if inside else os.path.basename(path)
+    command = (".venv/bin/python analysis/foothold_tail.py"
+               + (" --rows " + " ".join(f"{k}={shown(v)}" for k, v in files.items())
+                  if files else "")
+               + (f" --residuals {shown(args.residuals)}" if args.residuals else "")
+               + (f" --out {shown(args.out)}" if args.out else ""))
     text = markdown(command, errors, partners, residuals)
     print(text)
     if args.out:
