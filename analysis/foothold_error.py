@@ -30,6 +30,7 @@ models/controller/aliengo_real.yaml:calibrated, with `--models models/motion/ali
 """
 
 import argparse
+import functools
 import json
 import multiprocessing
 import os
@@ -44,7 +45,10 @@ sys.path.insert(0, HERE)
 
 # Distances at which the tails are compared (m): the planner's foothold clearances.
 TAIL_DISTANCES_M = (0.04, 0.06, 0.08, 0.10)
-FEATURES = ("1", "|dv| (m/s)", "up (m)", "down (m)", "|vy| (m/s)", "|yaw rate| (rad/s)")
+FEATURES = ("1", "|dv| (m/s)", "up (m)", "down (m)", "|vy| (m/s)", "|yaw rate| (rad/s)",
+            "acceleration (m/s)")
+LURCH_FEATURES = ("1", "uneven step down (m)", "up (m)", "acceleration (m/s)",
+                  "deceleration (m/s)")
 
 
 def _walk(job):
@@ -95,7 +99,8 @@ def _walk(job):
                                          features[:, 2] * ANGLE_SCALE_RAD,
                                          data.swing_diagonal, regime)
     index = {float(r.time_s): k for k, r in enumerate(records)}
-    rows = []      # one per swing foot: its error (x, y), dv, its level change, vy, yaw rate
+    rows = []      # one per swing foot: its error (x, y), dv, its level change (twice), vy,
+    #                yaw rate, its swing partner's level change
     for row, t in enumerate(data.time_s):
         record = records[index[float(t)]]
         feet_W = record.p_com_W[:2] + (record.R_WB @ record.feet_rel_B.T).T[:, :2]
@@ -109,14 +114,20 @@ def _walk(job):
         for k, foot in enumerate(swing):
             error = data.feet_displacement_B[row, foot] - predicted[row, 3:5]
             rows.append([error[0], error[1], data.v_ref[row, 0] - data.v_com_B[row, 0],
-                         dh[k], dh[k], data.v_ref[row, 1], data.v_ref[row, 2]])
+                         dh[k], dh[k], data.v_ref[row, 1], data.v_ref[row, 2], dh[1 - k]])
     return seed, outcome.result["reason"], np.array(rows)
 
 
 def design(rows):
-    """(n, 6) features of the error model (motion_models.foothold_error) from the rows."""
+    """(n, 7) features of the error model (motion_models.foothold_error) from the rows."""
     from quadstep.motion_models.foothold_error import error_features
     return error_features(rows[:, 2], rows[:, 3], rows[:, 5], rows[:, 6])
+
+
+def lurch_design(rows):
+    """(n, 5) features of the mixture tail's lurch probability from the rows."""
+    from quadstep.motion_models.foothold_error import lurch_features
+    return lurch_features(rows[:, 2], rows[:, 3], rows[:, 7])
 
 
 def main(argv=None) -> int:
@@ -190,14 +201,20 @@ def main(argv=None) -> int:
     # the distances the planner keeps feet from hazards (TAIL_DISTANCES_M) best, by the mean
     # |log(predicted / observed)|. (The log-likelihood, reported beside it, is dominated by
     # the small errors, not the misses the price is for.)
+    # The mixture (a core Gaussian and a wide one for footsteps that lurch) has its own core
+    # coefficients, fitted with it by expectation-maximisation on the even seeds.
     from quadstep.motion_models.foothold_error import TAILS, FootholdErrorModel
-    even_model = FootholdErrorModel(coef)
-    log_likelihood = {tail: even_model.axis_log_likelihood(X[test_mask], rows[test_mask, :2], tail)
+    L = lurch_design(rows)
+    fitted = {"mixture": FootholdErrorModel.fit_mixture(X[fit_mask], L[fit_mask], rows[fit_mask, :2])}
+    even = {tail: fitted[tail] if tail in fitted else FootholdErrorModel(coef, tail=tail)
+            for tail in TAILS}
+    log_likelihood = {tail: even[tail].axis_log_likelihood(X[test_mask], rows[test_mask, :2],
+                                                           tail, L[test_mask])
                       for tail in TAILS}
     beyond = {"observed": [float(np.mean(np.abs(rows[test_mask, :2]) > d))
                            for d in TAIL_DISTANCES_M]}
     for name in TAILS:
-        beyond[name] = [float(np.mean(even_model.beyond(X[test_mask], d, name)))
+        beyond[name] = [float(np.mean(even[name].beyond(X[test_mask], d, name, L[test_mask])))
                         for d in TAIL_DISTANCES_M]
     observed = np.maximum(beyond["observed"], 1e-6)
     calibration = {tail: float(np.mean(np.abs(np.log(np.maximum(beyond[tail], 1e-9) / observed))))
@@ -242,7 +259,9 @@ def main(argv=None) -> int:
     lines += ["", "Walk outcomes: " + "; ".join(f"{r}: {n}" for r, n in result["reasons"].items()) + "."]
     # The model the planner uses: fitted on every walk.
     from quadstep.motion_models import default_model_set_dir
-    model = FootholdErrorModel.fit(X, norm, tail=tail, meta={
+    fit = (functools.partial(FootholdErrorModel.fit_mixture, X, L, rows[:, :2])
+           if tail == "mixture" else functools.partial(FootholdErrorModel.fit, X, norm, tail=tail))
+    model = fit(meta={
         "source": "analysis/foothold_error.py", "walks": len(walks),
         "seeds": [seeds[0], seeds[-1]], "swing_feet": int(len(rows)),
         "generator": ("analysis/terrain_correction.py benchmark_training_scenario"
@@ -255,6 +274,16 @@ def main(argv=None) -> int:
         "tail": f"chosen by the held-out tail calibration (mean |log(predicted / observed)|): "
                 f"{calibration}"})
     result["model_coef"] = model.coef.tolist()
+    if model.tail == "mixture":
+        result["model_lurch_coef"] = model.lurch_coef.tolist()
+        result["model_lurch_spread_m"] = model.lurch_spread_m
+        share = model.lurch_probability(L)
+        lines += ["", "The mixture's lurch (fitted on every walk): P(lurch) = logistic("
+                  + ", ".join(f"{c:+.2f} x {f}" for c, f in zip(model.lurch_coef, LURCH_FEATURES))
+                  + f"), a lurch's per-axis spread {model.lurch_spread_m:.3f} m; the mean "
+                  f"P(lurch) {share.mean():.3f} over all swing feet, "
+                  f"{share[L[:, 1] > 0.03].mean() if (L[:, 1] > 0.03).any() else float('nan'):.3f} "
+                  "where a foot and its partner differ by more than 3 cm of step down."]
     lines += ["", "Written to the model set (fitted on every walk): "
               + ", ".join(f"{c:.4f} x {f}" for c, f in zip(model.coef, FEATURES)) + "."]
     if not args.no_write:

@@ -26,6 +26,7 @@ DISTRIBUTION = os.path.join(ROOT, "scenarios", "random_terrain.yaml")
 TURN_AND_BACK = "yaw_rates_radps: [-0.1, 0.1], forward_speed_min_mps: -0.2"
 CANDIDATES = {
     "the defaults": "{}",
+    "the defaults without the escape search": "{escape_after_s: 0.0}",
     "the defaults, falls priced at 500 (a failed run's worth of progress, 5 m)": "{fall_risk_weight: 500.0}",
     "the defaults without the fall price": "{fall_risk_weight: 0.0}",
     "the defaults, forward speeds up to 0.8 m/s": "{forward_speed_max_mps: 0.8}",

@@ -13,6 +13,7 @@ from quadstep.motion_models import MotionModelSet
 from quadstep.perception.costmap import distance_to_unsafe_m
 from quadstep.perception.grid import FootCostmap, GridGeometry
 from quadstep.planning import DIAGONAL_FEET, PlannerState, astar_plan, make_action_set
+from quadstep.planning.astar import AStarPlanner
 from quadstep.scenario import FootholdRulesConfig, PlannerConfig
 
 STEP_S = 0.3
@@ -32,14 +33,18 @@ def linear_models(momentum: float = 0.0) -> MotionModelSet:
     return MotionModelSet.from_coefficients(rows(3, STEP_S), rows(2, 2 * STEP_S), rows(3, 1.0))
 
 
-def costmap(unsafe_fn, x_range=(-1.0, 4.0), y_range=(-0.6, 0.6), resolution=0.01):
-    """A FootCostmap with unsafe_fn(x, y) -> bool at the cell centres, flat at height 0."""
+def costmap(unsafe_fn, height_fn=None, x_range=(-1.0, 4.0), y_range=(-0.6, 0.6),
+            resolution=0.01):
+    """A FootCostmap with unsafe_fn(x, y) -> bool at the cell centres, at the heights
+    height_fn(x, y) (default flat at 0)."""
     nx = int(round((x_range[1] - x_range[0]) / resolution)) + 1
     ny = int(round((y_range[1] - y_range[0]) / resolution)) + 1
     geometry = GridGeometry((x_range[0], y_range[0]), resolution, (nx, ny))
     centres = geometry.cell_centers()
     unsafe = np.asarray(unsafe_fn(centres[..., 0], centres[..., 1]), bool)
-    return FootCostmap(geometry, np.zeros((nx, ny)), np.ones((nx, ny), bool), unsafe,
+    heights = (np.zeros((nx, ny)) if height_fn is None
+               else np.asarray(height_fn(centres[..., 0], centres[..., 1]), float))
+    return FootCostmap(geometry, heights, np.ones((nx, ny), bool), unsafe,
                        distance_to_unsafe_m(unsafe, resolution))
 
 
@@ -216,7 +221,7 @@ def test_duplicates_are_expanded_once():
     config = Config(horizon=4, goal_weight_per_m=0.0, forward_speed_min_mps=0.1)
     x0 = 0.005   # CoM positions at the centre of 1 cm cells: no rounding at cell borders
     plan = astar_plan(start_state(x=x0, speed=0.1), (30.0, 0.0), linear_models(),
-                      costmap(lambda x, y: np.zeros_like(x, bool), (-1.005, 4.005), (-1, 1)),
+                      costmap(lambda x, y: np.zeros_like(x, bool), x_range=(-1.005, 4.005), y_range=(-1, 1)),
                       config)
     speeds = np.round(0.1 + np.arange(10) * 0.1, 9)
     keys = {(0, 0)}   # the start: (cell, index of its command 0.1)
@@ -795,6 +800,32 @@ def test_unsafe_risk_is_the_gaussian_tail_of_the_error_model_and_is_in_the_step_
     assert np.any(expected > 1.0 + 1e-6)      # some foothold is near enough to the gap to count
 
 
+def test_unsafe_risk_grows_with_the_acceleration_alone():
+    # sigma = 0.02 + 0.05 max(0, command vx - CoM vx): from 0.3 m/s the plan speeds up, and
+    # each step's risk is the Gaussian tail at the sigma of its own acceleration (computed
+    # by hand from the plan's commands and predicted velocities); slowing down adds nothing.
+    from scipy.stats import norm
+
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
+    models = linear_models(momentum=0.5)
+    models.foothold_error = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0, 0.05])
+    weight = 40.0
+    plan = astar_plan(start_state(speed=0.3), (3.0, 0.0), models, cm,
+                      Config(horizon=5, foot_weight_per_m=0.0, unsafe_risk_weight=weight))
+    assert plan.depth == 5
+    v_com = np.concatenate([[0.3], plan.com_velocities_B[:-1, 0]])
+    acceleration = np.maximum(plan.commands[:, 0] - v_com, 0.0)
+    assert acceleration.max() > 0.2
+    spread = (0.02 + 0.05 * acceleration) / math.sqrt(math.pi / 2.0)
+    d = clearance_of(cm, plan.footholds_W).reshape(-1, 2)
+    expected = 1.0 + weight * norm.sf(d / spread[:, None]).sum(axis=1)
+    np.testing.assert_allclose(plan.step_costs, expected, rtol=1e-9, atol=1e-12)
+    # A six-feature model (before the acceleration) is the same model with 0 for it.
+    assert_allclose(FootholdErrorModel([0.02, 0.01, 0, 0, 0, 0]).coef,
+                    [0.02, 0.01, 0, 0, 0, 0, 0])
+
+
 def test_unsafe_risk_with_a_laplace_tail_is_its_exponential_tail():
     # The same, with the error model's Laplace tail: per-axis scale b = 0.02 / (1 + asinh(1)
     # / sqrt(2)) (the scale whose 2-D error has mean norm 0.02), a miss beyond d with
@@ -822,6 +853,44 @@ def test_unsafe_risk_with_a_laplace_tail_is_its_exponential_tail():
         FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0], tail="cauchy")
 
 
+def test_unsafe_risk_with_a_mixture_tail_adds_the_lurch_where_the_pair_steps_down_unevenly():
+    # The mixture: a 2 cm core, and a lurch of spread 0.05 m whose probability is 2 % on
+    # level ground and logistic(-3.9 + 100 x 0.05) = 75 % where one foot of the pair steps
+    # 5 cm down and the other does not. On a corridor with a gap and a 5 cm step down, each
+    # step's cost is step_cost + weight * sum over its pair of (1 - P) Q(d / s) + P Q(d / 0.05),
+    # by hand from the plan's footholds and their level changes.
+    from scipy.stats import norm
+
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90))
+                 | (np.abs(x - 0.55) < 0.015), lambda x, y: np.where(x > 0.55, -0.05, 0.0))
+    models = linear_models()
+    coef = (-3.9, 100.0, 0.0, 0.0, 0.0)
+    models.foothold_error = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0], tail="mixture",
+                                               lurch_coef=coef, lurch_spread_m=0.05)
+    weight = 40.0
+    start = start_state()
+    plan = astar_plan(start, (3.0, 0.0), models, cm,
+                      Config(horizon=5, foot_weight_per_m=0.0, unsafe_risk_weight=weight))
+    assert plan.depth == 5
+    heights = np.where(plan.footholds_W[..., 0] > 0.55, -0.05, 0.0)           # (5, 2)
+    feet_h = np.where(start.feet_W[:, 0] > 0.55, -0.05, 0.0)                   # (4,)
+    previous = np.empty_like(heights)
+    for k, swing in enumerate(plan.swing_diagonals):
+        pair = list(DIAGONAL_FEET[swing])
+        previous[k] = feet_h[pair]
+        feet_h[pair] = heights[k]
+    down = np.maximum(previous - heights, 0.0)
+    uneven = np.abs(down - down[:, ::-1])
+    lurch = 1.0 / (1.0 + np.exp(-(coef[0] + coef[1] * uneven)))
+    spread = 0.02 / math.sqrt(math.pi / 2.0)
+    d = clearance_of(cm, plan.footholds_W).reshape(-1, 2)
+    miss = (1.0 - lurch) * norm.sf(d / spread) + lurch * norm.sf(d / 0.05)
+    np.testing.assert_allclose(plan.step_costs, 1.0 + weight * miss.sum(axis=1), rtol=1e-9,
+                               atol=1e-12)
+    assert np.any(uneven > 0.04)          # the plan crosses the step down one foot at a time
+
+
 def test_foothold_error_model_tail_round_trips_and_is_chosen_by_likelihood(tmp_path):
     from quadstep.motion_models.foothold_error import FootholdErrorModel
     model = FootholdErrorModel([0.02, 0.01, 0.0, 0.0, 0.0, 0.0], {"k": 1}, "laplace")
@@ -833,14 +902,14 @@ def test_foothold_error_model_tail_round_trips_and_is_chosen_by_likelihood(tmp_p
     from scipy.stats import laplace, norm
 
     from quadstep.motion_models.foothold_error import GAUSSIAN_MEAN_NORM, LAPLACE_MEAN_NORM
-    row = np.array([[1.0, 2.0, 0.0, 0.0, 0.0, 0.0]])          # sigma = 0.02 + 0.01 * 2
+    row = np.array([[1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]])     # sigma = 0.02 + 0.01 * 2
     assert_allclose(model.beyond(row, 0.05), 2 * laplace.sf(0.05, scale=0.04 / LAPLACE_MEAN_NORM))
     assert_allclose(model.beyond(row, 0.05, "gaussian"),
                     2 * norm.sf(0.05, scale=0.04 / GAUSSIAN_MEAN_NORM))
     # Errors drawn from a Laplace law are likelier under the Laplace tail, Gaussian ones
     # under the Gaussian (the same mean norm, 0.02 m).
     rng = np.random.default_rng(2)
-    features = np.tile([1.0, 0.0, 0.0, 0.0, 0.0, 0.0], (20000, 1))
+    features = np.tile([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (20000, 1))
     flat = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
     for draw, better in ((rng.laplace(0.0, 0.02 / LAPLACE_MEAN_NORM, (20000, 2)), "laplace"),
                          (rng.normal(0.0, 0.02 / GAUSSIAN_MEAN_NORM, (20000, 2)), "gaussian")):
@@ -962,3 +1031,26 @@ def hinged_models_specs() -> dict:
     return {name: {"kind": "linear", "inputs": m.inputs, "speed_change_knots": m.knots.tolist(),
                    "coef": m.coef.tolist(), "intercept": m.intercept.tolist()}
             for name, m in models.models.items()}
+
+
+def test_the_escape_search_finds_a_run_up_that_the_normal_search_cannot_see():
+    # At rest with the front feet just before a 0.3 m unsafe band: a swing foot crosses it
+    # only at speed (the feet move 2 STEP_S v, v = half the CoM's speed plus half the
+    # command), so the robot must back off and accelerate. At N = 5 the best node is the
+    # start stepping in place, which ends the search: a stop. The escape search (deeper, and
+    # stepping in place a duplicate like any other) finds the run-up, and its plan's feet
+    # land beyond the band, none in it.
+    band = lambda x, y: corridor(x, y) | ((x >= 0.32) & (x <= 0.62))  # noqa: E731
+    cm = costmap(band)
+    models = linear_models(momentum=0.5)
+    config = Config(horizon=5, forward_speed_min_mps=-0.2, reverse_max_speed_mps=0.3,
+                    escape_horizon=14, escape_time_budget_s=10.0)
+    start = start_state(speed=0.0)
+    planner = AStarPlanner(models, config)
+    normal = planner.plan(start, (3.0, 0.0), cm)
+    assert_allclose(normal.first_command, 0.0)
+    escape = planner.plan(start, (3.0, 0.0), cm, escape=True)
+    assert escape.depth > 5
+    assert escape.first_command[0] < 0.0                         # it backs off first
+    assert np.all(clearance_of(cm, escape.footholds_W) >= 0.05 - 1e-9)
+    assert escape.footholds_W[-1, :, 0].max() > 0.62              # and crosses

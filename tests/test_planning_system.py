@@ -134,3 +134,26 @@ def test_a_robot_that_makes_no_progress_is_stopped_with_its_reason():
         dut2.GetInputPort("touchdown_count").FixValue(context2, [k])
         simulator2.AdvanceTo(0.35 * (k + 1))
         assert dut2.GetOutputPort("plan").Eval(context2).status == "horizon"
+
+
+def test_a_robot_without_progress_gets_the_escape_search_until_it_moves_on():
+    # The robot stays where it is: from escape_after_s without progress, every replan is the
+    # escape search (escape_horizon deep), until the no-progress stop; a robot that moves
+    # on keeps the normal search.
+    dut, simulator, context = make_dut(no_progress_timeout_s=3.0, escape_after_s=1.0,
+                                       escape_horizon=6, escape_time_budget_s=1.0)
+    depths = []
+    for k in range(10):   # a touchdown every 0.35 s
+        dut.GetInputPort("touchdown_count").FixValue(context, [k])
+        simulator.AdvanceTo(0.35 * (k + 1))
+        depths.append(dut.GetOutputPort("plan").Eval(context).depth)
+    assert depths[:3] == [3] * 3                      # replans at 0 .. 0.7 s
+    assert depths[3:9] == [6] * 6                     # 1.05 .. 2.8 s: the escape search
+    assert depths[9] == 0                             # 3.15 s: stopped
+    moving, simulator2, context2 = make_dut(no_progress_timeout_s=3.0, escape_after_s=1.0,
+                                            escape_horizon=6)
+    for k in range(10):
+        moving.GetInputPort("high_level_state").FixValue(context2, high_level_state(0.2 * k))
+        moving.GetInputPort("touchdown_count").FixValue(context2, [k])
+        simulator2.AdvanceTo(0.35 * (k + 1))
+        assert moving.GetOutputPort("plan").Eval(context2).depth == 3

@@ -86,6 +86,9 @@ BAD_VALUES = {
     "planner.time_budget_s": "0", "planner.goal_lateral_tolerance_m": "-1",
     "planner.poll_period_s": "0", "planner.lateral_max_forward_speed_mps": "-1", "planner.no_progress_timeout_s": "-1",
     "planner.no_progress_distance_m": "0",
+    "planner.escape_after_s": "-1",
+    "planner.escape_horizon": "0",
+    "planner.escape_time_budget_s": "0",
 }
 # Flags have no out-of-range value of their kind (YAML's typing refuses every other).
 RANGED = {path: value for path, value in BAD_VALUES.items() if value is not None}

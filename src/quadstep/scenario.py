@@ -413,6 +413,15 @@ class PlannerConfig:
     no_progress_timeout_s: float = 10.0
     # The progress that resets that clock (m).
     no_progress_distance_m: float = 0.15
+    # The escape from a dead end: when that clock has run this long, each replan is the
+    # escape search, escape_horizon footsteps deep within escape_time_budget_s, in which a
+    # node that steps in place no longer ends the search (the robot stopped before a gap it
+    # cannot cross from rest sees a run-up: backing off, then crossing) (s); 0: off.
+    escape_after_s: float = 3.0
+    # The escape search's horizon (footsteps).
+    escape_horizon: int = 12
+    # The escape search's wall-clock budget (s): the robot steps in place meanwhile.
+    escape_time_budget_s: float = 0.1
 
 
 @dc.dataclass

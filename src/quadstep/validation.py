@@ -326,6 +326,9 @@ FIELD_RULES = {
     "planner.poll_period_s": _period(0.1),
     "planner.no_progress_timeout_s": Number(0.0, 3600.0),
     "planner.no_progress_distance_m": Number(0.0, 10.0, low_open=True),
+    "planner.escape_after_s": Number(0.0, 3600.0),
+    "planner.escape_horizon": Integer(1, MAX_HORIZON),
+    "planner.escape_time_budget_s": Number(0.0, 60.0, low_open=True),
 }
 
 # Every field of each feature kind (a feature's path is terrain.features[i] (Kind)).

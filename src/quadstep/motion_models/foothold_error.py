@@ -7,7 +7,12 @@ size (its mean norm, m) as a non-negative linear function of what the planner kn
 it predicts the footstep:
 
     sigma = coef . (1, |command vx - CoM vx| (m/s), step up (m), step down (m),
-                    |command vy| (m/s), |command yaw rate| (rad/s))
+                    |command vy| (m/s), |command yaw rate| (rad/s),
+                    max(0, command vx - CoM vx) (m/s))
+
+(the last, the acceleration, on top of the speed change: in closed loop the feet land
+further off when the planner speeds up than when it slows down, analysis/README.md; a
+model file of the first six features loads with 0 for it)
 
 with step up / down the positive / negative part of the foot's level change at its
 predicted foothold (a change beyond MAX_LEVEL_CHANGE_M, into a gap, counts as none). Its
@@ -15,7 +20,19 @@ predicted foothold (a change beyond MAX_LEVEL_CHANGE_M, into a gap, counts as no
 norm: "gaussian" (per-axis spread sigma / sqrt(pi / 2)) or "laplace" (scale sigma /
 LAPLACE_MEAN_NORM: heavier tails, P(error > d) = exp(-d / scale) / 2), whichever predicts
 the share of held-out walks' errors beyond the planner's foothold clearances better
-(analysis/foothold_error.py); the planner's risk price reads it. The
+(analysis/foothold_error.py); the planner's risk price reads it. Or "mixture": most
+footsteps err by that Gaussian, but some lurch (the trunk thrown when a diagonal pair lands
+on two levels, analysis/results/foothold_tail.md) and err by a much wider Gaussian of
+per-axis spread `lurch_spread_m`. A footstep lurches with the probability
+
+    P(lurch) = 1 / (1 + exp(-lurch_coef . (1, uneven step down (m), step up (m),
+                                          acceleration (m/s), deceleration (m/s))))
+
+with the uneven step down |down - partner's down| (a foot's and its swing partner's step
+down, each as above) and the acceleration / deceleration the positive / negative part of
+command vx - CoM vx (in closed loop the feet land short when the planner accelerates hard
+where a foot changes level: analysis/README.md): fitted with the Gaussian's coefficients by expectation-maximisation
+(FootholdErrorModel.fit_mixture). The
 planner can require a foothold to be `min_foot_clearance_m + k * sigma` clear of unsafe
 cells (PlannerConfig.foothold_rules.error_margin_sigmas = k). It is fitted by
 analysis/foothold_error.py and stored as ``foothold_error.json`` beside a model set.
@@ -30,22 +47,42 @@ from quadstep.errors import UsageError
 from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M
 
 FOOTHOLD_ERROR_FILE = "foothold_error.json"
-TAILS = ("gaussian", "laplace")
+TAILS = ("gaussian", "laplace", "mixture")
 # E|e| of a 2-D error whose axes are independent Laplace(scale 1): 1 + asinh(1) / sqrt(2)
 # (the integral of r^2 exp(-r (cos t + sin t)) over the quarter plane, times 4 / 4).
 LAPLACE_MEAN_NORM = 1.0 + float(np.arcsinh(1.0)) / float(np.sqrt(2.0))
 # The same for standard Gaussian axes: sqrt(pi / 2).
 GAUSSIAN_MEAN_NORM = float(np.sqrt(np.pi / 2.0))
 FEATURES = ("constant", "speed_change_mps", "step_up_m", "step_down_m", "lateral_mps",
-            "yaw_rate_radps")
+            "yaw_rate_radps", "acceleration_mps")
+
+
+LURCH_FEATURES = ("constant", "uneven_step_down_m", "step_up_m", "acceleration_mps",
+                  "deceleration_mps")
+
+
+def _levels(level_change) -> np.ndarray:
+    dh = np.asarray(level_change, float)
+    return np.where(np.abs(dh) <= MAX_LEVEL_CHANGE_M, dh, 0.0)       # also NaN -> 0
+
+
+def lurch_features(speed_change, level_change, partner_level_change) -> np.ndarray:
+    """(n, 5) features of the lurch probability (module docstring) from per-foot arrays (n,):
+    the speed change signed, command vx - CoM vx."""
+    dh, partner = _levels(level_change), _levels(partner_level_change)
+    uneven = np.abs(np.maximum(-dh, 0.0) - np.maximum(-partner, 0.0))
+    dv = np.asarray(speed_change, float)
+    return np.column_stack([np.ones(len(dh)), uneven, np.maximum(dh, 0.0),
+                            np.maximum(dv, 0.0), np.maximum(-dv, 0.0)])
 
 
 def error_features(speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
-    """(n, 6) features (module docstring) from per-foot arrays (n,)."""
-    dh = np.asarray(level_change, float)
-    dh = np.where(np.abs(dh) <= MAX_LEVEL_CHANGE_M, dh, 0.0)       # also NaN -> 0
-    return np.column_stack([np.ones(len(dh)), np.abs(speed_change), np.maximum(dh, 0.0),
-                            np.maximum(-dh, 0.0), np.abs(lateral), np.abs(yaw_rate)])
+    """(n, 7) features (module docstring) from per-foot arrays (n,)."""
+    dh = _levels(level_change)
+    dv = np.asarray(speed_change, float)
+    return np.column_stack([np.ones(len(dh)), np.abs(dv), np.maximum(dh, 0.0),
+                            np.maximum(-dh, 0.0), np.abs(lateral), np.abs(yaw_rate),
+                            np.maximum(dv, 0.0)])
 
 
 @dc.dataclass(frozen=True)
@@ -53,38 +90,75 @@ class FootholdErrorModel:
     coef: np.ndarray            # (6,) m per feature unit, non-negative
     meta: dict = dc.field(default_factory=dict)
     tail: str = "gaussian"      # one of TAILS (module docstring)
+    # The "mixture" tail's lurch probability's logistic coefficients over LURCH_FEATURES,
+    # and the per-axis spread of a lurching footstep's error (m); unused by the other tails.
+    lurch_coef: tuple = (0.0, 0.0, 0.0, 0.0, 0.0)
+    lurch_spread_m: float = 0.0
 
     def __post_init__(self):
         if self.tail not in TAILS:
             raise UsageError(f"foothold error model: tail must be one of {', '.join(TAILS)}, "
                              f"got {self.tail!r}")
-        coef = np.asarray(self.coef, float).reshape(len(FEATURES))
+        coef = np.asarray(self.coef, float).ravel()
+        if len(coef) == len(FEATURES) - 1:          # the six features before the acceleration
+            coef = np.append(coef, 0.0)
+        coef = coef.reshape(len(FEATURES))
         if not np.all(np.isfinite(coef)) or np.any(coef < 0):
             raise UsageError(f"foothold error model: coefficients must be finite and "
                              f"non-negative, got {coef.tolist()}")
         coef.setflags(write=False)
         object.__setattr__(self, "coef", coef)
+        lurch = np.asarray(self.lurch_coef, float).reshape(len(LURCH_FEATURES))
+        if not np.all(np.isfinite(lurch)):
+            raise UsageError(f"foothold error model: lurch coefficients must be finite, got "
+                             f"{lurch.tolist()}")
+        lurch.setflags(write=False)
+        object.__setattr__(self, "lurch_coef", lurch)
+        if self.tail == "mixture" and not (np.isfinite(self.lurch_spread_m)
+                                           and self.lurch_spread_m > 0):
+            raise UsageError(f"foothold error model: a mixture tail needs a positive "
+                             f"lurch_spread_m, got {self.lurch_spread_m!r}")
+
+    def lurch_probability(self, lurch_X) -> np.ndarray:
+        """(n,) the probability that each footstep lurches, from its features (n, 5); 0 for
+        a tail other than the mixture."""
+        if self.tail != "mixture":
+            return np.zeros(len(lurch_X))
+        return 1.0 / (1.0 + np.exp(-(np.asarray(lurch_X, float) @ self.lurch_coef)))
 
     def sigma(self, speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
         """(n,) the error's size (m) per foot."""
         return error_features(speed_change, level_change, lateral, yaw_rate) @ self.coef
 
-    def beyond(self, features, distance_m, tail=None) -> np.ndarray:
+    def beyond(self, features, distance_m, tail=None, lurch_X=None) -> np.ndarray:
         """(n,) the probability that one axis's error exceeds distance_m in magnitude, under
-        `tail` (default its own), each row's scale from its features (n, 6): twice the
-        one-sided miss that the planner's risk price counts (planning/footholds.unsafe_risk)."""
+        `tail` (default its own), each row's scale from its features (n, 7) (and, for the
+        mixture, its lurch features (n, 5)): twice the one-sided miss that the planner's
+        risk price counts (planning/footholds.unsafe_risk)."""
         from scipy.special import erfc
         sigma = np.maximum(np.asarray(features, float) @ self.coef, 1e-9)
-        if (tail or self.tail) == "laplace":
+        tail = tail or self.tail
+        if tail == "laplace":
             return np.exp(-distance_m / (sigma / LAPLACE_MEAN_NORM))
-        return erfc(distance_m / (sigma / GAUSSIAN_MEAN_NORM * np.sqrt(2.0)))
+        core = erfc(distance_m / (sigma / GAUSSIAN_MEAN_NORM * np.sqrt(2.0)))
+        if tail != "mixture":
+            return core
+        lurch = 1.0 / (1.0 + np.exp(-(np.asarray(lurch_X, float) @ self.lurch_coef)))
+        wide = erfc(distance_m / (self.lurch_spread_m * np.sqrt(2.0)))
+        return (1.0 - lurch) * core + lurch * wide
 
-    def axis_log_likelihood(self, features, error_xy, tail=None) -> float:
+    def axis_log_likelihood(self, features, error_xy, tail=None, lurch_X=None) -> float:
         """Mean log-likelihood per axis of errors (n, 2) under `tail` (default its own),
-        each row's scale from its features (n, 6)."""
+        each row's scale from its features (n, 7) (the mixture's: of the two axes jointly,
+        a footstep lurching or not as a whole, halved)."""
         tail = tail or self.tail
         sigma = np.maximum(np.asarray(features, float) @ self.coef, 1e-9)[:, None]
         e = np.asarray(error_xy, float)
+        if tail == "mixture":
+            lurch = 1.0 / (1.0 + np.exp(-(np.asarray(lurch_X, float) @ self.lurch_coef)))
+            core = _gaussian_2d(e, sigma[:, 0] / GAUSSIAN_MEAN_NORM)
+            wide = _gaussian_2d(e, np.full(len(e), self.lurch_spread_m))
+            return float(np.mean(np.log((1 - lurch) * core + lurch * wide + 1e-300)) / 2.0)
         if tail == "laplace":
             b = sigma / LAPLACE_MEAN_NORM
             return float(np.mean(-np.abs(e) / b - np.log(2.0 * b)))
@@ -93,17 +167,60 @@ class FootholdErrorModel:
 
     @classmethod
     def fit(cls, features, error_norm, meta=None, tail="gaussian") -> "FootholdErrorModel":
-        """Non-negative least squares of the error's norm (n,) on the features (n, 6)."""
+        """Non-negative least squares of the error's norm (n,) on the features (n, 7)."""
         from scipy.optimize import nnls
         coef, _ = nnls(np.asarray(features, float), np.asarray(error_norm, float))
         return cls(coef, dict(meta or {}), tail)
+
+    @classmethod
+    def fit_mixture(cls, features, lurch_X, error_xy, meta=None, iterations=100,
+                    ridge=1.0) -> "FootholdErrorModel":
+        """The mixture tail (module docstring) by expectation-maximisation on errors (n, 2)
+        with their features (n, 7) and lurch features (n, 5): each footstep's probability of
+        having lurched given its error, then the core's coefficients (non-negative least
+        squares of the error's norm, weighted by the probability of not lurching), the lurch's
+        spread (weighted second moment) and the lurch probability's logistic coefficients
+        (Newton steps on the weighted likelihood, `ridge` keeping them finite where the data
+        do not separate)."""
+        from scipy.optimize import nnls
+        X, L = np.asarray(features, float), np.asarray(lurch_X, float)
+        e = np.asarray(error_xy, float)
+        norm = np.hypot(e[:, 0], e[:, 1])
+        coef, _ = nnls(X, norm)
+        spread = 3.0 * float(np.median(np.maximum(X @ coef, 1e-4))) / GAUSSIAN_MEAN_NORM
+        # The logistic fit on standardised features (the ridge then weighs each alike, and
+        # not the intercept), mapped back to the features' units at the end.
+        scale = np.where(np.arange(L.shape[1]) == 0, 1.0, np.maximum(L.std(axis=0), 1e-9))
+        L = L / scale
+        penalty = ridge * np.where(np.arange(L.shape[1]) == 0, 0.0, 1.0)
+        beta = np.zeros(L.shape[1])
+        beta[0] = np.log(0.05 / 0.95)
+        for _ in range(iterations):
+            lurch = 1.0 / (1.0 + np.exp(-(L @ beta)))
+            core = _gaussian_2d(e, np.maximum(X @ coef, 1e-4) / GAUSSIAN_MEAN_NORM)
+            wide = _gaussian_2d(e, np.full(len(e), spread))
+            r = lurch * wide / np.maximum(lurch * wide + (1 - lurch) * core, 1e-300)
+            w = np.sqrt(1.0 - r)
+            coef, _ = nnls(X * w[:, None], norm * w)
+            spread = float(np.sqrt(np.sum(r * norm ** 2) / max(2.0 * np.sum(r), 1e-12)))
+            for _ in range(5):
+                lurch = 1.0 / (1.0 + np.exp(-(L @ beta)))
+                gradient = L.T @ (r - lurch) - penalty * beta
+                hessian = (L * (lurch * (1 - lurch))[:, None]).T @ L + np.diag(penalty + 1e-9)
+                beta = beta + np.linalg.solve(hessian, gradient)
+        return cls(coef, dict(meta or {}), "mixture", tuple((beta / scale).tolist()), spread)
 
     def save(self, folder) -> str:
         """Writes ``foothold_error.json`` into a model-set folder (atomically)."""
         from quadstep.files import write_json_atomic
         path = os.path.join(folder, FOOTHOLD_ERROR_FILE)
-        write_json_atomic(path, {"features": list(FEATURES), "coef": self.coef.tolist(),
-                                 "tail": self.tail, "meta": self.meta})
+        document = {"features": list(FEATURES), "coef": self.coef.tolist(),
+                    "tail": self.tail, "meta": self.meta}
+        if self.tail == "mixture":
+            document.update(lurch_features=list(LURCH_FEATURES),
+                            lurch_coef=self.lurch_coef.tolist(),
+                            lurch_spread_m=float(self.lurch_spread_m))
+        write_json_atomic(path, document)
         return path
 
     @classmethod
@@ -114,6 +231,17 @@ class FootholdErrorModel:
         document = read_json_if_present(path)
         if document is None:
             return None
-        if document.get("features") != list(FEATURES):
+        if document.get("features") not in (list(FEATURES), list(FEATURES[:-1])):
             raise UsageError(f"{path}: features {document.get('features')} are not {list(FEATURES)}")
-        return cls(document["coef"], document.get("meta", {}), document.get("tail", "gaussian"))
+        if "lurch_coef" in document and document.get("lurch_features") != list(LURCH_FEATURES):
+            raise UsageError(f"{path}: lurch_features {document.get('lurch_features')} are not "
+                             f"{list(LURCH_FEATURES)}")
+        return cls(document["coef"], document.get("meta", {}), document.get("tail", "gaussian"),
+                   tuple(document.get("lurch_coef", (0.0,) * len(LURCH_FEATURES))),
+                   float(document.get("lurch_spread_m", 0.0)))
+
+
+def _gaussian_2d(e, spread) -> np.ndarray:
+    """(n,) the density of isotropic 2-D Gaussian errors e (n, 2), per-axis spreads (n,)."""
+    s2 = np.asarray(spread, float) ** 2
+    return np.exp(-0.5 * np.sum(e ** 2, axis=1) / s2) / (2.0 * np.pi * s2)

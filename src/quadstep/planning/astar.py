@@ -23,7 +23,9 @@ a greedy weighted A*: it dives towards the goal and backtracks where footholds a
 Duplicates: a node's key is its CoM cell (`com_resolution_m`), yaw cell
 (`yaw_resolution_rad`, 0: none) and command; a popped node whose key is closed is dropped
 (lazy deletion, so the cheaper of two open duplicates wins). A popped node with its
-parent's key steps in place and would repeat to the horizon, so it ends the search.
+parent's key steps in place and would repeat to the horizon, so it ends the search (not in
+the escape search, `AStarPlanner.plan(..., escape=True)`: there it is dropped like any
+duplicate, so that a robot stopped before a dead end sees the way back and round).
 
 The search ends with status
     "goal": a popped node is within `goal_tolerance_m` of the goal (along the heading, and
@@ -51,7 +53,7 @@ from quadstep.motion_models.terrain import HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.compiled import grow, jit, monotonic_s
 from quadstep.planning.footholds import cell, fall_risk, foothold_ok, unsafe_risk
-from quadstep.planning.layout import (W_FALL, B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
+from quadstep.planning.layout import (W_FALL, IN_PLACE_ENDS, B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
                                       C_GOAL, C_HEIGHT, C_POSE, C_RISK, C_USABLE, C_V, DEADLINE, D_MAX,
                                       FEET_OF_DIAGONAL, GOAL_TOL, GOAL_X, GOAL_Y, HEADING_RAMP,
                                       HORIZON, INV_COM, INV_GRID, INV_YAW, LATERAL_TOL,
@@ -356,7 +358,8 @@ def _search(start, start_feet, p, bias, weights, quad, knots, hinge, commands, f
             r = orders[batch, rank]
             key = keys[batch, r]
             if key in closed:
-                if key == batch_info[batch, B_KEY]:   # stepping in place: a terminal, like depth N
+                if key == batch_info[batch, B_KEY] and p[IN_PLACE_ENDS] > 0:
+                    # Stepping in place: a terminal, like depth N.
                     status, result_batch, result_rank = 1, batch, rank
                     break
                 continue
@@ -435,19 +438,28 @@ class AStarPlanner:
         self._settings = _parameters(config, self.actions, goal_tolerance_m, d_max_m, terrain,
                                      models.foothold_error, models.fall_risk)
         self._budget_s = float(config.time_budget_s)
+        self._escape = (max(int(config.escape_horizon), 1), float(config.escape_time_budget_s))
         self.terrain = terrain
         self._terrain = _terrain_maps(terrain)
         self.attitude = attitude
 
-    def plan(self, start: PlannerState, goal_xy, costmap) -> Plan:
+    def plan(self, start: PlannerState, goal_xy, costmap, escape: bool = False) -> Plan:
         """Up to `config.horizon` footsteps from `start` towards `goal_xy` (2,) on a
-        FootCostmap; see the module docstring for the Plan's status and what "best" means."""
+        FootCostmap; see the module docstring for the Plan's status and what "best" means.
+        With `escape`, the escape search: `config.escape_horizon` footsteps deep within
+        `config.escape_time_budget_s`, and a node that steps in place is a duplicate like
+        any other instead of ending the search (PlannerSystem runs it when the robot has
+        made no progress for `config.escape_after_s`)."""
         t0 = time.perf_counter()
         p = self._settings.copy()
+        budget_s = self._budget_s
+        if escape:
+            p[HORIZON], p[IN_PLACE_ENDS] = self._escape[0], 0.0
+            budget_s = self._escape[1]
         p[GOAL_X], p[GOAL_Y] = goal_xy[0], goal_xy[1]
         p[ORIGIN_X], p[ORIGIN_Y] = costmap.geometry.origin_xy
         p[INV_GRID] = 1.0 / costmap.geometry.resolution
-        p[DEADLINE] = t0 + self._budget_s
+        p[DEADLINE] = t0 + budget_s
         form, actions = self._form, self.actions
         if self.attitude is None:
             first_offsets = _NO_OFFSETS
@@ -514,11 +526,14 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         config.unsafe_risk_weight if foothold_error is not None else 0.0,
         *_error_coefficients(rules.error_margin_sigmas, config.unsafe_risk_weight,
                              foothold_error),
-        1.0 if foothold_error is not None and foothold_error.tail == "laplace" else 0.0,
+        {"laplace": 1.0, "mixture": 2.0}.get(getattr(foothold_error, "tail", None), 0.0),
         # The falls' price: only with a fall risk table to give them.
         config.fall_risk_weight if fall_risk_table is not None else 0.0,
         *(fall_risk_table.parameters if fall_risk_table is not None
-          else (0.0, 1.0, 2.0, 3.0) * 2 + (0.0,) * 9)), float)
+          else (0.0, 1.0, 2.0, 3.0) * 2 + (0.0,) * 9),
+        *(foothold_error.lurch_coef if foothold_error is not None else (0.0,) * 5),
+        foothold_error.lurch_spread_m if foothold_error is not None else 0.0,
+        1.0), float)
 
 
 def _error_coefficients(sigmas, risk_weight, foothold_error):
@@ -528,7 +543,7 @@ def _error_coefficients(sigmas, risk_weight, foothold_error):
         raise ValueError("planner.foothold_rules.error_margin_sigmas > 0 needs a model set "
                          "with a foothold error model (foothold_error.json)")
     if (sigmas <= 0 and risk_weight <= 0) or foothold_error is None:
-        return (0.0,) * 6
+        return (0.0,) * 7
     return foothold_error.coef
 
 

@@ -13,6 +13,7 @@ from quadstep.planning.compiled import jit
 from quadstep.motion_models.foothold_error import LAPLACE_MEAN_NORM
 from quadstep.planning.layout import (C_A, C_B, C_HEIGHT, C_USABLE, CLEARANCE, CLEARANCE_PER_MPS,
                                       ERROR_COEF, ERROR_SIGMAS, ERROR_TAIL, FALL_TABLE, FROM_REST, INV_GRID, LEVEL_DV,
+                                      LURCH_COEF, LURCH_SPREAD,
                                       MAX_DH, ORIGIN_X, ORIGIN_Y, REVERSE_SPEED, STEP_UP_BOTH,
                                       STEP_UP_H, STEP_UP_MARGIN)
 
@@ -46,7 +47,7 @@ def _error_sigma(dh, dv, vy, wz, p):
         dh = 0.0
     return (p[ERROR_COEF] + p[ERROR_COEF + 1] * abs(dv) + p[ERROR_COEF + 2] * max(dh, 0.0)
             + p[ERROR_COEF + 3] * max(-dh, 0.0) + p[ERROR_COEF + 4] * abs(vy)
-            + p[ERROR_COEF + 5] * abs(wz))
+            + p[ERROR_COEF + 5] * abs(wz) + p[ERROR_COEF + 6] * max(dv, 0.0))
 
 
 @jit
@@ -64,24 +65,50 @@ def _clear(t, r, h_a, h_b, dv, vy, wz, p):
 
 
 @jit
+def _level(dh):
+    """A level change as the foothold error model counts it: beyond MAX_LEVEL_CHANGE_M (into
+    a gap) or unknown, none."""
+    return dh if abs(dh) <= MAX_LEVEL_CHANGE_M else 0.0
+
+
+@jit
+def _lurch_probability(dh, dh_partner, dv, p):
+    """The mixture tail's probability that a foot's footstep lurches (motion_models.
+    foothold_error: logistic in the uneven step down, the step up, and the acceleration and
+    deceleration, dv's positive and negative parts)."""
+    dh, dh_partner = _level(dh), _level(dh_partner)
+    uneven = abs(max(-dh, 0.0) - max(-dh_partner, 0.0))
+    z = (p[LURCH_COEF] + p[LURCH_COEF + 1] * uneven + p[LURCH_COEF + 2] * max(dh, 0.0)
+         + p[LURCH_COEF + 3] * max(dv, 0.0) + p[LURCH_COEF + 4] * max(-dv, 0.0))
+    return 1.0 / (1.0 + math.exp(-z))
+
+
+@jit
 def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, p):
     """The probability that either swing foot of successor r lands on an unsafe cell: each
     foot's error across its distance d to the nearest unsafe cell follows the foothold error
     model's tail with the size it gives there: Gaussian with per-axis spread s = sigma /
-    sqrt(pi / 2), a miss by more than d with probability Q(d / s) (the normal tail), or
-    Laplace with scale b = sigma / LAPLACE_MEAN_NORM, exp(-d / b) / 2. The feet count as
-    independent: the sum of the two (small) probabilities."""
+    sqrt(pi / 2), a miss by more than d with probability Q(d / s) (the normal tail);
+    Laplace with scale b = sigma / LAPLACE_MEAN_NORM, exp(-d / b) / 2; or the mixture,
+    (1 - P(lurch)) Q(d / s) + P(lurch) Q(d / lurch spread). The feet count as independent:
+    the sum of the two (small) probabilities."""
     risk = 0.0
-    laplace = p[ERROR_TAIL] > 0.0
-    for k, h_old in ((0, h_a), (1, h_b)):
-        sigma = _error_sigma(t[r, C_HEIGHT + k] - h_old, dv, vy, wz, p)
+    tail = p[ERROR_TAIL]
+    dh = (t[r, C_HEIGHT] - h_a, t[r, C_HEIGHT + 1] - h_b)
+    for k in range(2):
+        sigma = _error_sigma(dh[k], dv, vy, wz, p)
         d = t[r, C_USABLE + k]
-        if sigma > 0.0 and laplace:
+        if sigma > 0.0 and tail == 1.0:
             # The model's Laplace tail: P(error > d) = exp(-d / scale) / 2.
             risk += 0.5 * math.exp(-max(d, 0.0) / (sigma / LAPLACE_MEAN_NORM))
         elif sigma > 0.0:
             spread = sigma / MEAN_NORM_PER_AXIS_SIGMA
-            risk += 0.5 * math.erfc(d / (spread * math.sqrt(2.0)))
+            miss = 0.5 * math.erfc(d / (spread * math.sqrt(2.0)))
+            if tail == 2.0:
+                lurch = _lurch_probability(dh[k], dh[1 - k], dv, p)
+                wide = 0.5 * math.erfc(d / (p[LURCH_SPREAD] * math.sqrt(2.0)))
+                miss = (1.0 - lurch) * miss + lurch * wide
+            risk += miss
         elif not d > 0.0:
             risk += 1.0
     return risk

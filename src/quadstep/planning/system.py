@@ -99,6 +99,7 @@ class PlannerSystem(LeafSystem):
         # Progress: [best distance to the goal (inf: none yet), time it was set (s)].
         self._no_progress_timeout_s = float(config.no_progress_timeout_s)
         self._no_progress_distance_m = float(config.no_progress_distance_m)
+        self._escape_after_s = float(config.escape_after_s)
         self._progress_index = self.DeclareDiscreteState(np.array([np.inf, 0.0]))
         DeclareTouchdownTrigger(self, float(config.poll_period_s), self._replan,
                                 unrestricted=True)
@@ -122,7 +123,8 @@ class PlannerSystem(LeafSystem):
                                            self._no_progress_distance_m,
                                            self._no_progress_timeout_s)
         state.get_mutable_discrete_state(self._progress_index).set_value([best, since])
-        plan = Plan.empty("no_progress") if stuck else self.plan(context)
+        escape = self._escape_after_s > 0 and now - since > self._escape_after_s
+        plan = Plan.empty("no_progress") if stuck else self.plan(context, escape)
         plan = dc.replace(plan, replan_index=previous.replan_index + 1, time_s=now)
         state.get_mutable_abstract_state(int(self._plan_index)).set_value(plan)
         return True
@@ -132,8 +134,9 @@ class PlannerSystem(LeafSystem):
         """The search this system runs (its settings, action set and terrain correction)."""
         return self._planner
 
-    def plan(self, context) -> Plan:
-        """One search from the inputs in `context` (what a replan computes)."""
+    def plan(self, context, escape: bool = False) -> Plan:
+        """One search from the inputs in `context` (what a replan computes); with `escape`,
+        the escape search (AStarPlanner.plan)."""
         start = PlannerState.from_high_level_state(self._state_port.Eval(context))
         # The cyclic garbage collector is paused during the search (and restored, also on
         # an error): a collection triggered by the search's allocations can take 10 ms with
@@ -142,7 +145,7 @@ class PlannerSystem(LeafSystem):
         gc.disable()
         try:
             return self._planner.plan(start, self._goal_port.Eval(context),
-                                      self._costmap_port.Eval(context))
+                                      self._costmap_port.Eval(context), escape)
         finally:
             if gc_was_enabled:
                 gc.enable()
