@@ -33,6 +33,7 @@ import argparse
 import functools
 import json
 import multiprocessing
+import shlex
 import os
 import sys
 
@@ -184,12 +185,16 @@ def main(argv=None) -> int:
         "the foot steps up > 2 cm": rows[:, 3] >= 0.02,
         "the foot steps down > 2 cm": rows[:, 4] <= -0.02,
         "turning (yaw rate != 0)": rows[:, 6] != 0.0,
+        "speeding up (dv > 0.15)": rows[:, 2] > 0.15,
+        "steady (|dv| <= 0.15)": np.abs(rows[:, 2]) <= 0.15,
+        "slowing down (dv < -0.15)": rows[:, 2] < -0.15,
     }
     table = []
     for label, mask in conditions.items():
         e = norm[mask]
         table.append({"condition": label, "footsteps": int(mask.sum()),
-                      **({f"q{q}": float(np.percentile(e, q)) for q in (50, 90, 99)} if len(e) else {})})
+                      **({f"q{q}": float(np.percentile(e, q)) for q in (50, 90, 99)} if len(e) else {}),
+                      **({"beyond_6cm": float(np.mean(e > 0.06))} if len(e) else {})})
     fit_mask, test_mask = seed_of % 2 == 0, seed_of % 2 == 1
     X = design(rows)
     # Mean absolute error as a non-negative combination of the features (sigma's shape).
@@ -231,13 +236,15 @@ def main(argv=None) -> int:
                                                for q in (50, 90, 95, 99)}}}
     lines = ["# Foothold error of the motion models in closed loop, and what it depends on", "",
              "Produced by `.venv/bin/python analysis/foothold_error.py "
-             + " ".join(argv or sys.argv[1:]) + "`: "
+             + shlex.join(argv or sys.argv[1:]) + "`: "
              f"{len(walks)} walks (seeds {seeds[0]}-{seeds[-1]}), {len(rows)} swing feet; "
              "error = |measured - predicted swing-foot displacement| (m).", "",
-             "| condition | swing feet | median | 90 % | 99 % |", "| --- | --- | --- | --- | --- |"]
+             "| condition | swing feet | median | 90 % | 99 % | beyond 6 cm |",
+             "| --- | --- | --- | --- | --- | --- |"]
     for row in table:
         lines.append(f"| {row['condition']} | {row['footsteps']} | " + " | ".join(
-            f"{row.get(f'q{q}', float('nan')):.3f}" for q in (50, 90, 99)) + " |")
+            f"{row.get(f'q{q}', float('nan')):.3f}" for q in (50, 90, 99))
+            + f" | {100 * row.get('beyond_6cm', float('nan')):.1f} % |")
     lines += ["", "Mean absolute error fitted on even seeds (non-negative least squares): "
               + ", ".join(f"{c:.4f} x {f}" for c, f in zip(coef, FEATURES)) + ".",
               f"Held-out (odd seeds) absolute deviation {result['held_out']['mae']:.4f} m "

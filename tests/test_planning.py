@@ -33,8 +33,8 @@ def linear_models(momentum: float = 0.0) -> MotionModelSet:
     return MotionModelSet.from_coefficients(rows(3, STEP_S), rows(2, 2 * STEP_S), rows(3, 1.0))
 
 
-def costmap(unsafe_fn, height_fn=None, x_range=(-1.0, 4.0), y_range=(-0.6, 0.6),
-            resolution=0.01):
+def costmap(unsafe_fn, x_range=(-1.0, 4.0), y_range=(-0.6, 0.6), resolution=0.01,
+            height_fn=None):
     """A FootCostmap with unsafe_fn(x, y) -> bool at the cell centres, at the heights
     height_fn(x, y) (default flat at 0)."""
     nx = int(round((x_range[1] - x_range[0]) / resolution)) + 1
@@ -863,7 +863,7 @@ def test_unsafe_risk_with_a_mixture_tail_adds_the_lurch_where_the_pair_steps_dow
 
     from quadstep.motion_models.foothold_error import FootholdErrorModel
     cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90))
-                 | (np.abs(x - 0.55) < 0.015), lambda x, y: np.where(x > 0.55, -0.05, 0.0))
+                 | (np.abs(x - 0.55) < 0.015), height_fn=lambda x, y: np.where(x > 0.55, -0.05, 0.0))
     models = linear_models()
     coef = (-3.9, 100.0, 0.0, 0.0, 0.0)
     models.foothold_error = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0], tail="mixture",
