@@ -206,3 +206,41 @@ def test_collect_runs_a_scenario_files_controller_and_keeps_it_apart(tmp_path, c
     assert len(error.splitlines()) == 1 and "swing_duration_s" in error
     assert main(collect + ["--scenario", "calibrated"]) == 2
     assert "--scenario needs --scenario-file" in capsys.readouterr().err
+
+
+def test_a_signal_that_another_thread_receives_waits_until_the_record_is_kept(tmp_path,
+                                                                            monkeypatch):
+    # A Ctrl-C that lands while a record is being written, delivered to another thread of
+    # the process (as Dask's and tqdm's threads receive it), interrupts only after both the
+    # file and the count have the record: the count that an interrupted sweep reports is
+    # what the file holds.
+    import threading
+
+    stream = ResultStream(str(tmp_path / "s.partial.jsonl"), "test", {})
+    stream.open()
+    real_fsync = os.fsync
+    # A thread that exists before the write (as the cluster's do), so that it does not
+    # inherit a signal mask set for the write, and that sends the signal mid-write.
+    go, sent = threading.Event(), threading.Event()
+
+    def send():
+        go.wait()
+        os.kill(os.getpid(), signal.SIGINT)
+        sent.set()
+
+    sender = threading.Thread(target=send, daemon=True)
+    sender.start()
+
+    def fsync_then_signal(fd):
+        real_fsync(fd)
+        go.set()
+        sent.wait(5.0)
+        time.sleep(0.05)          # the main thread passes bytecode boundaries meanwhile
+
+    monkeypatch.setattr(os, "fsync", fsync_then_signal)
+    with pytest.raises(KeyboardInterrupt):
+        stream.add("a", {"x": 1})
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    assert len(stream) == 1 and _streamed_runs(stream.path) == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    stream.close()

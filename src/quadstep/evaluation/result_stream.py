@@ -20,6 +20,7 @@ flushed and synced as it is written; a last line cut short by a crash is dropped
 import json
 import os
 import signal
+import threading
 import typing
 
 from quadstep.errors import UsageError
@@ -107,16 +108,27 @@ class ResultStream:
     def add(self, key: str, record: dict) -> None:
         """Appends one finished record, on disk before this returns. Ctrl-C and SIGTERM are
         held until both the file and the count (`len`) have it, so that an interrupted
-        sweep reports exactly what it kept."""
-        held = {signal.SIGINT, signal.SIGTERM}
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+        sweep reports exactly what it kept: their handlers are swapped for one that notes
+        the signal, which is raised again afterwards. (Blocking them with pthread_sigmask
+        is not enough: it holds them for this thread only, and a signal that another
+        thread of the process, Dask's or tqdm's, receives still interrupts this one.)"""
+        noted = []
+        swapped = {}
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                if signal.getsignal(signum) is not None:     # None: not set from Python
+                    swapped[signum] = signal.signal(signum,
+                                                    lambda number, _: noted.append(number))
         try:
             self._file.write(json.dumps({"job": key, "record": record}) + "\n")
             self._file.flush()
             os.fsync(self._file.fileno())
             self._records[key] = record
         finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+            for signum, handler in swapped.items():
+                signal.signal(signum, handler)
+            for signum in noted:
+                signal.raise_signal(signum)
 
     def close(self) -> None:
         if self._file is not None:
