@@ -30,7 +30,6 @@ models/controller/aliengo_real.yaml:calibrated, with `--models models/motion/ali
 """
 
 import argparse
-import functools
 import json
 import multiprocessing
 import shlex
@@ -192,9 +191,9 @@ def main(argv=None) -> int:
     table = []
     for label, mask in conditions.items():
         e = norm[mask]
-        table.append({"condition": label, "footsteps": int(mask.sum()),
-                      **({f"q{q}": float(np.percentile(e, q)) for q in (50, 90, 99)} if len(e) else {}),
-                      **({"beyond_6cm": float(np.mean(e > 0.06))} if len(e) else {})})
+        quantiles = ({**{f"q{q}": float(np.percentile(e, q)) for q in (50, 90, 99)},
+                      "beyond_6cm": float(np.mean(e > 0.06))} if len(e) else {})
+        table.append({"condition": label, "footsteps": int(mask.sum()), **quantiles})
     fit_mask, test_mask = seed_of % 2 == 0, seed_of % 2 == 1
     X = design(rows)
     # Mean absolute error as a non-negative combination of the features (sigma's shape).
@@ -210,9 +209,8 @@ def main(argv=None) -> int:
     # coefficients, fitted with it by expectation-maximisation on the even seeds.
     from quadstep.motion_models.foothold_error import TAILS, FootholdErrorModel
     L = lurch_design(rows)
-    fitted = {"mixture": FootholdErrorModel.fit_mixture(X[fit_mask], L[fit_mask], rows[fit_mask, :2])}
-    even = {tail: fitted[tail] if tail in fitted else FootholdErrorModel(coef, tail=tail)
-            for tail in TAILS}
+    even = {tail: FootholdErrorModel(coef, tail=tail) for tail in TAILS if tail != "mixture"}
+    even["mixture"] = FootholdErrorModel.fit_mixture(X[fit_mask], L[fit_mask], rows[fit_mask, :2])
     log_likelihood = {tail: even[tail].axis_log_likelihood(X[test_mask], rows[test_mask, :2],
                                                            tail, L[test_mask])
                       for tail in TAILS}
@@ -266,9 +264,7 @@ def main(argv=None) -> int:
     lines += ["", "Walk outcomes: " + "; ".join(f"{r}: {n}" for r, n in result["reasons"].items()) + "."]
     # The model the planner uses: fitted on every walk.
     from quadstep.motion_models import default_model_set_dir
-    fit = (functools.partial(FootholdErrorModel.fit_mixture, X, L, rows[:, :2])
-           if tail == "mixture" else functools.partial(FootholdErrorModel.fit, X, norm, tail=tail))
-    model = fit(meta={
+    meta = {
         "source": "analysis/foothold_error.py", "walks": len(walks),
         "seeds": [seeds[0], seeds[-1]], "swing_feet": int(len(rows)),
         "generator": ("analysis/terrain_correction.py benchmark_training_scenario"
@@ -279,7 +275,9 @@ def main(argv=None) -> int:
         + ", N = 5, truth map"
         + (f", the controller of {args.controller_from}" if args.controller_from else ""),
         "tail": f"chosen by the held-out tail calibration (mean |log(predicted / observed)|): "
-                f"{calibration}"})
+                f"{calibration}"}
+    model = (FootholdErrorModel.fit_mixture(X, L, rows[:, :2], meta) if tail == "mixture"
+             else FootholdErrorModel.fit(X, norm, meta, tail))
     result["model_coef"] = model.coef.tolist()
     if model.tail == "mixture":
         result["model_lurch_coef"] = model.lurch_coef.tolist()

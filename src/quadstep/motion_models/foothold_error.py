@@ -87,7 +87,7 @@ def error_features(speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
 
 @dc.dataclass(frozen=True)
 class FootholdErrorModel:
-    coef: np.ndarray            # (6,) m per feature unit, non-negative
+    coef: np.ndarray            # (7,) m per feature unit, non-negative
     meta: dict = dc.field(default_factory=dict)
     tail: str = "gaussian"      # one of TAILS (module docstring)
     # The "mixture" tail's lurch probability's logistic coefficients over LURCH_FEATURES,
@@ -124,7 +124,7 @@ class FootholdErrorModel:
         a tail other than the mixture."""
         if self.tail != "mixture":
             return np.zeros(len(lurch_X))
-        return 1.0 / (1.0 + np.exp(-(np.asarray(lurch_X, float) @ self.lurch_coef)))
+        return _logistic(np.asarray(lurch_X, float) @ self.lurch_coef)
 
     def sigma(self, speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
         """(n,) the error's size (m) per foot."""
@@ -143,7 +143,7 @@ class FootholdErrorModel:
         core = erfc(distance_m / (sigma / GAUSSIAN_MEAN_NORM * np.sqrt(2.0)))
         if tail != "mixture":
             return core
-        lurch = 1.0 / (1.0 + np.exp(-(np.asarray(lurch_X, float) @ self.lurch_coef)))
+        lurch = _logistic(np.asarray(lurch_X, float) @ self.lurch_coef)
         wide = erfc(distance_m / (self.lurch_spread_m * np.sqrt(2.0)))
         return (1.0 - lurch) * core + lurch * wide
 
@@ -155,7 +155,7 @@ class FootholdErrorModel:
         sigma = np.maximum(np.asarray(features, float) @ self.coef, 1e-9)[:, None]
         e = np.asarray(error_xy, float)
         if tail == "mixture":
-            lurch = 1.0 / (1.0 + np.exp(-(np.asarray(lurch_X, float) @ self.lurch_coef)))
+            lurch = _logistic(np.asarray(lurch_X, float) @ self.lurch_coef)
             core = _gaussian_2d(e, sigma[:, 0] / GAUSSIAN_MEAN_NORM)
             wide = _gaussian_2d(e, np.full(len(e), self.lurch_spread_m))
             return float(np.mean(np.log((1 - lurch) * core + lurch * wide + 1e-300)) / 2.0)
@@ -196,7 +196,7 @@ class FootholdErrorModel:
         beta = np.zeros(L.shape[1])
         beta[0] = np.log(0.05 / 0.95)
         for _ in range(iterations):
-            lurch = 1.0 / (1.0 + np.exp(-(L @ beta)))
+            lurch = _logistic(L @ beta)
             core = _gaussian_2d(e, np.maximum(X @ coef, 1e-4) / GAUSSIAN_MEAN_NORM)
             wide = _gaussian_2d(e, np.full(len(e), spread))
             r = lurch * wide / np.maximum(lurch * wide + (1 - lurch) * core, 1e-300)
@@ -204,7 +204,7 @@ class FootholdErrorModel:
             coef, _ = nnls(X * w[:, None], norm * w)
             spread = float(np.sqrt(np.sum(r * norm ** 2) / max(2.0 * np.sum(r), 1e-12)))
             for _ in range(5):
-                lurch = 1.0 / (1.0 + np.exp(-(L @ beta)))
+                lurch = _logistic(L @ beta)
                 gradient = L.T @ (r - lurch) - penalty * beta
                 hessian = (L * (lurch * (1 - lurch))[:, None]).T @ L + np.diag(penalty + 1e-9)
                 beta = beta + np.linalg.solve(hessian, gradient)
@@ -239,6 +239,10 @@ class FootholdErrorModel:
         return cls(document["coef"], document.get("meta", {}), document.get("tail", "gaussian"),
                    tuple(document.get("lurch_coef", (0.0,) * len(LURCH_FEATURES))),
                    float(document.get("lurch_spread_m", 0.0)))
+
+
+def _logistic(z) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(-z))
 
 
 def _gaussian_2d(e, spread) -> np.ndarray:

@@ -40,11 +40,17 @@ def _usable(x, y, p, usable):
 
 
 @jit
+def _level(dh):
+    """A level change as the foothold error model counts it: beyond MAX_LEVEL_CHANGE_M (into
+    a gap) or unknown, none."""
+    return dh if abs(dh) <= MAX_LEVEL_CHANGE_M else 0.0
+
+
+@jit
 def _error_sigma(dh, dv, vy, wz, p):
     """The models' foothold error (m) for a foot that changes level by dh (motion_models.
     foothold_error: a change beyond MAX_LEVEL_CHANGE_M, or unknown, counts as none)."""
-    if not abs(dh) <= MAX_LEVEL_CHANGE_M:
-        dh = 0.0
+    dh = _level(dh)
     return (p[ERROR_COEF] + p[ERROR_COEF + 1] * abs(dv) + p[ERROR_COEF + 2] * max(dh, 0.0)
             + p[ERROR_COEF + 3] * max(-dh, 0.0) + p[ERROR_COEF + 4] * abs(vy)
             + p[ERROR_COEF + 5] * abs(wz) + p[ERROR_COEF + 6] * max(dv, 0.0))
@@ -62,13 +68,6 @@ def _clear(t, r, h_a, h_b, dv, vy, wz, p):
         if not t[r, C_USABLE + k] >= needed + margin:
             return False
     return True
-
-
-@jit
-def _level(dh):
-    """A level change as the foothold error model counts it: beyond MAX_LEVEL_CHANGE_M (into
-    a gap) or unknown, none."""
-    return dh if abs(dh) <= MAX_LEVEL_CHANGE_M else 0.0
 
 
 @jit
