@@ -918,6 +918,131 @@ def test_foothold_error_model_tail_round_trips_and_is_chosen_by_likelihood(tmp_p
                 > flat.axis_log_likelihood(features, draw, other))
 
 
+def test_shortfall_distance_is_the_distance_along_a_direction_to_the_first_unsafe_cell():
+    # Sphere tracing on the usable distance: from x = 0.2 towards a band unsafe from x = 0.5,
+    # 0.3 m (within a cell); away from it, the reach; along y, past nothing, the reach too;
+    # from an unsafe cell, 0.
+    from quadstep.planning.footholds import SHORTFALL_REACH_M, shortfall_distance
+    from quadstep.planning.layout import INV_GRID, N_PARAMS, ORIGIN_X, ORIGIN_Y
+    cm = costmap(lambda x, y: (x >= 0.5) & (x <= 0.6))
+    p = np.zeros(N_PARAMS)
+    p[ORIGIN_X], p[ORIGIN_Y] = cm.geometry.origin_xy
+    p[INV_GRID] = 1.0 / cm.geometry.resolution
+    usable = cm.usable_distance_m
+    assert shortfall_distance(0.2, 0.0, 1.0, 0.0, p, usable) == pytest.approx(0.3, abs=0.01)
+    assert shortfall_distance(0.8, 0.0, -1.0, 0.0, p, usable) == pytest.approx(0.2, abs=0.01)
+    assert shortfall_distance(0.2, 0.0, -1.0, 0.0, p, usable) == SHORTFALL_REACH_M
+    assert shortfall_distance(0.2, 0.0, 0.0, 1.0, p, usable) == SHORTFALL_REACH_M
+    assert shortfall_distance(0.55, 0.0, 1.0, 0.0, p, usable) == 0.0
+    slant = math.sqrt(0.5)      # at 45 degrees the band is 0.3 / cos(45) away
+    assert shortfall_distance(0.3, 0.0, slant, slant, p, usable) == pytest.approx(
+        0.2 / slant, abs=0.015)
+
+
+def test_unsafe_risk_adds_the_shortfall_against_the_speed_change():
+    # An error model with the shortfall alone, b = 0.01 + 0.05 acceleration + 0.02
+    # deceleration: each planned step costs step_cost + weight * sum over its pair of
+    # exp(-d' / b) / 2, d' the distance from the foothold to the gap behind it along the
+    # heading when the step speeds up, ahead of it when it slows down (measured here on the
+    # costmap at 1 mm, the search's sphere tracing within a cell of it).
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    from quadstep.planning.footholds import SHORTFALL_REACH_M
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.70) & (x <= 0.82)))
+    models = linear_models(momentum=0.5)
+    models.foothold_error = FootholdErrorModel([0.0] * 6,
+                                               shortfall_coef=(0.01, 0.05, 0.02, 0, 0, 0))
+    weight = 40.0
+    plan = astar_plan(start_state(speed=0.4), (3.0, 0.0), models, cm,
+                      Config(horizon=5, foot_weight_per_m=0.0, unsafe_risk_weight=weight))
+    assert plan.depth == 5
+    v_com = np.concatenate([[0.4], plan.com_velocities_B[:-1, 0]])
+    dv = plan.commands[:, 0] - v_com
+    b = 0.01 + 0.05 * np.maximum(dv, 0) + 0.02 * np.maximum(-dv, 0)
+    reach = np.arange(0.0, SHORTFALL_REACH_M, 0.001)
+
+    def along(xy, direction):
+        points = np.column_stack([xy[0] + direction * reach, np.full(len(reach), xy[1])])
+        blocked = clearance_of(cm, points) <= 0
+        return reach[np.argmax(blocked)] if blocked.any() else SHORTFALL_REACH_M
+
+    d = np.array([[along(xy, -1.0 if dv[k] >= 0 else 1.0) for xy in plan.footholds_W[k]]
+                  for k in range(plan.depth)])
+    low = 1.0 + weight * (0.5 * np.exp(-(d + 0.01) / b[:, None])).sum(axis=1)
+    high = 1.0 + weight * (0.5 * np.exp(-np.maximum(d - 0.01, 0) / b[:, None])).sum(axis=1)
+    assert np.all(plan.step_costs >= low - 1e-12) and np.all(plan.step_costs <= high + 1e-12)
+    # The shortfall is in the costs (without it every step would cost exactly 1), and the
+    # search keeps the feet it speeds up with well clear of the gap behind them.
+    assert np.any(low > 1.0 + 1e-3)
+    assert not np.any((d < 0.1) & (dv[:, None] > 0.1))
+
+
+def test_the_shortfall_prices_a_foothold_beyond_a_gap_only_when_speeding_up():
+    # One foothold 6 cm past a gap's far edge: the shortfall costs where the step speeds
+    # up (the foot lands short, towards the gap) and not where it slows down (it lands long,
+    # away from it); the model's own shortfall_beyond gives the same number.
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    from quadstep.planning.astar import _parameters
+    from quadstep.planning.footholds import unsafe_risk
+    from quadstep.planning.layout import (C_A, C_B, C_HEIGHT, C_USABLE, INV_GRID, N_COLUMNS,
+                                          ORIGIN_X, ORIGIN_Y)
+    cm = costmap(lambda x, y: (x >= 0.5) & (x <= 0.605))
+    model = FootholdErrorModel([0.0] * 6, shortfall_coef=(0.01, 0.05, 0.02, 0.0, 0.5, 0.0))
+    p = _parameters(Config(), make_action_set([0.0, 0.5, 1.0]), 0.05, 0.12, None, model)
+    p[ORIGIN_X], p[ORIGIN_Y] = cm.geometry.origin_xy
+    p[INV_GRID] = 1.0 / cm.geometry.resolution
+    t = np.zeros((1, N_COLUMNS))
+    t[0, C_A:C_A + 2], t[0, C_B:C_B + 2] = (0.66, 0.0), (2.0, 0.3)   # B far from anything
+    t[0, C_USABLE], t[0, C_USABLE + 1] = 0.06, 1.0
+    for dv in (0.4, 0.0, -0.4):
+        risk = unsafe_risk(t, 0, 0.0, 0.0, dv, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m)
+        reach = 0.3 if dv < 0 else 0.06      # ahead: the far foot's 0.3 m reach
+        expected = model.shortfall_beyond([dv, dv], [reach, 0.3]).sum()
+        assert risk == pytest.approx(expected, rel=0.3), dv
+    assert unsafe_risk(t, 0, 0.0, 0.0, 0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m) > 50 * \
+        unsafe_risk(t, 0, 0.0, 0.0, -0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m)
+    # Where the pair changes level (foot B steps 5 cm up; a gap's 30 cm would count as none)
+    # the scale grows by 0.5 x acceleration x 0.05 m.
+    t[0, C_HEIGHT + 1] = 0.05
+    stepping = unsafe_risk(t, 0, 0.0, 0.0, 0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m)
+    assert stepping == pytest.approx(model.shortfall_beyond([0.4, 0.4], [0.06, 0.3], 0.05).sum(),
+                                     rel=0.3)
+    assert stepping > 1.5 * model.shortfall_beyond([0.4, 0.4], [0.06, 0.3]).sum()
+    t[0, C_HEIGHT + 1] = -0.30
+    assert unsafe_risk(t, 0, 0.0, 0.0, 0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m) == \
+        pytest.approx(model.shortfall_beyond([0.4, 0.4], [0.06, 0.3]).sum(), rel=0.3)
+
+
+def test_the_shortfall_fit_recovers_its_scale_and_round_trips(tmp_path):
+    # Feet that land short by an exponential of scale 0.01 + 0.04 acceleration + 0.02
+    # deceleration + 0.5 acceleration x the pair's level change (and long by a narrow one):
+    # the fit finds the coefficients; the file keeps them, and one without them loads with
+    # none.
+    from quadstep.motion_models.foothold_error import (FootholdErrorModel, pair_level_change,
+                                                       shortfall)
+    rng = np.random.default_rng(3)
+    n = 60000
+    dv = rng.uniform(-0.8, 0.8, n)
+    level = pair_level_change(rng.choice([0.0, 0.05, -0.3], n), rng.choice([0.0, -0.04], n))
+    assert set(np.round(level, 3)) == {0.0, 0.04, 0.05}       # a gap's depth counts as none
+    b = 0.01 + 0.04 * np.maximum(dv, 0) + 0.02 * np.maximum(-dv, 0) + 0.5 * np.maximum(dv, 0) * level
+    short = np.where(rng.random(n) < 0.5, rng.exponential(b), -rng.exponential(0.005, n))
+    along = np.where(dv >= 0, -short, short)
+    assert_allclose(shortfall(dv, along), short)
+    base = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0], {"k": 1}, "laplace")
+    fitted = base.with_shortfall(dv, along, level)
+    assert_allclose(fitted.shortfall_coef[[0, 1, 2, 3, 5]], [0.01, 0.04, 0.02, 0.0, 0.0], atol=0.004)
+    assert_allclose(fitted.shortfall_coef[4], 0.5, rtol=0.15)
+    assert_allclose(fitted.coef, base.coef) and fitted.tail == "laplace"
+    assert_allclose(fitted.shortfall_beyond([0.5], 0.03), 0.5 * np.exp(-0.03 / 0.03), rtol=0.1)
+    fitted.save(tmp_path)
+    assert_allclose(FootholdErrorModel.load(tmp_path).shortfall_coef, fitted.shortfall_coef)
+    base.save(tmp_path)
+    assert np.all(FootholdErrorModel.load(tmp_path).shortfall_coef == 0)
+    assert np.all(base.shortfall_beyond([0.5, -0.5], 0.0) == 0)
+    with pytest.raises(UsageError, match="shortfall"):
+        FootholdErrorModel([0.02] * 6, shortfall_coef=(0.01, -0.1, 0.0, 0.0, 0.0, 0.0))
+
+
 def test_unsafe_risk_keeps_the_feet_further_from_a_gap():
     # With a 2 cm clearance the cheapest plan past the gap puts a foot 2-3 cm from it; pricing
     # the risk (a 3 cm error) slows down a little more and keeps every foot >= 6 cm clear.

@@ -386,10 +386,11 @@ class PlannerConfig:
     # Cost g per swing foot of max(0, d_max - d), d its distance to an unsafe cell (1/m).
     foot_weight_per_m: float = 5.0
     # Cost g per footstep of its probability of an unsafe foothold: each swing foot's error,
-    # Gaussian with the model set's foothold error (foothold_error.json) there, reaching the
-    # nearest unsafe cell (-); 0: off. A model set without a foothold error model has no
-    # risk to price: the term is then off. (Chosen on the random-terrain benchmark's tuning
-    # seeds 0-29: analysis/results/planner_defaults_tilt.md.)
+    # with the model set's foothold error (foothold_error.json) there, reaching the nearest
+    # unsafe cell, and its shortfall against the speed change (if the model has one)
+    # reaching the first unsafe cell that way (-); 0: off. A model set without a foothold
+    # error model has no risk to price: the term is then off. (Chosen on the random-terrain
+    # benchmark's tuning seeds 0-29: analysis/results/planner_defaults_tilt.md.)
     unsafe_risk_weight: float = 50.0
     # Cost g per footstep of the falls per footstep that the model set's fall risk table
     # (fall_risk.json: by the deeper swing foot's step down and the CoM's speed, measured in

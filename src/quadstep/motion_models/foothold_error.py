@@ -36,6 +36,25 @@ where a foot changes level: analysis/README.md): fitted with the Gaussian's coef
 planner can require a foothold to be `min_foot_clearance_m + k * sigma` clear of unsafe
 cells (PlannerConfig.foothold_rules.error_margin_sigmas = k). It is fitted by
 analysis/foothold_error.py and stored as ``foothold_error.json`` beside a model set.
+
+The error along the heading is not symmetric: the black box answers a speed change less
+than the models predict more often than more (on the benchmark's tuning walks, after an
+acceleration of 0.3-0.5 m/s 11 % of swing feet land over 4 cm short, under 1 % over 4 cm
+long: analysis/response_shortfall.py). The model's `shortfall` gives that one-sided part:
+a foot lands more than d behind its prediction, counted against the speed change
+(behind along the heading when the command exceeds the CoM's forward speed, ahead of it
+when below), with the probability
+
+    P(shortfall > d) = exp(-d / b) / 2,
+    b = shortfall_coef . (1, acc, dec, L, acc L, dec L)
+
+with acc / dec the acceleration / deceleration (m/s, the positive / negative part of command
+vx - CoM vx) and L the swing pair's level change (m, the larger |level change| of the two
+feet, as above): where the pair lands on its own level (flat ground, across a gap) the tail
+is several times thinner than where it changes level (FootholdErrorModel.with_shortfall:
+the exponential's maximum likelihood on the feet that fell short). The planner's risk price adds it for the distance from each foothold to the
+first cell not known safe in that direction (planning/footholds.unsafe_risk). All zeros (a file
+without it): none.
 """
 
 import dataclasses as dc
@@ -59,6 +78,8 @@ FEATURES = ("constant", "speed_change_mps", "step_up_m", "step_down_m", "lateral
 
 LURCH_FEATURES = ("constant", "uneven_step_down_m", "step_up_m", "acceleration_mps",
                   "deceleration_mps")
+SHORTFALL_FEATURES = ("constant", "acceleration_mps", "deceleration_mps", "pair_level_change_m",
+                      "acceleration_x_pair_level_change", "deceleration_x_pair_level_change")
 
 
 def _levels(level_change) -> np.ndarray:
@@ -74,6 +95,32 @@ def lurch_features(speed_change, level_change, partner_level_change) -> np.ndarr
     dv = np.asarray(speed_change, float)
     return np.column_stack([np.ones(len(dh)), uneven, np.maximum(dh, 0.0),
                             np.maximum(dv, 0.0), np.maximum(-dv, 0.0)])
+
+
+def pair_level_change(level_change, partner_level_change) -> np.ndarray:
+    """(n,) the larger |level change| of a swing foot and its partner (m), each as the error
+    model counts it (beyond MAX_LEVEL_CHANGE_M, into a gap, or unknown: none)."""
+    return np.maximum(np.abs(_levels(level_change)), np.abs(_levels(partner_level_change)))
+
+
+def shortfall_features(speed_change, pair_level=None) -> np.ndarray:
+    """(n, 6) features of the shortfall's scale (module docstring) from the speed changes
+    (n,), command vx - CoM vx, and the swing pair's level change (n,) (pair_level_change;
+    default none)."""
+    dv = np.asarray(speed_change, float).ravel()
+    level = (np.zeros(len(dv)) if pair_level is None
+             else np.broadcast_to(np.asarray(pair_level, float).ravel(), dv.shape))
+    acc, dec = np.maximum(dv, 0.0), np.maximum(-dv, 0.0)
+    return np.column_stack([np.ones(len(dv)), acc, dec, level, acc * level, dec * level])
+
+
+def shortfall(speed_change, error_along) -> np.ndarray:
+    """(n,) how far each foot landed short of its prediction, counted against its speed
+    change (m; negative: beyond it): -error_along where the command is at or above the CoM's
+    forward speed, +error_along where below (error_along: measured minus predicted, along
+    the heading)."""
+    dv = np.asarray(speed_change, float).ravel()
+    return np.where(dv >= 0.0, -1.0, 1.0) * np.asarray(error_along, float).ravel()
 
 
 def error_features(speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
@@ -94,6 +141,9 @@ class FootholdErrorModel:
     # and the per-axis spread of a lurching footstep's error (m); unused by the other tails.
     lurch_coef: tuple = (0.0, 0.0, 0.0, 0.0, 0.0)
     lurch_spread_m: float = 0.0
+    # The shortfall's scale coefficients over SHORTFALL_FEATURES (m per unit, non-negative;
+    # all zeros: no shortfall).
+    shortfall_coef: tuple = (0.0,) * 6
 
     def __post_init__(self):
         if self.tail not in TAILS:
@@ -114,6 +164,12 @@ class FootholdErrorModel:
                              f"{lurch.tolist()}")
         lurch.setflags(write=False)
         object.__setattr__(self, "lurch_coef", lurch)
+        short = np.asarray(self.shortfall_coef, float).reshape(len(SHORTFALL_FEATURES))
+        if not np.all(np.isfinite(short)) or np.any(short < 0):
+            raise UsageError(f"foothold error model: shortfall coefficients must be finite and "
+                             f"non-negative, got {short.tolist()}")
+        short.setflags(write=False)
+        object.__setattr__(self, "shortfall_coef", short)
         if self.tail == "mixture" and not (np.isfinite(self.lurch_spread_m)
                                            and self.lurch_spread_m > 0):
             raise UsageError(f"foothold error model: a mixture tail needs a positive "
@@ -125,6 +181,41 @@ class FootholdErrorModel:
         if self.tail != "mixture":
             return np.zeros(len(lurch_X))
         return _logistic(np.asarray(lurch_X, float) @ self.lurch_coef)
+
+    def shortfall_beyond(self, speed_change, distance_m, pair_level=None) -> np.ndarray:
+        """(n,) the probability that a foot lands more than distance_m short of its
+        prediction, counted against its speed change, its swing pair changing level by
+        pair_level (m; default none) (module docstring); 0 without a shortfall."""
+        b = shortfall_features(speed_change, pair_level) @ self.shortfall_coef
+        d = np.broadcast_to(np.asarray(distance_m, float), b.shape)
+        p = np.zeros(b.shape)
+        some = b > 0
+        p[some] = 0.5 * np.exp(-np.maximum(d[some], 0.0) / b[some])
+        return p
+
+    def with_shortfall(self, speed_change, error_along, pair_level=None) -> "FootholdErrorModel":
+        """This model with its shortfall fitted (module docstring) to feet's speed changes
+        (n,), errors along the heading (n,) and swing pairs' level changes (n,; default
+        none): the exponential scale's maximum likelihood, linear and non-negative in
+        SHORTFALL_FEATURES, on the feet that landed short."""
+        from scipy.optimize import minimize
+        s = shortfall(speed_change, error_along)
+        short = s > 0
+        if short.sum() < len(SHORTFALL_FEATURES):
+            raise UsageError(f"foothold error model: {int(short.sum())} feet landed short; "
+                             f"the shortfall needs at least {len(SHORTFALL_FEATURES)}")
+        X = shortfall_features(speed_change, pair_level)[short]
+        s = s[short]
+
+        def negative_log_likelihood(coef):
+            b = X @ coef
+            return float(np.sum(np.log(b) + s / b))
+
+        start = np.zeros(len(SHORTFALL_FEATURES))
+        start[0] = float(np.mean(s))
+        coef = minimize(negative_log_likelihood, start, method="L-BFGS-B",
+                        bounds=[(1e-4, None)] + [(0.0, None)] * (len(start) - 1)).x
+        return dc.replace(self, shortfall_coef=tuple(float(c) for c in coef))
 
     def sigma(self, speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
         """(n,) the error's size (m) per foot."""
@@ -220,6 +311,9 @@ class FootholdErrorModel:
             document.update(lurch_features=list(LURCH_FEATURES),
                             lurch_coef=self.lurch_coef.tolist(),
                             lurch_spread_m=float(self.lurch_spread_m))
+        if np.any(self.shortfall_coef > 0):
+            document.update(shortfall_features=list(SHORTFALL_FEATURES),
+                            shortfall_coef=self.shortfall_coef.tolist())
         write_json_atomic(path, document)
         return path
 
@@ -236,9 +330,14 @@ class FootholdErrorModel:
         if "lurch_coef" in document and document.get("lurch_features") != list(LURCH_FEATURES):
             raise UsageError(f"{path}: lurch_features {document.get('lurch_features')} are not "
                              f"{list(LURCH_FEATURES)}")
+        if ("shortfall_coef" in document
+                and document.get("shortfall_features") != list(SHORTFALL_FEATURES)):
+            raise UsageError(f"{path}: shortfall_features {document.get('shortfall_features')} "
+                             f"are not {list(SHORTFALL_FEATURES)}")
         return cls(document["coef"], document.get("meta", {}), document.get("tail", "gaussian"),
                    tuple(document.get("lurch_coef", (0.0,) * len(LURCH_FEATURES))),
-                   float(document.get("lurch_spread_m", 0.0)))
+                   float(document.get("lurch_spread_m", 0.0)),
+                   tuple(document.get("shortfall_coef", (0.0,) * len(SHORTFALL_FEATURES))))
 
 
 def _logistic(z) -> np.ndarray:

@@ -234,7 +234,7 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
         t[r, C_RISK] = 0.0
         if p[W_RISK] > 0.0 and safe[r]:
             t[r, C_RISK] = unsafe_risk(t, r, h_a, h_b, commands[r, 0] - v_com_x, commands[r, 1],
-                                       commands[r, 2], p)
+                                       commands[r, 2], c, s, p, usable)
             f += p[W_RISK] * t[r, C_RISK]
         if p[W_FALL] > 0.0 and safe[r]:
             f += p[W_FALL] * fall_risk(t, r, h_a, h_b, v_com_x, p)
@@ -533,7 +533,9 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
           else (0.0, 1.0, 2.0, 3.0) * 2 + (0.0,) * 9),
         *(foothold_error.lurch_coef if foothold_error is not None else (0.0,) * 5),
         foothold_error.lurch_spread_m if foothold_error is not None else 0.0,
-        1.0), float)
+        1.0,
+        *(foothold_error.shortfall_coef if foothold_error is not None else (0.0,) * 6)),
+        float)
 
 
 def _error_coefficients(sigmas, risk_weight, foothold_error):

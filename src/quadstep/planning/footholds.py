@@ -13,7 +13,7 @@ from quadstep.planning.compiled import jit
 from quadstep.motion_models.foothold_error import LAPLACE_MEAN_NORM
 from quadstep.planning.layout import (C_A, C_B, C_HEIGHT, C_USABLE, CLEARANCE, CLEARANCE_PER_MPS,
                                       ERROR_COEF, ERROR_SIGMAS, ERROR_TAIL, FALL_TABLE, FROM_REST, INV_GRID, LEVEL_DV,
-                                      LURCH_COEF, LURCH_SPREAD,
+                                      LURCH_COEF, LURCH_SPREAD, SHORTFALL_COEF,
                                       MAX_DH, ORIGIN_X, ORIGIN_Y, REVERSE_SPEED, STEP_UP_BOTH,
                                       STEP_UP_H, STEP_UP_MARGIN)
 
@@ -82,16 +82,51 @@ def _lurch_probability(dh, dh_partner, dv, p):
     return 1.0 / (1.0 + math.exp(-z))
 
 
+# The shortfall's look along the heading: at most this far (m) and this many steps.
+SHORTFALL_REACH_M, SHORTFALL_STEPS = 0.3, 16
+
+
 @jit
-def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, p):
+def shortfall_distance(x, y, ux, uy, p, usable):
+    """How far (m, up to SHORTFALL_REACH_M) from (x, y) along the unit direction (ux, uy)
+    the first cell lies that is not known safe: sphere tracing on the usable distance (each
+    cell's distance to the nearest unsafe one), at least half a grid cell per step."""
+    step_min = 0.5 / p[INV_GRID]
+    travelled = 0.0
+    for _ in range(SHORTFALL_STEPS):
+        d = _usable(x + travelled * ux, y + travelled * uy, p, usable)
+        if not d > 0.0:
+            return travelled
+        travelled += max(d, step_min)
+        if travelled >= SHORTFALL_REACH_M:
+            return SHORTFALL_REACH_M
+    return travelled
+
+
+@jit
+def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, c, s, p, usable):
     """The probability that either swing foot of successor r lands on an unsafe cell: each
     foot's error across its distance d to the nearest unsafe cell follows the foothold error
     model's tail with the size it gives there: Gaussian with per-axis spread s = sigma /
     sqrt(pi / 2), a miss by more than d with probability Q(d / s) (the normal tail);
     Laplace with scale b = sigma / LAPLACE_MEAN_NORM, exp(-d / b) / 2; or the mixture,
-    (1 - P(lurch)) Q(d / s) + P(lurch) Q(d / lurch spread). The feet count as independent:
-    the sum of the two (small) probabilities."""
+    (1 - P(lurch)) Q(d / s) + P(lurch) Q(d / lurch spread). Plus the model's shortfall:
+    a foot lands more than d' short, against the speed change dv (behind along the heading
+    (c, s) when dv >= 0, ahead when below), with probability exp(-d' / b) / 2, b from dv and
+    the pair's level change (motion_models.foothold_error), d' the distance from its
+    foothold in that direction to the first cell not known safe. The feet count as
+    independent: the sum of the (small) probabilities."""
     risk = 0.0
+    acc, dec = max(dv, 0.0), max(-dv, 0.0)
+    level = max(abs(_level(t[r, C_HEIGHT] - h_a)), abs(_level(t[r, C_HEIGHT + 1] - h_b)))
+    b_short = (p[SHORTFALL_COEF] + p[SHORTFALL_COEF + 1] * acc + p[SHORTFALL_COEF + 2] * dec
+               + level * (p[SHORTFALL_COEF + 3] + p[SHORTFALL_COEF + 4] * acc
+                          + p[SHORTFALL_COEF + 5] * dec))
+    if b_short > 0.0:
+        back = -1.0 if dv >= 0.0 else 1.0
+        for col in (C_A, C_B):
+            d_short = shortfall_distance(t[r, col], t[r, col + 1], back * c, back * s, p, usable)
+            risk += 0.5 * math.exp(-d_short / b_short)
     tail = p[ERROR_TAIL]
     dh = (t[r, C_HEIGHT] - h_a, t[r, C_HEIGHT + 1] - h_b)
     for k in range(2):

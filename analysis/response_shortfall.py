@@ -1,0 +1,217 @@
+"""How far swing feet land short of the planner's prediction, against the speed change, and
+the foothold error model's shortfall fitted to it: analysis/results/response_shortfall.{md,json}.
+
+    .venv/bin/python analysis/unsafe_footholds.py --terrains 60 --first-seed 0 \\
+        --maps truth camera --workers 2 --no-write --rows R0
+    .venv/bin/python analysis/unsafe_footholds.py --terrains 60 --first-seed 60 \\
+        --maps truth camera --workers 2 --no-write --rows R60
+    .venv/bin/python analysis/response_shortfall.py --rows R0 R60 [--write-models DIR]
+
+The rows are analysis/unsafe_footholds.py's, one per executed swing foot of the benchmark's
+tuning seeds: the first footstep of each plan against where its feet touched down. The error
+along the heading, counted against the speed change (command vx minus CoM vx: short when
+speeding up, long when slowing down), is the shortfall (motion_models/foothold_error.py). It
+fits the shortfall's scale on the even-seeded terrains and checks it on the odd-seeded ones
+(the share of feet more than 4, 6 and 8 cm short, observed against predicted, by speed
+change, with the other side's share beside it), then fits it on every row; --write-models
+adds that fit to DIR's foothold_error.json (its other coefficients unchanged).
+"""
+
+import argparse
+import json
+import os
+import shlex
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+RESULTS = os.path.join(HERE, "results")
+DISTANCES_M = (0.04, 0.06, 0.08)
+BINS_MPS = ((0.0, 0.15), (0.15, 0.3), (0.3, 0.5), (0.5, np.inf))
+LEVEL_M = 0.02      # a swing pair whose larger level change is above this changes level
+
+
+def load_rows(files):
+    """(seed, speed change, error along, error across, the swing pair's level change, the
+    error model's features (n, 7)) arrays of the rows in the files (no yaw-rate command: the
+    benchmark's action set has none). A row's partner is the other foot of its footstep
+    (the same run, map and time)."""
+    from quadstep.motion_models.foothold_error import error_features, pair_level_change
+    rows = []
+    for name in files:
+        with open(name) as f:
+            rows += json.load(f)
+    seed = np.array([int(r["name"].rsplit("_", 1)[1]) for r in rows])
+    dv = np.array([r["command_vx"] - r["com_vx"] for r in rows], float)
+    along = np.array([r["error_along"] for r in rows], float)
+    across = np.array([r["error_across"] for r in rows], float)
+    level = np.array([r["level_change"] if r["level_change"] is not None else np.nan
+                      for r in rows], float)
+    footsteps = {}
+    for k, r in enumerate(rows):
+        footsteps.setdefault((r["name"], r["map"], r["t"]), []).append(k)
+    partner = level.copy()              # a foot without a partner row: its own
+    for pair in footsteps.values():
+        if len(pair) == 2:
+            partner[pair[0]], partner[pair[1]] = level[pair[1]], level[pair[0]]
+    lateral = np.array([r["command_vy"] for r in rows], float)
+    return (seed, dv, along, across, pair_level_change(level, partner),
+            error_features(dv, level, lateral, np.zeros(len(dv))))
+
+
+def core_calibration(model, features, across):
+    """The share of feet whose error across the heading exceeds each of DISTANCES_M,
+    observed against the core's prediction (one side: half of `beyond`)."""
+    return [dict(distance_m=d, observed=float(np.mean(np.abs(across) > d)),
+                 predicted=float(np.mean(model.beyond(features, d))))
+            for d in DISTANCES_M]
+
+
+def calibration(model, dv, along, level):
+    """Per swing pair (on its own level or changing level by more than 2 cm), direction and
+    speed-change bin: feet, and the observed and predicted shares short by more than each of
+    DISTANCES_M, with the observed share long by as much."""
+    from quadstep.motion_models.foothold_error import shortfall
+    short = shortfall(dv, along)
+    table = []
+    for pair, on_pair in (("level", level <= LEVEL_M), ("changes level", level > LEVEL_M)):
+        for sign, label in ((1, "speeding up"), (-1, "slowing down")):
+            for lo, hi in BINS_MPS:
+                m = (on_pair & (np.abs(dv) >= lo) & (np.abs(dv) < hi)
+                     & ((dv >= 0) if sign > 0 else (dv < 0)))
+                if m.sum() == 0:
+                    continue
+                table.append(dict(
+                    pair=pair, direction=label, low=lo, high=hi, feet=int(m.sum()),
+                    observed=[float(np.mean(short[m] > d)) for d in DISTANCES_M],
+                    predicted=[float(np.mean(model.shortfall_beyond(dv[m], d, level[m])))
+                               for d in DISTANCES_M],
+                    other_side=[float(np.mean(-short[m] > d)) for d in DISTANCES_M]))
+    return table
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rows", nargs="+", required=True, metavar="JSON",
+                        help="rows of analysis/unsafe_footholds.py --rows")
+    parser.add_argument("--models", default=os.path.join("models", "motion", "surrogate"),
+                        metavar="DIR", help="the model set whose error model gets the fit")
+    parser.add_argument("--write-models", default=None, metavar="DIR",
+                        help="write the model set's error model, with the shortfall, into DIR")
+    parser.add_argument("--fit-core", action="store_true",
+                        help="also refit the error's symmetric core on the rows (Laplace tail)")
+    parser.add_argument("--name", default="response_shortfall")
+    parser.add_argument("--no-write", action="store_true", help="print, write no results")
+    args = parser.parse_args(argv)
+
+    from quadstep.errors import UsageError
+    from quadstep.motion_models.foothold_error import FootholdErrorModel, SHORTFALL_FEATURES
+    for name in args.rows:
+        if not os.path.isfile(name):
+            print(f"error: --rows {name}: no such file", file=sys.stderr)
+            return 2
+    if args.write_models is not None and not os.path.isdir(args.write_models):
+        print(f"error: --write-models {args.write_models}: not a directory", file=sys.stderr)
+        return 2
+    try:
+        base = FootholdErrorModel.load(args.models)
+    except UsageError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    if base is None:
+        print(f"error: --models {args.models}: no foothold_error.json", file=sys.stderr)
+        return 2
+
+    seed, dv, along, across, level, features = load_rows(args.rows)
+    even = seed % 2 == 0
+    norm = np.hypot(along, across)
+    core_held_out = None
+    if args.fit_core:
+        core = FootholdErrorModel.fit(features[even], norm[even], tail="laplace")
+        core_held_out = core_calibration(core, features[~even], across[~even])
+        base = FootholdErrorModel.fit(features, norm, dict(
+            source="analysis/response_shortfall.py --fit-core", rows=int(len(dv)),
+            terrain_seeds=[int(seed.min()), int(seed.max())],
+            generator="the random-terrain benchmark's tuning seeds "
+                      "(analysis/unsafe_footholds.py)"), tail="laplace")
+    held_out = calibration(base.with_shortfall(dv[even], along[even], level[even]),
+                           dv[~even], along[~even], level[~even])
+    fitted = base.with_shortfall(dv, along, level)
+    meta = dict(fitted.meta, shortfall=dict(
+        source="analysis/response_shortfall.py", rows=int(len(dv)),
+        terrain_seeds=[int(seed.min()), int(seed.max())],
+        generator="the random-terrain benchmark's tuning seeds (analysis/unsafe_footholds.py)"))
+    fitted = FootholdErrorModel(fitted.coef, meta, fitted.tail, tuple(fitted.lurch_coef),
+                                fitted.lurch_spread_m, tuple(fitted.shortfall_coef))
+
+    command = shlex.join([".venv/bin/python", "analysis/response_shortfall.py", "--rows",
+                          *[os.path.basename(r) for r in args.rows]]
+                         + (["--fit-core"] if args.fit_core else [])
+                         + (["--write-models", args.write_models] if args.write_models else []))
+    coef_text = ", ".join(f"{c:.4f} x {f}" for c, f in zip(fitted.shortfall_coef,
+                                                           SHORTFALL_FEATURES))
+    lines = [
+        "# The response shortfall: feet land short of the prediction, against the speed change",
+        "",
+        f"Produced by `{command}` (the rows of analysis/unsafe_footholds.py on terrain seeds "
+        f"{seed.min()}-{seed.max()}, both maps: {len(dv)} swing feet; each file written by "
+        "`analysis/unsafe_footholds.py --terrains 60 --first-seed S --maps truth camera "
+        "--workers 2 --no-write --rows FILE`). Shortfall: how far a foot "
+        "landed behind its predicted foothold along the heading when the command was at or "
+        "above the CoM's forward speed, ahead of it when below (negative: the other way).",
+        "",
+        "Fitted on the even terrain seeds, checked on the odd ones: the share of feet more than "
+        "d short, observed against the model's exp(-d / b) / 2, and the share more than d "
+        "the other way; a swing pair changes level where either foot's level change at its "
+        "predicted foothold exceeds 2 cm (a gap's depth counts as none):",
+        "",
+        "| swing pair | speed change | m/s | feet | " + " | ".join(
+            f"> {d * 100:.0f} cm short: observed / predicted" for d in DISTANCES_M)
+        + " | " + " | ".join(f"> {d * 100:.0f} cm the other way" for d in DISTANCES_M) + " |",
+        "| --- | --- | --- | --- | " + " | ".join("---" for _ in DISTANCES_M) + " | "
+        + " | ".join("---" for _ in DISTANCES_M) + " |",
+    ]
+    for row in held_out:
+        span = f"{row['low']:.2f}-{row['high']:.2f}" if np.isfinite(row["high"]) else \
+            f"> {row['low']:.2f}"
+        shares = " | ".join(f"{o * 100:.1f} % / {p * 100:.1f} %"
+                            for o, p in zip(row["observed"], row["predicted"]))
+        other = " | ".join(f"{o * 100:.1f} %" for o in row["other_side"])
+        lines.append(f"| {row['pair']} | {row['direction']} | {span} | {row['feet']} | "
+                     f"{shares} | {other} |")
+    lines += ["", f"Fitted on every row: b = {coef_text} (m)."]
+    if core_held_out is not None:
+        from quadstep.motion_models.foothold_error import FEATURES
+        lines += ["", "The symmetric core refitted on the same rows (--fit-core: the mean error "
+                  "norm, non-negative least squares, Laplace tail), fitted on the even seeds: the "
+                  "share of feet whose error across the heading exceeds d on the odd ones, "
+                  "observed / predicted: " + ", ".join(
+                      f"{r['distance_m'] * 100:.0f} cm {r['observed'] * 100:.1f} % / "
+                      f"{r['predicted'] * 100:.1f} %" for r in core_held_out) + ". On every "
+                  "row: sigma = " + ", ".join(f"{c:.4f} x {f}" for c, f in zip(fitted.coef,
+                                                                             FEATURES)) + "."]
+    if args.write_models:
+        lines.append(f"Written to `{args.write_models}/foothold_error.json`.")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if args.write_models:
+        fitted.save(args.write_models)
+    if not args.no_write:
+        from quadstep.files import write_json_atomic, write_text_atomic
+        os.makedirs(RESULTS, exist_ok=True)
+        write_text_atomic(os.path.join(RESULTS, f"{args.name}.md"), text)
+        write_json_atomic(os.path.join(RESULTS, f"{args.name}.json"), dict(
+            command=command, rows=int(len(dv)), terrain_seeds=[int(seed.min()), int(seed.max())],
+            shortfall_features=list(SHORTFALL_FEATURES),
+            shortfall_coef=[float(c) for c in fitted.shortfall_coef],
+            held_out=[dict(r, high=None if not np.isfinite(r["high"]) else r["high"])
+                      for r in held_out],
+            core_coef=[float(c) for c in fitted.coef], core_tail=fitted.tail,
+            core_held_out=core_held_out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.join(os.path.dirname(HERE), "src"))
+    sys.exit(main())
