@@ -101,6 +101,8 @@ def main(argv=None) -> int:
                         help="write the model set's error model, with the shortfall, into DIR")
     parser.add_argument("--fit-core", action="store_true",
                         help="also refit the error's symmetric core on the rows (Laplace tail)")
+    parser.add_argument("--level-only", action="store_true",
+                        help="the shortfall's level-change terms alone (none on a pair's own level)")
     parser.add_argument("--name", default="response_shortfall")
     parser.add_argument("--no-write", action="store_true", help="print, write no results")
     args = parser.parse_args(argv)
@@ -135,9 +137,10 @@ def main(argv=None) -> int:
             terrain_seeds=[int(seed.min()), int(seed.max())],
             generator="the random-terrain benchmark's tuning seeds "
                       "(analysis/unsafe_footholds.py)"), tail="laplace")
-    held_out = calibration(base.with_shortfall(dv[even], along[even], level[even]),
+    held_out = calibration(base.with_shortfall(dv[even], along[even], level[even],
+                                               args.level_only),
                            dv[~even], along[~even], level[~even])
-    fitted = base.with_shortfall(dv, along, level)
+    fitted = base.with_shortfall(dv, along, level, args.level_only)
     meta = dict(fitted.meta, shortfall=dict(
         source="analysis/response_shortfall.py", rows=int(len(dv)),
         terrain_seeds=[int(seed.min()), int(seed.max())],
@@ -148,6 +151,7 @@ def main(argv=None) -> int:
     command = shlex.join([".venv/bin/python", "analysis/response_shortfall.py", "--rows",
                           *[os.path.basename(r) for r in args.rows]]
                          + (["--fit-core"] if args.fit_core else [])
+                         + (["--level-only"] if args.level_only else [])
                          + (["--write-models", args.write_models] if args.write_models else []))
     coef_text = ", ".join(f"{c:.4f} x {f}" for c, f in zip(fitted.shortfall_coef,
                                                            SHORTFALL_FEATURES))

@@ -1034,6 +1034,14 @@ def test_the_shortfall_fit_recovers_its_scale_and_round_trips(tmp_path):
     assert_allclose(fitted.shortfall_coef[4], 0.5, rtol=0.15)
     assert_allclose(fitted.coef, base.coef) and fitted.tail == "laplace"
     assert_allclose(fitted.shortfall_beyond([0.5], 0.03), 0.5 * np.exp(-0.03 / 0.03), rtol=0.1)
+    # level_only: the level-change terms alone, fitted on the pairs that change level.
+    b_level = level * (0.3 + 0.6 * np.maximum(dv, 0))
+    short_level = np.where(level > 0, rng.exponential(np.maximum(b_level, 1e-9)), -0.001)
+    only = base.with_shortfall(dv, np.where(dv >= 0, -short_level, short_level), level,
+                               level_only=True)
+    assert np.all(only.shortfall_coef[:3] == 0)
+    assert_allclose(only.shortfall_coef[3:], [0.3, 0.6, 0.0], atol=0.05)
+    assert np.all(only.shortfall_beyond([0.4, -0.4], 0.02) == 0)        # a pair on its level
     fitted.save(tmp_path)
     assert_allclose(FootholdErrorModel.load(tmp_path).shortfall_coef, fitted.shortfall_coef)
     base.save(tmp_path)

@@ -238,9 +238,15 @@ def test_a_signal_that_another_thread_receives_waits_until_the_record_is_kept(tm
         time.sleep(0.05)          # the main thread passes bytecode boundaries meanwhile
 
     monkeypatch.setattr(os, "fsync", fsync_then_signal)
-    with pytest.raises(KeyboardInterrupt):
-        stream.add("a", {"x": 1})
+    # Ctrl-C's own handler, whatever an earlier test of this process left installed.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            stream.add("a", {"x": 1})
+        assert sent.is_set()                  # the signal came during the write
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # restored
+    finally:
+        signal.signal(signal.SIGINT, previous)
     monkeypatch.setattr(os, "fsync", real_fsync)
     assert len(stream) == 1 and _streamed_runs(stream.path) == 1
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     stream.close()

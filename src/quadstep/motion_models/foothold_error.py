@@ -193,14 +193,19 @@ class FootholdErrorModel:
         p[some] = 0.5 * np.exp(-np.maximum(d[some], 0.0) / b[some])
         return p
 
-    def with_shortfall(self, speed_change, error_along, pair_level=None) -> "FootholdErrorModel":
+    def with_shortfall(self, speed_change, error_along, pair_level=None,
+                       level_only=False) -> "FootholdErrorModel":
         """This model with its shortfall fitted (module docstring) to feet's speed changes
         (n,), errors along the heading (n,) and swing pairs' level changes (n,; default
         none): the exponential scale's maximum likelihood, linear and non-negative in
-        SHORTFALL_FEATURES, on the feet that landed short."""
+        SHORTFALL_FEATURES, on the feet that landed short. With `level_only` the scale has
+        the level-change terms alone (no shortfall where the pair lands on its own level),
+        fitted on the feet whose pair changes level."""
         from scipy.optimize import minimize
         s = shortfall(speed_change, error_along)
         short = s > 0
+        if level_only:
+            short &= shortfall_features(speed_change, pair_level)[:, 3] > 0
         if short.sum() < len(SHORTFALL_FEATURES):
             raise UsageError(f"foothold error model: {int(short.sum())} feet landed short; "
                              f"the shortfall needs at least {len(SHORTFALL_FEATURES)}")
@@ -212,9 +217,13 @@ class FootholdErrorModel:
             return float(np.sum(np.log(b) + s / b))
 
         start = np.zeros(len(SHORTFALL_FEATURES))
-        start[0] = float(np.mean(s))
-        coef = minimize(negative_log_likelihood, start, method="L-BFGS-B",
-                        bounds=[(1e-4, None)] + [(0.0, None)] * (len(start) - 1)).x
+        bounds = [(1e-4, None)] + [(0.0, None)] * (len(start) - 1)
+        if level_only:
+            start[3] = float(np.mean(s / X[:, 3]))
+            bounds = [(0.0, 0.0)] * 3 + [(1e-4, None), (0.0, None), (0.0, None)]
+        else:
+            start[0] = float(np.mean(s))
+        coef = minimize(negative_log_likelihood, start, method="L-BFGS-B", bounds=bounds).x
         return dc.replace(self, shortfall_coef=tuple(float(c) for c in coef))
 
     def sigma(self, speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
