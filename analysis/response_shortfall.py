@@ -18,6 +18,7 @@ adds that fit to DIR's foothold_error.json (its other coefficients unchanged).
 """
 
 import argparse
+import dataclasses as dc
 import json
 import os
 import shlex
@@ -145,8 +146,7 @@ def main(argv=None) -> int:
         source="analysis/response_shortfall.py", rows=int(len(dv)),
         terrain_seeds=[int(seed.min()), int(seed.max())],
         generator="the random-terrain benchmark's tuning seeds (analysis/unsafe_footholds.py)"))
-    fitted = FootholdErrorModel(fitted.coef, meta, fitted.tail, tuple(fitted.lurch_coef),
-                                fitted.lurch_spread_m, tuple(fitted.shortfall_coef))
+    fitted = dc.replace(fitted, meta=meta)
 
     command = shlex.join([".venv/bin/python", "analysis/response_shortfall.py", "--rows",
                           *[os.path.basename(r) for r in args.rows]]

@@ -52,9 +52,9 @@ with acc / dec the acceleration / deceleration (m/s, the positive / negative par
 vx - CoM vx) and L the swing pair's level change (m, the larger |level change| of the two
 feet, as above): where the pair lands on its own level (flat ground, across a gap) the tail
 is several times thinner than where it changes level (FootholdErrorModel.with_shortfall:
-the exponential's maximum likelihood on the feet that fell short). The planner's risk price adds it for the distance from each foothold to the
-first cell not known safe in that direction (planning/footholds.unsafe_risk). All zeros (a file
-without it): none.
+the exponential's maximum likelihood on the feet that fell short). The planner's risk
+price adds it for the distance from each foothold to the first cell not known safe in that
+direction (planning/footholds.unsafe_risk). All zeros (a file without it): none.
 """
 
 import dataclasses as dc
@@ -203,14 +203,14 @@ class FootholdErrorModel:
         fitted on the feet whose pair changes level."""
         from scipy.optimize import minimize
         s = shortfall(speed_change, error_along)
+        X = shortfall_features(speed_change, pair_level)
         short = s > 0
         if level_only:
-            short &= shortfall_features(speed_change, pair_level)[:, 3] > 0
+            short &= X[:, 3] > 0
         if short.sum() < len(SHORTFALL_FEATURES):
             raise UsageError(f"foothold error model: {int(short.sum())} feet landed short; "
                              f"the shortfall needs at least {len(SHORTFALL_FEATURES)}")
-        X = shortfall_features(speed_change, pair_level)[short]
-        s = s[short]
+        X, s = X[short], s[short]
 
         def negative_log_likelihood(coef):
             b = X @ coef

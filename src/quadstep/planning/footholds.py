@@ -117,8 +117,9 @@ def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, c, s, p, usable):
     foothold in that direction to the first cell not known safe. The feet count as
     independent: the sum of the (small) probabilities."""
     risk = 0.0
+    dh = (t[r, C_HEIGHT] - h_a, t[r, C_HEIGHT + 1] - h_b)
     acc, dec = max(dv, 0.0), max(-dv, 0.0)
-    level = max(abs(_level(t[r, C_HEIGHT] - h_a)), abs(_level(t[r, C_HEIGHT + 1] - h_b)))
+    level = max(abs(_level(dh[0])), abs(_level(dh[1])))
     b_short = (p[SHORTFALL_COEF] + p[SHORTFALL_COEF + 1] * acc + p[SHORTFALL_COEF + 2] * dec
                + level * (p[SHORTFALL_COEF + 3] + p[SHORTFALL_COEF + 4] * acc
                           + p[SHORTFALL_COEF + 5] * dec))
@@ -128,7 +129,6 @@ def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, c, s, p, usable):
             d_short = shortfall_distance(t[r, col], t[r, col + 1], back * c, back * s, p, usable)
             risk += 0.5 * math.exp(-d_short / b_short)
     tail = p[ERROR_TAIL]
-    dh = (t[r, C_HEIGHT] - h_a, t[r, C_HEIGHT + 1] - h_b)
     for k in range(2):
         sigma = _error_sigma(dh[k], dv, vy, wz, p)
         d = t[r, C_USABLE + k]
