@@ -57,8 +57,24 @@ def load_rows(files):
         if len(pair) == 2:
             partner[pair[0]], partner[pair[1]] = level[pair[1]], level[pair[0]]
     lateral = np.array([r["command_vy"] for r in rows], float)
+    unsafe = np.array([bool(r["unsafe"]) for r in rows])
     return (seed, dv, along, across, pair_level_change(level, partner),
-            error_features(dv, level, lateral, np.zeros(len(dv))))
+            error_features(dv, level, lateral, np.zeros(len(dv))), unsafe)
+
+
+def unsafe_against_the_speed_change(dv, along, unsafe) -> dict:
+    """Of the unsafe touchdowns: how many erred along the heading against the speed change
+    by more than 2 cm, and, speeding up / slowing down by more than 0.15 m/s, how many and how
+    far (m) short / long those landed."""
+    from quadstep.motion_models.foothold_error import shortfall
+    short = shortfall(dv, along)
+    out = dict(unsafe=int(unsafe.sum()), against=int(np.sum(unsafe & (short > 0.02))))
+    for label, m in (("speeding_up", unsafe & (dv > 0.15)), ("slowing_down", unsafe & (dv < -0.15))):
+        against = m & (short > 0)
+        out[label] = dict(touchdowns=int(m.sum()), against=int(against.sum()),
+                          range_m=[float(short[against].min()), float(short[against].max())]
+                          if against.any() else None)
+    return out
 
 
 def core_calibration(model, features, across):
@@ -126,7 +142,8 @@ def main(argv=None) -> int:
         print(f"error: --models {args.models}: no foothold_error.json", file=sys.stderr)
         return 2
 
-    seed, dv, along, across, level, features = load_rows(args.rows)
+    seed, dv, along, across, level, features, unsafe = load_rows(args.rows)
+    traced = unsafe_against_the_speed_change(dv, along, unsafe)
     even = seed % 2 == 0
     norm = np.hypot(along, across)
     core_held_out = None
@@ -164,6 +181,14 @@ def main(argv=None) -> int:
         "--workers 2 --no-write --rows FILE`). Shortfall: how far a foot "
         "landed behind its predicted foothold along the heading when the command was at or "
         "above the CoM's forward speed, ahead of it when below (negative: the other way).",
+        "",
+        f"Of the {traced['unsafe']} unsafe touchdowns among them, {traced['against']} erred along "
+        "the heading against the speed change by more than 2 cm. " + " ".join(
+            f"{label} by more than 0.15 m/s: {t['touchdowns']}, of which {t['against']} landed "
+            f"{word} by {t['range_m'][0] * 100:.1f}-{t['range_m'][1] * 100:.1f} cm."
+            for label, word, t in (("Speeding up", "short", traced["speeding_up"]),
+                                   ("Slowing down", "long", traced["slowing_down"]))
+            if t["range_m"] is not None),
         "",
         "Fitted on the even terrain seeds, checked on the odd ones: the share of feet more than "
         "d short, observed against the model's exp(-d / b) / 2, and the share more than d "
@@ -207,6 +232,7 @@ def main(argv=None) -> int:
         write_text_atomic(os.path.join(RESULTS, f"{args.name}.md"), text)
         write_json_atomic(os.path.join(RESULTS, f"{args.name}.json"), dict(
             command=command, rows=int(len(dv)), terrain_seeds=[int(seed.min()), int(seed.max())],
+            unsafe_touchdowns=traced,
             shortfall_features=list(SHORTFALL_FEATURES),
             shortfall_coef=[float(c) for c in fitted.shortfall_coef],
             held_out=[dict(r, high=None if not np.isfinite(r["high"]) else r["high"])

@@ -39,8 +39,9 @@ analysis/foothold_error.py and stored as ``foothold_error.json`` beside a model 
 
 The error along the heading is not symmetric: the black box answers a speed change less
 than the models predict more often than more (on the benchmark's tuning walks, after an
-acceleration of 0.3-0.5 m/s 11 % of swing feet land over 4 cm short, under 1 % over 4 cm
-long: analysis/response_shortfall.py). The model's `shortfall` gives that one-sided part:
+acceleration of 0.3-0.5 m/s 18 % of the feet of swing pairs that change level and 4 % of
+those of pairs on their own level land over 4 cm short, none over 4 cm long:
+analysis/results/response_shortfall.md). The model's `shortfall` gives that one-sided part:
 a foot lands more than d behind its prediction, counted against the speed change
 (behind along the heading when the command exceeds the CoM's forward speed, ahead of it
 when below), with the probability
