@@ -91,13 +91,12 @@ def _walk(job):
     attitude = models.attitude if scenario.planner.attitude_correction else None
     if attitude is not None:
         # The planner's first footstep: bent by the trunk's tilt at its touchdown, in the
-        # regime of the level changes under it (the features as the correction was fitted on).
-        from quadstep.motion_models.attitude import ANGLE_SCALE_RAD, attitude_samples
+        # regime of the level changes under it, with its speed change (the features as the
+        # correction was fitted on).
+        from quadstep.motion_models.attitude import attitude_samples
         features, _, regime, _ = attitude_samples(records, terrain.height_at, models,
                                                   f"walk{seed}")
-        predicted += attitude.correction(features[:, 1] * ANGLE_SCALE_RAD,
-                                         features[:, 2] * ANGLE_SCALE_RAD,
-                                         data.swing_diagonal, regime)
+        predicted += attitude.of_features(features, data.swing_diagonal, regime)
     index = {float(r.time_s): k for k, r in enumerate(records)}
     rows = []      # one per swing foot: its error (x, y), dv, its level change (twice), vy,
     #                yaw rate, its swing partner's level change

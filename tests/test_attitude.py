@@ -1,5 +1,6 @@
 """The attitude correction of the first footstep: its fit, its file, and the planner's use."""
 
+import dataclasses
 import json
 import math
 
@@ -9,9 +10,11 @@ from numpy.testing import assert_allclose
 
 from quadstep.errors import UsageError
 from quadstep.interfaces import HighLevelState, tilt_of_rotation
-from quadstep.motion_models.attitude import (ANGLE_SCALE_RAD, ATTITUDE_FILE, LEVEL_CHANGE_M,
-                                             OUTPUTS, AttitudeCorrection, attitude_features,
-                                             fit_attitude_correction, regime_of)
+from quadstep.motion_models.attitude import (ANGLE_SCALE_RAD, ATTITUDE_FILE, FEATURE_NAMES,
+                                             LEVEL_CHANGE_M, OUTPUTS, SPEED_SCALE_MPS,
+                                             TILT_FEATURES, AttitudeCorrection,
+                                             attitude_features, fit_attitude_correction,
+                                             regime_of)
 from quadstep.motion_models.terrain import MAX_LEVEL_CHANGE_M
 from quadstep.perception.costmap import distance_to_unsafe_m
 from quadstep.perception.grid import FootCostmap
@@ -19,6 +22,8 @@ from quadstep.planning import PlannerState, astar_plan
 from test_planning import Config, corridor, costmap, linear_models, start_state
 
 CDM_DY, FDM_DY, CVM_VY = OUTPUTS.index("cdm_dy"), OUTPUTS.index("fdm_dy"), OUTPUTS.index("cvm_vy")
+CDM_DX, FDM_DX = OUTPUTS.index("cdm_dx"), OUTPUTS.index("fdm_dx")
+N_FEATURES = len(FEATURE_NAMES)
 
 
 def rot_x(a):
@@ -58,17 +63,34 @@ def test_fit_recovers_known_weights_per_diagonal_and_regime():
     n = 8000
     roll, pitch = rng.normal(0, 0.006, n), rng.normal(0, 0.004, n)
     diagonal, regime = rng.integers(0, 2, n), rng.integers(0, 2, n)
-    truth = rng.normal(0, 0.02, (2, 2, 3, 8))
-    X = attitude_features(roll, pitch)
+    speed_change = rng.uniform(-0.8, 0.8, n)
+    truth = rng.normal(0, 0.02, (2, 2, N_FEATURES, 8))
+    X = attitude_features(roll, pitch, speed_change)
     Y = np.einsum("nk,nko->no", X, truth[diagonal, regime]) + rng.normal(0, 0.002, (n, 8))
     model = fit_attitude_correction(X, diagonal, regime, Y, alpha=1e-6)
     assert_allclose(model.weights, truth, atol=2e-3)
-    # The correction is that map: a roll of one scale unit adds the roll row.
+    # The correction is that map: a roll of one scale unit adds the roll row, speeding up
+    # by one scale unit the speed-up row, slowing down the slow-down row.
     got = model.correction(ANGLE_SCALE_RAD, 0.0, 1, 0)[0]
     assert_allclose(got, model.weights[1, 0, 0] + model.weights[1, 0, 1], atol=1e-12)
-    assert_allclose(model.offsets(ANGLE_SCALE_RAD, 0.0, 1)[1],
-                    model.weights[1, 1, 0] + model.weights[1, 1, 1], atol=1e-12)
+    w = model.weights[0, 1]
+    assert_allclose(model.correction(0.0, 0.0, 0, 1, 2 * SPEED_SCALE_MPS)[0], w[0] + 2 * w[3],
+                    atol=1e-12)
+    assert_allclose(model.correction(0.0, 0.0, 0, 1, -SPEED_SCALE_MPS)[0], w[0] + w[4],
+                    atol=1e-12)
+    # The planner's offsets: the tilt's part, then the two slopes, per regime.
+    offsets = model.offsets(ANGLE_SCALE_RAD, 0.0, 1)
+    assert offsets.shape == (2, 3, 8)
+    assert_allclose(offsets[1, 0], model.weights[1, 1, 0] + model.weights[1, 1, 1], atol=1e-12)
+    assert_allclose(offsets[:, 1:], model.weights[1, :, 3:], atol=0)
     assert model.meta["samples"][0][1] == int(((diagonal == 0) & (regime == 1)).sum())
+
+
+def test_the_speed_change_features_are_one_sided():
+    X = attitude_features([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.3, -0.2, 0.0])
+    assert_allclose(X[:, 3], [0.3 / SPEED_SCALE_MPS, 0.0, 0.0])
+    assert_allclose(X[:, 4], [0.0, 0.2 / SPEED_SCALE_MPS, 0.0])
+    assert_allclose(attitude_features(0.01, 0.0), [[1.0, 1.0, 0.0, 0.0, 0.0]])
 
 
 def test_ridge_shrinks_the_slopes_not_the_constant():
@@ -87,7 +109,9 @@ def test_ridge_shrinks_the_slopes_not_the_constant():
 
 
 def test_save_load_round_trip_and_bad_files(tmp_path):
-    model = AttitudeCorrection(np.arange(96, dtype=float).reshape(2, 2, 3, 8) * 1e-3, {"walks": 3})
+    size = 2 * 2 * N_FEATURES * 8
+    model = AttitudeCorrection(np.arange(size, dtype=float).reshape(2, 2, N_FEATURES, 8) * 1e-3,
+                               {"walks": 3})
     model.save(tmp_path)
     back = AttitudeCorrection.load(tmp_path)
     assert_allclose(back.weights, model.weights)
@@ -95,6 +119,16 @@ def test_save_load_round_trip_and_bad_files(tmp_path):
     assert AttitudeCorrection.load(tmp_path / "nowhere") is None
     path = tmp_path / ATTITUDE_FILE
     document = json.loads(path.read_text())
+    # A file from before the speed change terms (tilt features only) loads with them zero.
+    tilt = dict(document, features=list(TILT_FEATURES),
+                weights=np.array(document["weights"])[:, :, :len(TILT_FEATURES)].tolist())
+    path.write_text(json.dumps(tilt))
+    old = AttitudeCorrection.load(tmp_path)
+    assert_allclose(old.weights[:, :, :len(TILT_FEATURES)], model.weights[:, :, :len(TILT_FEATURES)])
+    assert not old.weights[:, :, len(TILT_FEATURES):].any()
+    path.write_text(json.dumps(dict(document, features=["1", "roll"])))
+    with pytest.raises(UsageError, match="features"):
+        AttitudeCorrection.load(tmp_path)
     document["weights"] = [[1.0, 2.0]]
     path.write_text(json.dumps(document))
     with pytest.raises(UsageError, match="weights must be"):
@@ -119,7 +153,7 @@ def test_planner_state_carries_the_tilt_of_the_high_level_state():
 def sideways_correction(cdm_dy=0.0, fdm_dy=0.0, cvm_vy=0.0, per_roll=0.0, regimes=(0, 1)):
     """A correction that moves the CoM, the swing feet or the next vy sideways: a constant,
     and `per_roll` (m per scale unit of roll) on the CoM and the feet, in `regimes`."""
-    w = np.zeros((2, 2, 3, 8))
+    w = np.zeros((2, 2, N_FEATURES, 8))
     for g in regimes:
         w[:, g, 0, CDM_DY], w[:, g, 0, FDM_DY], w[:, g, 0, CVM_VY] = cdm_dy, fdm_dy, cvm_vy
         w[:, g, 1, CDM_DY] = w[:, g, 1, FDM_DY] = per_roll
@@ -149,6 +183,33 @@ def test_the_correction_bends_the_first_footstep_only():
     # Heading +y: the base's +y is the world's -x.
     assert_allclose(a.com_poses_W[0, 0] - b.com_poses_W[0, 0], -0.02, atol=1e-12)
     assert_allclose(a.com_poses_W[0, 1] - b.com_poses_W[0, 1], 0.0, atol=1e-12)
+
+
+def test_the_first_footstep_is_bent_by_its_own_speed_change():
+    """Speeding up by dv moves the first footstep by dv / SPEED_SCALE_MPS times the speed-up
+    row, slowing down by the slow-down row; the tilt's constant acts whatever the command."""
+    models, goal = linear_models(), (3.0, 0.0)
+    start = start_state()                       # v_com 1 m/s
+    w = np.zeros((2, 2, N_FEATURES, 8))
+    w[:, :, 3, [CDM_DX, FDM_DX]] = 0.01         # +1 cm per scale unit of speeding up
+    w[:, :, 4, [CDM_DX, FDM_DX]] = -0.02        # -2 cm per scale unit of slowing down
+    w[:, :, 0, CDM_DY] = 0.005
+    bent_by = AttitudeCorrection(w)
+    signs = []
+    for speed in (0.4, 1.0, 1.3):
+        slow = dataclasses.replace(start, v_com_B=np.array([speed, 0.0, 0.0]))
+        config = Config(horizon=1)
+        plain = astar_plan(slow, goal, models, costmap(corridor), config)
+        bent = astar_plan(slow, goal, models, costmap(corridor), config, attitude=bent_by)
+        assert_allclose(bent.commands, plain.commands)
+        dv = plain.commands[0, 0] - speed
+        expected = (0.01 * max(dv, 0.0) - 0.02 * max(-dv, 0.0)) / SPEED_SCALE_MPS
+        assert_allclose(bent.com_poses_W[0, :2] - plain.com_poses_W[0, :2], [expected, 0.005],
+                        atol=1e-12)
+        assert_allclose(bent.footholds_W[0, :, 0] - plain.footholds_W[0, :, 0], expected,
+                        atol=1e-12)
+        signs.append(np.sign(round(dv, 6)))
+    assert signs == [1.0, 0.0, -1.0]     # it sped up, held the speed, slowed down
 
 
 def test_the_correction_can_make_every_first_step_unsafe():

@@ -49,6 +49,7 @@ import typing
 import numpy as np
 
 from quadstep.motion_models.attitude import LEVEL_CHANGE_M
+from quadstep.motion_models.attitude import SPEED_SCALE_MPS as ATTITUDE_SPEED_SCALE_MPS
 from quadstep.motion_models.terrain import HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.compiled import grow, jit, monotonic_s
@@ -195,7 +196,8 @@ def _place(nodes, n, a, b, c, s, y, r, p, usable, height, t):
 def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrain, t, keys,
             safe, first_offsets, first):
     """Expands node n: every successor's row of table t, key and f, and whether it is safe.
-    With `first` (n is the start) each prediction gets first_offsets[its regime] added."""
+    With `first` (n is the start) each prediction gets the attitude correction of its regime
+    and speed change added (first_offsets (2, 3, 8), AttitudeCorrection.offsets)."""
     swing = int(nodes[n, N_SWING])
     a, b = FEET_OF_DIAGONAL[swing]
     c_, d_ = FEET_OF_DIAGONAL[1 - swing]
@@ -219,9 +221,12 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
         if first:
             # The attitude correction of the first footstep, in the regime of the level
             # changes under its footholds (motion_models/attitude.py); then placed again.
+            # Its speed change: the tilt's part, and per SPEED_SCALE_MPS speeding up or slowing down.
             regime = _attitude_regime(t[r, C_HEIGHT] - h_a, t[r, C_HEIGHT + 1] - h_b,
                                       nodes[n, N_HEIGHTS + c_] - nodes[n, N_HEIGHTS + d_])
-            y[r] += first_offsets[regime]
+            dv = (commands[r, 0] - v_com_x) / ATTITUDE_SPEED_SCALE_MPS
+            y[r] += (first_offsets[regime, 0] + max(dv, 0.0) * first_offsets[regime, 1]
+                     + max(-dv, 0.0) * first_offsets[regime, 2])
             _place(nodes, n, a, b, c, s, y, r, p, usable, height, t)
         safe[r] = foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p,
                               usable)
@@ -283,9 +288,9 @@ def _order_safe(table, safe, last_level, order):
 @jit
 def _search(start, start_feet, p, bias, weights, quad, knots, hinge, commands, from_rest,
             turning, usable, height, terrain, first_offsets):
-    """The search of the module docstring from the start node; first_offsets (2, 8) are
-    added to the predictions of the start's own footsteps, by their regime (the attitude
-    correction, _expand). Returns (status index, expansions, the plan's footsteps (k,
+    """The search of the module docstring from the start node; first_offsets (2, 3, 8) give
+    the attitude correction of the start's own footsteps, by their regime and speed change
+    (AttitudeCorrection.offsets, _expand). Returns (status index, expansions, the plan's footsteps (k,
     N_PLAN))."""
     m, horizon = commands.shape[0], int(p[HORIZON])
     if _at_goal(p[GOAL_X] - start[N_POSE], p[GOAL_Y] - start[N_POSE + 1], start[N_POSE + 2], p):
@@ -423,8 +428,9 @@ class AStarPlanner:
         terrain: a motion_models.terrain.TerrainCorrection to apply to each predicted
             footstep from the costmap's heights (None: the flat-ground models alone).
         attitude: a motion_models.attitude.AttitudeCorrection to apply to the first
-            footstep from the start's roll and pitch, in the regime of the level changes
-            under its predicted footholds (None: none).
+            footstep from the start's roll and pitch and each action's forward speed
+            change, in the regime of the level changes under its predicted footholds
+            (None: none).
     """
 
     def __init__(self, models, config, *, goal_tolerance_m: float = 0.05,
@@ -558,7 +564,7 @@ def _start_node(start: PlannerState) -> np.ndarray:
 
 _NO_HEIGHTS, _NO_TERRAIN = np.full(4, math.nan), np.zeros((2, 2, 5, 8))
 _NO_TERRAIN.setflags(write=False)
-_NO_OFFSETS = np.zeros((2, 8))
+_NO_OFFSETS = np.zeros((2, 3, 8))
 _NO_OFFSETS.setflags(write=False)
 
 
