@@ -98,8 +98,10 @@ def _walk(job):
                                                   f"walk{seed}")
         predicted += attitude.of_features(features, data.swing_diagonal, regime)
     index = {float(r.time_s): k for k, r in enumerate(records)}
-    rows = []      # one per swing foot: its error (x, y), dv, its level change (twice), vy,
-    #                yaw rate, its swing partner's level change
+    from quadstep.motion_models.foothold_error import lateral_feature
+    lateral = lateral_feature(data.v_ref[:, 1], data.v_ref_prev[:, 1])
+    rows = []      # one per swing foot: its error (x, y), dv, its level change (twice), the
+    #                lateral feature, yaw rate, its swing partner's level change
     for row, t in enumerate(data.time_s):
         record = records[index[float(t)]]
         feet_W = record.p_com_W[:2] + (record.R_WB @ record.feet_rel_B.T).T[:, :2]
@@ -113,7 +115,7 @@ def _walk(job):
         for k, foot in enumerate(swing):
             error = data.feet_displacement_B[row, foot] - predicted[row, 3:5]
             rows.append([error[0], error[1], data.v_ref[row, 0] - data.v_com_B[row, 0],
-                         dh[k], dh[k], data.v_ref[row, 1], data.v_ref[row, 2], dh[1 - k]])
+                         dh[k], dh[k], lateral[row], data.v_ref[row, 2], dh[1 - k]])
     return seed, outcome.result["reason"], np.array(rows)
 
 
@@ -148,7 +150,8 @@ def main(argv=None) -> int:
     parser.add_argument("--name", default="foothold_error",
                         help="results file name under analysis/results")
     parser.add_argument("--no-write", action="store_true",
-                        help="report only; do not write models/motion/surrogate/foothold_error.json")
+                        help="do not write the model set's foothold_error.json (the report, "
+                             "analysis/results/NAME.md and .json, is written all the same)")
     args = parser.parse_args(argv)
     from scipy.optimize import nnls
 

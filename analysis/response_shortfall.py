@@ -38,7 +38,8 @@ def load_rows(files):
     error model's features (n, 7)) arrays of the rows in the files (no yaw-rate command: the
     benchmark's action set has none). A row's partner is the other foot of its footstep
     (the same run, map and time)."""
-    from quadstep.motion_models.foothold_error import error_features, pair_level_change
+    from quadstep.motion_models.foothold_error import (error_features, lateral_feature,
+                                                       pair_level_change)
     rows = []
     for name in files:
         with open(name) as f:
@@ -56,10 +57,29 @@ def load_rows(files):
     for pair in footsteps.values():
         if len(pair) == 2:
             partner[pair[0]], partner[pair[1]] = level[pair[1]], level[pair[0]]
-    lateral = np.array([r["command_vy"] for r in rows], float)
+    # Rows written before they kept the previous command count this one alone.
+    now = np.array([r["command_vy"] for r in rows], float)
+    before = np.array([r.get("previous_command_vy", 0.0) for r in rows], float)
+    lateral = lateral_feature(now, before)
     unsafe = np.array([bool(r["unsafe"]) for r in rows])
+    kind = np.where(now != 0, "this footstep", np.where(before != 0, "the footstep before only",
+                                                         "neither"))
     return (seed, dv, along, across, pair_level_change(level, partner),
-            error_features(dv, level, lateral, np.zeros(len(dv))), unsafe)
+            error_features(dv, level, lateral, np.zeros(len(dv))), unsafe, kind)
+
+
+def across_by_lateral(across, unsafe, kind) -> list:
+    """The error across the heading by where the lateral command was (this footstep, only
+    the one before, neither): feet, median |error| and the shares beyond DISTANCES_M."""
+    out = []
+    for label in ("neither", "this footstep", "the footstep before only"):
+        m = kind == label
+        if m.any():
+            out.append(dict(lateral_command=label, feet=int(m.sum()),
+                            unsafe=int(unsafe[m].sum()),
+                            median_m=float(np.median(np.abs(across[m]))),
+                            beyond=[float(np.mean(np.abs(across[m]) > d)) for d in DISTANCES_M]))
+    return out
 
 
 def unsafe_against_the_speed_change(dv, along, unsafe) -> dict:
@@ -120,12 +140,22 @@ def main(argv=None) -> int:
                         help="also refit the error's symmetric core on the rows (Laplace tail)")
     parser.add_argument("--level-only", action="store_true",
                         help="the shortfall's level-change terms alone (none on a pair's own level)")
+    parser.add_argument("--speed-only", action="store_true",
+                        help="the shortfall's speed-change terms alone (the same at every level "
+                             "change)")
+    parser.add_argument("--fit-lateral", action="store_true",
+                        help="also fit the error's lateral coefficient on the rows (the lateral "
+                             "command of the footstep or the one before it), the other core "
+                             "coefficients kept")
     parser.add_argument("--name", default="response_shortfall")
     parser.add_argument("--no-write", action="store_true", help="print, write no results")
     args = parser.parse_args(argv)
 
     from quadstep.errors import UsageError
     from quadstep.motion_models.foothold_error import FootholdErrorModel, SHORTFALL_FEATURES
+    if args.level_only and args.speed_only:
+        print("error: --level-only and --speed-only exclude each other", file=sys.stderr)
+        return 2
     for name in args.rows:
         if not os.path.isfile(name):
             print(f"error: --rows {name}: no such file", file=sys.stderr)
@@ -142,7 +172,8 @@ def main(argv=None) -> int:
         print(f"error: --models {args.models}: no foothold_error.json", file=sys.stderr)
         return 2
 
-    seed, dv, along, across, level, features, unsafe = load_rows(args.rows)
+    seed, dv, along, across, level, features, unsafe, kind = load_rows(args.rows)
+    by_lateral = across_by_lateral(across, unsafe, kind)
     traced = unsafe_against_the_speed_change(dv, along, unsafe)
     even = seed % 2 == 0
     norm = np.hypot(along, across)
@@ -155,20 +186,36 @@ def main(argv=None) -> int:
             terrain_seeds=[int(seed.min()), int(seed.max())],
             generator="the random-terrain benchmark's tuning seeds "
                       "(analysis/unsafe_footholds.py)"), tail="laplace")
+    lateral_held_out = None
+    if args.fit_lateral:
+        from quadstep.motion_models.foothold_error import FEATURES as CORE_FEATURES
+        on = features[:, CORE_FEATURES.index("lateral_mps")] > 0
+        lateral_held_out = dict(
+            feet=int(np.sum(on & ~even)),
+            before=core_calibration(base, features[on & ~even], across[on & ~even]),
+            after=core_calibration(base.with_lateral(features[even], norm[even]),
+                                   features[on & ~even], across[on & ~even]))
+        base = base.with_lateral(features, norm)
     held_out = calibration(base.with_shortfall(dv[even], along[even], level[even],
-                                               args.level_only),
+                                               args.level_only, args.speed_only),
                            dv[~even], along[~even], level[~even])
-    fitted = base.with_shortfall(dv, along, level, args.level_only)
+    fitted = base.with_shortfall(dv, along, level, args.level_only, args.speed_only)
     meta = dict(fitted.meta, shortfall=dict(
         source="analysis/response_shortfall.py", rows=int(len(dv)),
         terrain_seeds=[int(seed.min()), int(seed.max())],
-        generator="the random-terrain benchmark's tuning seeds (analysis/unsafe_footholds.py)"))
+        generator="the random-terrain benchmark's tuning seeds (analysis/unsafe_footholds.py)",
+        options=[name for name, on in (("--level-only", args.level_only),
+                                       ("--speed-only", args.speed_only),
+                                       ("--fit-core", args.fit_core),
+                                       ("--fit-lateral", args.fit_lateral)) if on]))
     fitted = dc.replace(fitted, meta=meta)
 
     command = shlex.join([".venv/bin/python", "analysis/response_shortfall.py", "--rows",
                           *[os.path.basename(r) for r in args.rows]]
                          + (["--fit-core"] if args.fit_core else [])
                          + (["--level-only"] if args.level_only else [])
+                         + (["--speed-only"] if args.speed_only else [])
+                         + (["--fit-lateral"] if args.fit_lateral else [])
                          + (["--write-models", args.write_models] if args.write_models else []))
     coef_text = ", ".join(f"{c:.4f} x {f}" for c, f in zip(fitted.shortfall_coef,
                                                            SHORTFALL_FEATURES))
@@ -220,6 +267,26 @@ def main(argv=None) -> int:
                       f"{r['predicted'] * 100:.1f} %" for r in core_held_out) + ". On every "
                   "row: sigma = " + ", ".join(f"{c:.4f} x {f}" for c, f in zip(fitted.coef,
                                                                              FEATURES)) + "."]
+    lines += ["", "The error across the heading by the lateral command (rows that keep the "
+              "previous footstep's command; older rows count only their own):", "",
+              "| lateral command in | feet | unsafe touchdowns | median |error| (m) | "
+              + " | ".join(f"> {d * 100:.0f} cm" for d in DISTANCES_M) + " |",
+              "| --- | --- | --- | --- | " + " | ".join("---" for _ in DISTANCES_M) + " |"]
+    lines += [f"| {r['lateral_command']} | {r['feet']} | {r['unsafe']} | {r['median_m']:.3f} | "
+              + " | ".join(f"{b * 100:.1f} %" for b in r["beyond"]) + " |" for r in by_lateral]
+    if lateral_held_out is not None:
+        from quadstep.motion_models.foothold_error import FEATURES as CORE_FEATURES
+        k = CORE_FEATURES.index("lateral_mps")
+        lines += ["", "The error's lateral coefficient fitted on the same rows (--fit-lateral: the "
+                  "footstep's lateral command or the one before it, whichever is larger; the "
+                  "other core coefficients kept): on the odd seeds' "
+                  f"{lateral_held_out['feet']} feet with a lateral command, the share whose error "
+                  "across the heading exceeds d, observed / predicted before -> after (fitted on "
+                  "the even seeds): " + ", ".join(
+                      f"{b['distance_m'] * 100:.0f} cm {b['observed'] * 100:.1f} % / "
+                      f"{b['predicted'] * 100:.1f} % -> {a['predicted'] * 100:.1f} %"
+                      for b, a in zip(lateral_held_out["before"], lateral_held_out["after"]))
+                  + f". On every row: {fitted.coef[k]:.4f} m per m/s."]
     if args.write_models:
         lines.append(f"Written to `{args.write_models}/foothold_error.json`.")
     text = "\n".join(lines) + "\n"
@@ -238,6 +305,7 @@ def main(argv=None) -> int:
             held_out=[dict(r, high=None if not np.isfinite(r["high"]) else r["high"])
                       for r in held_out],
             core_coef=[float(c) for c in fitted.coef], core_tail=fitted.tail,
+            lateral_held_out=lateral_held_out, across_by_lateral=by_lateral,
             core_held_out=core_held_out))
     return 0
 

@@ -111,6 +111,9 @@ def one_run(scenario_text, name, map_source, planner_set, models):
                 "truth_clearance_m": truth_clearance(terrain, *predicted),
                 "command_vx": float(plan.commands[0][0]),
                 "command_vy": float(plan.commands[0][1]),
+                # The command of the footstep before (in effect during the swing that ended
+                # at the plan's start).
+                "previous_command_vy": float(before.command_before[1]),
                 "com_vx": float(before.v_com_B[0]),
                 "com_vy": float(before.v_com_B[1]),
                 "com_yaw_rate": float(before.v_com_B[2]),

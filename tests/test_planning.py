@@ -1042,6 +1042,29 @@ def test_the_shortfall_fit_recovers_its_scale_and_round_trips(tmp_path):
     assert np.all(only.shortfall_coef[:3] == 0)
     assert_allclose(only.shortfall_coef[3:], [0.3, 0.6, 0.0], atol=0.05)
     assert np.all(only.shortfall_beyond([0.4, -0.4], 0.02) == 0)        # a pair on its level
+    # speed_only: the speed-change terms alone, whatever the level change (b without level).
+    b_speed = 0.01 + 0.04 * np.maximum(dv, 0) + 0.02 * np.maximum(-dv, 0)
+    short_speed = np.where(rng.random(n) < 0.5, rng.exponential(b_speed), -0.001)
+    speed = base.with_shortfall(dv, np.where(dv >= 0, -short_speed, short_speed), level,
+                                speed_only=True)
+    assert np.all(speed.shortfall_coef[3:] == 0)
+    assert_allclose(speed.shortfall_coef[:3], [0.01, 0.04, 0.02], atol=0.004)
+    with pytest.raises(UsageError, match="not both"):
+        base.with_shortfall(dv, along, level, level_only=True, speed_only=True)
+    # with_lateral: the lateral coefficient, the others kept (norms drawn about a known
+    # sigma that grows 0.15 m per m/s of the lateral feature).
+    from quadstep.motion_models.foothold_error import error_features, lateral_feature
+    assert_allclose(lateral_feature([0.1, -0.1, 0.0, 0.0], [0.0, 0.0, -0.1, 0.0]),
+                    [0.1, 0.1, 0.1, 0.0])
+    lateral = rng.choice([0.0, 0.1], n)
+    X = error_features(dv, np.zeros(n), lateral, np.zeros(n))
+    core = FootholdErrorModel([0.02, 0.01, 0.0, 0.0, 0.0, 0.0])
+    norm = (X @ (core.coef + np.array([0, 0, 0, 0, 0.15, 0, 0]))) * rng.uniform(0.5, 1.5, n)
+    widened = core.with_lateral(X, norm)
+    assert_allclose(widened.coef[4], 0.15, rtol=0.05)
+    assert_allclose(np.delete(widened.coef, 4), np.delete(core.coef, 4))
+    with pytest.raises(UsageError, match="lateral"):
+        core.with_lateral(X[lateral == 0], norm[lateral == 0])
     fitted.save(tmp_path)
     assert_allclose(FootholdErrorModel.load(tmp_path).shortfall_coef, fitted.shortfall_coef)
     base.save(tmp_path)
@@ -1067,6 +1090,31 @@ def test_unsafe_risk_keeps_the_feet_further_from_a_gap():
             assert plan.depth == 5
             nearest[weight] = clearance_of(cm, plan.footholds_W).min()
         assert nearest[0.0] <= 0.03 + 1e-9 and nearest[100.0] >= 0.06 - 1e-9
+
+
+def test_the_risk_prices_the_lateral_command_of_the_footstep_before():
+    # The black box's sideways answer outlasts a lateral command by a footstep: the error
+    # model's lateral feature is the larger of a footstep's lateral command and the one
+    # before it. With the previous command lateral (the start's v_ref) the same forward plan
+    # prices its first footstep's risk higher, and only the first: the later ones follow
+    # straight commands.
+    from quadstep.motion_models.foothold_error import FootholdErrorModel
+    models = linear_models()
+    models.foothold_error = FootholdErrorModel([0.01, 0.0, 0.0, 0.0, 0.3, 0.0])
+    for start in (0.80, 0.85):
+        cm = costmap(lambda x, y: corridor(x, y) | ((x >= start) & (x <= start + 0.1)))
+        plans = []
+        for vy in (0.0, 0.1):
+            state = PlannerState.from_feet_rel_B(
+                [0.0, 0.0], 0.0, FEET, v_com_B=[1.0, 0.0, 0.0], v_com_prev_B=[1.0, 0.0, 0.0],
+                v_ref=[1.0, vy, 0.0], v_ref_prev=[1.0, 0.0, 0.0], next_swing_diagonal=0)
+            plans.append(astar_plan(state, (3.0, 0.0), models, cm,
+                                    Config(horizon=5, min_foot_clearance_m=0.02,
+                                           foot_weight_per_m=0.0, unsafe_risk_weight=100.0)))
+        straight, after_lateral = plans
+        assert_allclose(straight.commands, after_lateral.commands)
+        assert after_lateral.step_costs[0] > straight.step_costs[0] + 1.0
+        assert_allclose(after_lateral.step_costs[1:], straight.step_costs[1:])
 
 
 def test_unsafe_risk_is_off_without_an_error_model():

@@ -7,8 +7,14 @@ size (its mean norm, m) as a non-negative linear function of what the planner kn
 it predicts the footstep:
 
     sigma = coef . (1, |command vx - CoM vx| (m/s), step up (m), step down (m),
-                    |command vy| (m/s), |command yaw rate| (rad/s),
+                    lateral (m/s), |command yaw rate| (rad/s),
                     max(0, command vx - CoM vx) (m/s))
+
+with lateral = max(|command vy|, |the previous footstep's command vy|) (`lateral_feature`):
+the black box's sideways answer to a lateral command outlasts it by a footstep (on the
+random-terrain benchmark's tuning seeds, 33 % of the feet of the footstep after a lateral
+command err more than 4 cm across the heading against 12 % of those with no lateral
+command in either: analysis/README.md)
 
 (the last, the acceleration, on top of the speed change: in closed loop the feet land
 further off when the planner speeds up than when it slows down, analysis/README.md; a
@@ -124,6 +130,13 @@ def shortfall(speed_change, error_along) -> np.ndarray:
     return np.where(dv >= 0.0, -1.0, 1.0) * np.asarray(error_along, float).ravel()
 
 
+def lateral_feature(command_vy, previous_command_vy) -> np.ndarray:
+    """(n,) the error model's lateral feature: the larger |lateral command| of a footstep and
+    of the one before it (m/s)."""
+    return np.maximum(np.abs(np.asarray(command_vy, float)),
+                      np.abs(np.asarray(previous_command_vy, float)))
+
+
 def error_features(speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
     """(n, 7) features (module docstring) from per-foot arrays (n,)."""
     dh = _levels(level_change)
@@ -195,14 +208,18 @@ class FootholdErrorModel:
         return p
 
     def with_shortfall(self, speed_change, error_along, pair_level=None,
-                       level_only=False) -> "FootholdErrorModel":
+                       level_only=False, speed_only=False) -> "FootholdErrorModel":
         """This model with its shortfall fitted (module docstring) to feet's speed changes
         (n,), errors along the heading (n,) and swing pairs' level changes (n,; default
         none): the exponential scale's maximum likelihood, linear and non-negative in
         SHORTFALL_FEATURES, on the feet that landed short. With `level_only` the scale has
         the level-change terms alone (no shortfall where the pair lands on its own level),
-        fitted on the feet whose pair changes level."""
+        fitted on the feet whose pair changes level; with `speed_only` the speed-change terms
+        alone (the same shortfall whatever the level change)."""
         from scipy.optimize import minimize
+        if level_only and speed_only:
+            raise UsageError("foothold error model: the shortfall is either level-only or "
+                             "speed-only, not both")
         s = shortfall(speed_change, error_along)
         X = shortfall_features(speed_change, pair_level)
         short = s > 0
@@ -224,6 +241,8 @@ class FootholdErrorModel:
             bounds = [(0.0, 0.0)] * 3 + [(1e-4, None), (0.0, None), (0.0, None)]
         else:
             start[0] = float(np.mean(s))
+        if speed_only:
+            bounds = bounds[:3] + [(0.0, 0.0)] * 3
         coef = minimize(negative_log_likelihood, start, method="L-BFGS-B", bounds=bounds).x
         return dc.replace(self, shortfall_coef=tuple(float(c) for c in coef))
 
@@ -272,6 +291,22 @@ class FootholdErrorModel:
         from scipy.optimize import nnls
         coef, _ = nnls(np.asarray(features, float), np.asarray(error_norm, float))
         return cls(coef, dict(meta or {}), tail)
+
+    def with_lateral(self, features, error_norm) -> "FootholdErrorModel":
+        """This model with its lateral coefficient fitted to errors' norms (n,) with their
+        features (n, 7), the others kept: least squares of what they leave of the norm on the
+        lateral feature, over the feet that have one, and not below 0."""
+        X, norm = np.asarray(features, float), np.asarray(error_norm, float)
+        k = FEATURES.index("lateral_mps")
+        x = X[:, k]
+        if np.count_nonzero(x) < 2:
+            raise UsageError(f"foothold error model: {int(np.count_nonzero(x))} feet with a "
+                             "lateral command; the lateral coefficient needs at least 2")
+        others = self.coef.copy()
+        others[k] = 0.0
+        coef = self.coef.copy()
+        coef[k] = max(0.0, float(x @ (norm - X @ others) / (x @ x)))
+        return dc.replace(self, coef=coef)
 
     @classmethod
     def fit_mixture(cls, features, lurch_X, error_xy, meta=None, iterations=100,

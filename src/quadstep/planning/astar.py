@@ -228,8 +228,11 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
             y[r] += (first_offsets[regime, 0] + max(dv, 0.0) * first_offsets[regime, 1]
                      + max(-dv, 0.0) * first_offsets[regime, 2])
             _place(nodes, n, a, b, c, s, y, r, p, usable, height, t)
+        # The error model's lateral feature: this command's or the node's own (the one
+        # before it), whichever is larger (motion_models.foothold_error.lateral_feature).
+        lateral = max(abs(commands[r, 1]), abs(nodes[n, N_VREF + 1]))
         safe[r] = foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p,
-                              usable)
+                              usable, lateral)
         # f = g + step cost + h (module docstring).
         f = ((-p[W_FOOT] * min(t[r, C_USABLE], p[D_MAX])
               - p[W_FOOT] * min(t[r, C_USABLE + 1], p[D_MAX]))
@@ -238,7 +241,7 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
             f += p[STEER]
         t[r, C_RISK] = 0.0
         if p[W_RISK] > 0.0 and safe[r]:
-            t[r, C_RISK] = unsafe_risk(t, r, h_a, h_b, commands[r, 0] - v_com_x, commands[r, 1],
+            t[r, C_RISK] = unsafe_risk(t, r, h_a, h_b, commands[r, 0] - v_com_x, lateral,
                                        commands[r, 2], c, s, p, usable)
             f += p[W_RISK] * t[r, C_RISK]
         if p[W_FALL] > 0.0 and safe[r]:

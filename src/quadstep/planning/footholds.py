@@ -221,13 +221,14 @@ def _command_ok(r, at_rest, v_com_x, command_x, from_rest, p):
 
 
 @jit
-def foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p, usable):
+def foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p, usable,
+                lateral):
     """Every rule, for successor r (row r of its batch's table t, command r of commands;
     h_a, h_b: where its swing feet were; c, s: the node's heading; at_rest: the node's
-    command is zero)."""
+    command is zero; lateral: the error model's lateral feature)."""
     command_x = commands[r, 0]
     dv = command_x - v_com_x
-    return (_clear(t, r, h_a, h_b, dv, commands[r, 1], commands[r, 2], p)
+    return (_clear(t, r, h_a, h_b, dv, lateral, commands[r, 2], p)
             and _height_change_ok(t, r, h_a, h_b, p)
             and _level_change_ok(t, r, h_a, h_b, dv, p)
             and _step_up_ok(t, r, h_a, h_b, c, s, p, usable)
