@@ -120,7 +120,8 @@ def _walk(job):
 
 
 def design(rows):
-    """(n, 7) features of the error model (motion_models.foothold_error) from the rows."""
+    """(n, 8) features of the error model (motion_models.foothold_error) from the rows (the
+    walks keep no CoM sideways speed: the sway feature is 0)."""
     from quadstep.motion_models.foothold_error import error_features
     return error_features(rows[:, 2], rows[:, 3], rows[:, 5], rows[:, 6])
 

@@ -31,11 +31,12 @@ RESULTS = os.path.join(HERE, "results")
 DISTANCES_M = (0.04, 0.06, 0.08)
 BINS_MPS = ((0.0, 0.15), (0.15, 0.3), (0.3, 0.5), (0.5, np.inf))
 LEVEL_M = 0.02      # a swing pair whose larger level change is above this changes level
+SWAY_FAST_MPS = 0.3  # the held-out check of the sway: feet that began faster sideways (m/s)
 
 
 def load_rows(files):
     """(seed, speed change, error along, error across, the swing pair's level change, the
-    error model's features (n, 7)) arrays of the rows in the files (no yaw-rate command: the
+    error model's features (n, 8)) arrays of the rows in the files (no yaw-rate command: the
     benchmark's action set has none). A row's partner is the other foot of its footstep
     (the same run, map and time)."""
     from quadstep.motion_models.foothold_error import (error_features, lateral_feature,
@@ -61,11 +62,30 @@ def load_rows(files):
     now = np.array([r["command_vy"] for r in rows], float)
     before = np.array([r.get("previous_command_vy", 0.0) for r in rows], float)
     lateral = lateral_feature(now, before)
+    com_vy = np.array([r["com_vy"] for r in rows], float)
     unsafe = np.array([bool(r["unsafe"]) for r in rows])
     kind = np.where(now != 0, "this footstep", np.where(before != 0, "the footstep before only",
                                                          "neither"))
     return (seed, dv, along, across, pair_level_change(level, partner),
-            error_features(dv, level, lateral, np.zeros(len(dv))), unsafe, kind)
+            error_features(dv, level, lateral, np.zeros(len(dv)), com_vy), unsafe, kind)
+
+
+SWAY_BINS_MPS = (0.0, 0.1, 0.2, 0.3, 0.4, np.inf)
+
+
+def by_sway(com_vy, along, across, unsafe) -> list:
+    """By the CoM's sideways speed when the footstep began (|vy| bins): feet, unsafe
+    touchdowns and their share, the median error norm and its share beyond 4 cm."""
+    speed, norm = np.abs(com_vy), np.hypot(along, across)
+    out = []
+    for lo, hi in zip(SWAY_BINS_MPS[:-1], SWAY_BINS_MPS[1:]):
+        m = (speed >= lo) & (speed < hi)
+        if m.any():
+            out.append(dict(low=lo, high=None if not np.isfinite(hi) else hi, feet=int(m.sum()),
+                            unsafe=int(unsafe[m].sum()), unsafe_share=float(unsafe[m].mean()),
+                            median_norm_m=float(np.median(norm[m])),
+                            beyond_4cm=float(np.mean(norm[m] > 0.04))))
+    return out
 
 
 def across_by_lateral(across, unsafe, kind) -> list:
@@ -147,6 +167,14 @@ def main(argv=None) -> int:
                         help="also fit the error's lateral coefficient on the rows (the lateral "
                              "command of the footstep or the one before it), the other core "
                              "coefficients kept")
+    parser.add_argument("--fit-sway", action="store_true",
+                        help="also fit the error's sway coefficient on the rows (the CoM's "
+                             "sideways speed, squared, when the footstep begins), the other core "
+                             "coefficients kept (jointly with --fit-lateral's)")
+    parser.add_argument("--no-shortfall", action="store_true",
+                        help="--write-models writes the error model without a shortfall (the "
+                             "refitted core terms only); the shortfall is still fitted and "
+                             "reported")
     parser.add_argument("--name", default="response_shortfall")
     parser.add_argument("--no-write", action="store_true", help="print, write no results")
     args = parser.parse_args(argv)
@@ -174,6 +202,7 @@ def main(argv=None) -> int:
 
     seed, dv, along, across, level, features, unsafe, kind = load_rows(args.rows)
     by_lateral = across_by_lateral(across, unsafe, kind)
+    sway = by_sway(features[:, -1] ** 0.5, along, across, unsafe)
     traced = unsafe_against_the_speed_change(dv, along, unsafe)
     even = seed % 2 == 0
     norm = np.hypot(along, across)
@@ -186,16 +215,22 @@ def main(argv=None) -> int:
             terrain_seeds=[int(seed.min()), int(seed.max())],
             generator="the random-terrain benchmark's tuning seeds "
                       "(analysis/unsafe_footholds.py)"), tail="laplace")
-    lateral_held_out = None
-    if args.fit_lateral:
+    terms_held_out = None
+    names = [name for name, on in (("lateral_mps", args.fit_lateral),
+                                   ("sway_m2ps2", args.fit_sway)) if on]
+    if names:
         from quadstep.motion_models.foothold_error import FEATURES as CORE_FEATURES
-        on = features[:, CORE_FEATURES.index("lateral_mps")] > 0
-        lateral_held_out = dict(
-            feet=int(np.sum(on & ~even)),
-            before=core_calibration(base, features[on & ~even], across[on & ~even]),
-            after=core_calibration(base.with_lateral(features[even], norm[even]),
-                                   features[on & ~even], across[on & ~even]))
-        base = base.with_lateral(features, norm)
+        refit = base.with_terms(features[even], norm[even], names)
+        terms_held_out = []
+        for name in names:
+            on = features[:, CORE_FEATURES.index(name)] > 0
+            if name == "sway_m2ps2":       # the feet that began faster sideways than a trot sways
+                on = features[:, CORE_FEATURES.index(name)] > SWAY_FAST_MPS ** 2
+            terms_held_out.append(dict(
+                feature=name, feet=int(np.sum(on & ~even)),
+                before=core_calibration(base, features[on & ~even], across[on & ~even]),
+                after=core_calibration(refit, features[on & ~even], across[on & ~even])))
+        base = base.with_terms(features, norm, names)
     held_out = calibration(base.with_shortfall(dv[even], along[even], level[even],
                                                args.level_only, args.speed_only),
                            dv[~even], along[~even], level[~even])
@@ -207,7 +242,9 @@ def main(argv=None) -> int:
         options=[name for name, on in (("--level-only", args.level_only),
                                        ("--speed-only", args.speed_only),
                                        ("--fit-core", args.fit_core),
-                                       ("--fit-lateral", args.fit_lateral)) if on]))
+                                       ("--fit-lateral", args.fit_lateral),
+                                       ("--fit-sway", args.fit_sway),
+                                       ("--no-shortfall", args.no_shortfall)) if on]))
     fitted = dc.replace(fitted, meta=meta)
 
     command = shlex.join([".venv/bin/python", "analysis/response_shortfall.py", "--rows",
@@ -216,6 +253,8 @@ def main(argv=None) -> int:
                          + (["--level-only"] if args.level_only else [])
                          + (["--speed-only"] if args.speed_only else [])
                          + (["--fit-lateral"] if args.fit_lateral else [])
+                         + (["--fit-sway"] if args.fit_sway else [])
+                         + (["--no-shortfall"] if args.no_shortfall else [])
                          + (["--write-models", args.write_models] if args.write_models else []))
     coef_text = ", ".join(f"{c:.4f} x {f}" for c, f in zip(fitted.shortfall_coef,
                                                            SHORTFALL_FEATURES))
@@ -274,25 +313,42 @@ def main(argv=None) -> int:
               "| --- | --- | --- | --- | " + " | ".join("---" for _ in DISTANCES_M) + " |"]
     lines += [f"| {r['lateral_command']} | {r['feet']} | {r['unsafe']} | {r['median_m']:.3f} | "
               + " | ".join(f"{b * 100:.1f} %" for b in r["beyond"]) + " |" for r in by_lateral]
-    if lateral_held_out is not None:
+    lines += ["", "By the CoM's sideways speed when the footstep began:", "",
+              "| abs(CoM vy) (m/s) | feet | unsafe touchdowns | share | median error norm (m) "
+              "| error > 4 cm |", "| --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {r['low']:.1f}-" + (f"{r['high']:.1f}" if r["high"] is not None else "")
+              + f" | {r['feet']} | {r['unsafe']} | {r['unsafe_share'] * 100:.2f} % | "
+              f"{r['median_norm_m']:.3f} | {r['beyond_4cm'] * 100:.1f} % |" for r in sway]
+    if terms_held_out is not None:
         from quadstep.motion_models.foothold_error import FEATURES as CORE_FEATURES
-        k = CORE_FEATURES.index("lateral_mps")
-        lines += ["", "The error's lateral coefficient fitted on the same rows (--fit-lateral: the "
-                  "footstep's lateral command or the one before it, whichever is larger; the "
-                  "other core coefficients kept): on the odd seeds' "
-                  f"{lateral_held_out['feet']} feet with a lateral command, the share whose error "
-                  "across the heading exceeds d, observed / predicted before -> after (fitted on "
-                  "the even seeds): " + ", ".join(
-                      f"{b['distance_m'] * 100:.0f} cm {b['observed'] * 100:.1f} % / "
-                      f"{b['predicted'] * 100:.1f} % -> {a['predicted'] * 100:.1f} %"
-                      for b, a in zip(lateral_held_out["before"], lateral_held_out["after"]))
-                  + f". On every row: {fitted.coef[k]:.4f} m per m/s."]
+        what = {"lateral_mps": "with a lateral command in the footstep or the one before it",
+                "sway_m2ps2": f"that began at more than {SWAY_FAST_MPS} m/s sideways"}
+        lines += ["", "The error's " + " and ".join(t["feature"] for t in terms_held_out)
+                  + " coefficients fitted on the same rows (" + " ".join(
+                      f"--fit-{'lateral' if t['feature'] == 'lateral_mps' else 'sway'}"
+                      for t in terms_held_out)
+                  + "; the lateral feature: the footstep's lateral command or the one before it, "
+                  "whichever is larger; the sway: the CoM's sideways speed squared when the "
+                  "footstep begins; the other core coefficients kept), fitted on the even seeds: "
+                  "on the odd seeds' feet, the share whose error across the heading exceeds d, "
+                  "observed / predicted before -> after:", ""]
+        for t in terms_held_out:
+            lines.append(f"- the {t['feet']} feet {what[t['feature']]}: " + ", ".join(
+                f"{b['distance_m'] * 100:.0f} cm {b['observed'] * 100:.1f} % / "
+                f"{b['predicted'] * 100:.1f} % -> {a['predicted'] * 100:.1f} %"
+                for b, a in zip(t["before"], t["after"])) + ".")
+        lines += ["", "On every row: " + ", ".join(
+            f"{fitted.coef[CORE_FEATURES.index(t['feature'])]:.4f} x {t['feature']}"
+            for t in terms_held_out) + " (m per unit)."]
     if args.write_models:
-        lines.append(f"Written to `{args.write_models}/foothold_error.json`.")
+        lines.append(f"Written to `{args.write_models}/foothold_error.json`"
+                     + (" without the shortfall." if args.no_shortfall else "."))
     text = "\n".join(lines) + "\n"
     print(text)
     if args.write_models:
-        fitted.save(args.write_models)
+        written = dc.replace(fitted, shortfall_coef=(0.0,) * len(SHORTFALL_FEATURES)) \
+            if args.no_shortfall else fitted
+        written.save(args.write_models)
     if not args.no_write:
         from quadstep.files import write_json_atomic, write_text_atomic
         os.makedirs(RESULTS, exist_ok=True)
@@ -305,7 +361,7 @@ def main(argv=None) -> int:
             held_out=[dict(r, high=None if not np.isfinite(r["high"]) else r["high"])
                       for r in held_out],
             core_coef=[float(c) for c in fitted.coef], core_tail=fitted.tail,
-            lateral_held_out=lateral_held_out, across_by_lateral=by_lateral,
+            terms_held_out=terms_held_out, across_by_lateral=by_lateral, by_sway=sway,
             core_held_out=core_held_out))
     return 0
 

@@ -14,12 +14,13 @@ def test_fit_recovers_known_coefficients():
     n = 4000
     dv, dh = rng.uniform(-1, 1, n), rng.uniform(-0.08, 0.08, n)
     vy, wz = rng.choice([0.0, 0.1], n), rng.choice([0.0, 0.1], n)
-    truth = np.array([0.03, 0.04, 0.4, 0.2, 0.0, 0.1, 0.05])
-    X = error_features(dv, dh, vy, wz)
+    com_vy = rng.uniform(-0.4, 0.4, n)
+    truth = np.array([0.03, 0.04, 0.4, 0.2, 0.0, 0.1, 0.05, 0.3])
+    X = error_features(dv, dh, vy, wz, com_vy)
     error = X @ truth * rng.uniform(0.5, 1.5, n)          # mean 1: the mean is X @ truth
     model = FootholdErrorModel.fit(X, error)
     assert_allclose(model.coef, truth, rtol=0.05, atol=0.01)
-    assert_allclose(model.sigma(dv[:5], dh[:5], vy[:5], wz[:5]), X[:5] @ model.coef)
+    assert_allclose(model.sigma(dv[:5], dh[:5], vy[:5], wz[:5], com_vy[:5]), X[:5] @ model.coef)
 
 
 def test_level_changes_beyond_a_step_count_as_none():
@@ -37,7 +38,7 @@ def test_saved_with_a_model_set_and_loaded_with_it(tmp_path):
     assert MotionModelSet.load(str(folder)).foothold_error is None
     FootholdErrorModel([0.03, 0.04, 0.4, 0.2, 0.0, 0.1, 0.02], {"source": "test"}).save(str(folder))
     loaded = MotionModelSet.load(str(folder)).foothold_error
-    assert_allclose(loaded.coef, [0.03, 0.04, 0.4, 0.2, 0.0, 0.1, 0.02])
+    assert_allclose(loaded.coef, [0.03, 0.04, 0.4, 0.2, 0.0, 0.1, 0.02, 0.0])
     assert loaded.meta == {"source": "test"}
 
 
@@ -107,9 +108,15 @@ def test_a_file_of_the_six_features_before_the_acceleration_loads_with_zero_for_
         {"features": list(FEATURES[:6]), "coef": [0.02, 0.01, 0.1, 0.2, 0.0, 0.0],
          "tail": "laplace", "meta": {}}))
     loaded = FootholdErrorModel.load(str(tmp_path))
-    assert_allclose(loaded.coef, [0.02, 0.01, 0.1, 0.2, 0.0, 0.0, 0.0])
+    assert_allclose(loaded.coef, [0.02, 0.01, 0.1, 0.2, 0.0, 0.0, 0.0, 0.0])
     # speeding up by 0.5 m/s and slowing down by as much then cost the same
     assert_allclose(loaded.sigma([0.5, -0.5], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]), 0.025)
+    # and one of the seven before the sway, with zero for it
+    (tmp_path / "foothold_error.json").write_text(json.dumps(
+        {"features": list(FEATURES[:7]), "coef": [0.02, 0.01, 0.1, 0.2, 0.0, 0.0, 0.03],
+         "tail": "gaussian", "meta": {}}))
+    assert_allclose(FootholdErrorModel.load(str(tmp_path)).coef,
+                    [0.02, 0.01, 0.1, 0.2, 0.0, 0.0, 0.03, 0.0])
     (tmp_path / "foothold_error.json").write_text(json.dumps(
         {"features": ["constant", "speed"], "coef": [0.02, 0.01], "meta": {}}))
     with pytest.raises(UsageError, match="features"):

@@ -821,9 +821,10 @@ def test_unsafe_risk_grows_with_the_acceleration_alone():
     d = clearance_of(cm, plan.footholds_W).reshape(-1, 2)
     expected = 1.0 + weight * norm.sf(d / spread[:, None]).sum(axis=1)
     np.testing.assert_allclose(plan.step_costs, expected, rtol=1e-9, atol=1e-12)
-    # A six-feature model (before the acceleration) is the same model with 0 for it.
+    # A six-feature model (before the acceleration) is the same model with 0 for it (and for
+    # the sway).
     assert_allclose(FootholdErrorModel([0.02, 0.01, 0, 0, 0, 0]).coef,
-                    [0.02, 0.01, 0, 0, 0, 0, 0])
+                    [0.02, 0.01, 0, 0, 0, 0, 0, 0])
 
 
 def test_unsafe_risk_with_a_laplace_tail_is_its_exponential_tail():
@@ -902,14 +903,14 @@ def test_foothold_error_model_tail_round_trips_and_is_chosen_by_likelihood(tmp_p
     from scipy.stats import laplace, norm
 
     from quadstep.motion_models.foothold_error import GAUSSIAN_MEAN_NORM, LAPLACE_MEAN_NORM
-    row = np.array([[1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]])     # sigma = 0.02 + 0.01 * 2
+    row = np.array([[1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])     # sigma = 0.02 + 0.01 * 2
     assert_allclose(model.beyond(row, 0.05), 2 * laplace.sf(0.05, scale=0.04 / LAPLACE_MEAN_NORM))
     assert_allclose(model.beyond(row, 0.05, "gaussian"),
                     2 * norm.sf(0.05, scale=0.04 / GAUSSIAN_MEAN_NORM))
     # Errors drawn from a Laplace law are likelier under the Laplace tail, Gaussian ones
     # under the Gaussian (the same mean norm, 0.02 m).
     rng = np.random.default_rng(2)
-    features = np.tile([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (20000, 1))
+    features = np.tile([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (20000, 1))
     flat = FootholdErrorModel([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
     for draw, better in ((rng.laplace(0.0, 0.02 / LAPLACE_MEAN_NORM, (20000, 2)), "laplace"),
                          (rng.normal(0.0, 0.02 / GAUSSIAN_MEAN_NORM, (20000, 2)), "gaussian")):
@@ -994,21 +995,21 @@ def test_the_shortfall_prices_a_foothold_beyond_a_gap_only_when_speeding_up():
     t[0, C_A:C_A + 2], t[0, C_B:C_B + 2] = (0.66, 0.0), (2.0, 0.3)   # B far from anything
     t[0, C_USABLE], t[0, C_USABLE + 1] = 0.06, 1.0
     for dv in (0.4, 0.0, -0.4):
-        risk = unsafe_risk(t, 0, 0.0, 0.0, dv, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m)
+        risk = unsafe_risk(t, 0, 0.0, 0.0, dv, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m, 0.0)
         reach = 0.3 if dv < 0 else 0.06      # ahead: the far foot's 0.3 m reach
         expected = model.shortfall_beyond([dv, dv], [reach, 0.3]).sum()
         assert risk == pytest.approx(expected, rel=0.3), dv
-    assert unsafe_risk(t, 0, 0.0, 0.0, 0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m) > 50 * \
-        unsafe_risk(t, 0, 0.0, 0.0, -0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m)
+    assert unsafe_risk(t, 0, 0.0, 0.0, 0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m, 0.0) > 50 * \
+        unsafe_risk(t, 0, 0.0, 0.0, -0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m, 0.0)
     # Where the pair changes level (foot B steps 5 cm up; a gap's 30 cm would count as none)
     # the scale grows by 0.5 x acceleration x 0.05 m.
     t[0, C_HEIGHT + 1] = 0.05
-    stepping = unsafe_risk(t, 0, 0.0, 0.0, 0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m)
+    stepping = unsafe_risk(t, 0, 0.0, 0.0, 0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m, 0.0)
     assert stepping == pytest.approx(model.shortfall_beyond([0.4, 0.4], [0.06, 0.3], 0.05).sum(),
                                      rel=0.3)
     assert stepping > 1.5 * model.shortfall_beyond([0.4, 0.4], [0.06, 0.3]).sum()
     t[0, C_HEIGHT + 1] = -0.30
-    assert unsafe_risk(t, 0, 0.0, 0.0, 0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m) == \
+    assert unsafe_risk(t, 0, 0.0, 0.0, 0.4, 0.0, 0.0, 1.0, 0.0, p, cm.usable_distance_m, 0.0) == \
         pytest.approx(model.shortfall_beyond([0.4, 0.4], [0.06, 0.3]).sum(), rel=0.3)
 
 
@@ -1051,20 +1052,24 @@ def test_the_shortfall_fit_recovers_its_scale_and_round_trips(tmp_path):
     assert_allclose(speed.shortfall_coef[:3], [0.01, 0.04, 0.02], atol=0.004)
     with pytest.raises(UsageError, match="not both"):
         base.with_shortfall(dv, along, level, level_only=True, speed_only=True)
-    # with_lateral: the lateral coefficient, the others kept (norms drawn about a known
-    # sigma that grows 0.15 m per m/s of the lateral feature).
+    # with_terms: the lateral and sway coefficients, jointly, the others kept (norms drawn
+    # about a known sigma that grows 0.15 m per m/s of the lateral feature and 0.2 m per
+    # (m/s)^2 of the CoM's sideways speed squared).
     from quadstep.motion_models.foothold_error import error_features, lateral_feature
     assert_allclose(lateral_feature([0.1, -0.1, 0.0, 0.0], [0.0, 0.0, -0.1, 0.0]),
                     [0.1, 0.1, 0.1, 0.0])
     lateral = rng.choice([0.0, 0.1], n)
-    X = error_features(dv, np.zeros(n), lateral, np.zeros(n))
+    com_vy = rng.uniform(-0.4, 0.4, n)
+    X = error_features(dv, np.zeros(n), lateral, np.zeros(n), com_vy)
+    assert_allclose(X[:, 7], com_vy ** 2)
     core = FootholdErrorModel([0.02, 0.01, 0.0, 0.0, 0.0, 0.0])
-    norm = (X @ (core.coef + np.array([0, 0, 0, 0, 0.15, 0, 0]))) * rng.uniform(0.5, 1.5, n)
-    widened = core.with_lateral(X, norm)
-    assert_allclose(widened.coef[4], 0.15, rtol=0.05)
-    assert_allclose(np.delete(widened.coef, 4), np.delete(core.coef, 4))
+    assert len(core.coef) == 8 and core.coef[7] == 0          # six-feature files load
+    norm = (X @ (core.coef + np.array([0, 0, 0, 0, 0.15, 0, 0, 0.2]))) * rng.uniform(0.5, 1.5, n)
+    widened = core.with_terms(X, norm, ["lateral_mps", "sway_m2ps2"])
+    assert_allclose(widened.coef[[4, 7]], [0.15, 0.2], rtol=0.05)
+    assert_allclose(widened.coef[:4], core.coef[:4]) and widened.coef[5:7].sum() == 0
     with pytest.raises(UsageError, match="lateral"):
-        core.with_lateral(X[lateral == 0], norm[lateral == 0])
+        core.with_terms(X[lateral == 0], norm[lateral == 0], ["lateral_mps"])
     fitted.save(tmp_path)
     assert_allclose(FootholdErrorModel.load(tmp_path).shortfall_coef, fitted.shortfall_coef)
     base.save(tmp_path)

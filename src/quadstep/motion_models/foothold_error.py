@@ -8,13 +8,17 @@ it predicts the footstep:
 
     sigma = coef . (1, |command vx - CoM vx| (m/s), step up (m), step down (m),
                     lateral (m/s), |command yaw rate| (rad/s),
-                    max(0, command vx - CoM vx) (m/s))
+                    max(0, command vx - CoM vx) (m/s), CoM vy^2 (m^2/s^2))
 
 with lateral = max(|command vy|, |the previous footstep's command vy|) (`lateral_feature`):
 the black box's sideways answer to a lateral command outlasts it by a footstep (on the
 random-terrain benchmark's tuning seeds, 33 % of the feet of the footstep after a lateral
 command err more than 4 cm across the heading against 12 % of those with no lateral
-command in either: analysis/README.md)
+command in either: analysis/README.md), and the sway the square of the CoM's sideways
+speed when the footstep begins (a trunk thrown sideways places its feet less predictably:
+on the same seeds 0.14 % of the feet that began at |vy| < 0.1 m/s landed unsafe, 2.8-4.7 %
+of those at 0.3-0.4 m/s; a model file without it, or without the acceleration, loads with
+0 for what it lacks)
 
 (the last, the acceleration, on top of the speed change: in closed loop the feet land
 further off when the planner speeds up than when it slows down, analysis/README.md; a
@@ -80,7 +84,7 @@ LAPLACE_MEAN_NORM = 1.0 + float(np.arcsinh(1.0)) / float(np.sqrt(2.0))
 # The same for standard Gaussian axes: sqrt(pi / 2).
 GAUSSIAN_MEAN_NORM = float(np.sqrt(np.pi / 2.0))
 FEATURES = ("constant", "speed_change_mps", "step_up_m", "step_down_m", "lateral_mps",
-            "yaw_rate_radps", "acceleration_mps")
+            "yaw_rate_radps", "acceleration_mps", "sway_m2ps2")
 
 
 LURCH_FEATURES = ("constant", "uneven_step_down_m", "step_up_m", "acceleration_mps",
@@ -137,18 +141,20 @@ def lateral_feature(command_vy, previous_command_vy) -> np.ndarray:
                       np.abs(np.asarray(previous_command_vy, float)))
 
 
-def error_features(speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
-    """(n, 7) features (module docstring) from per-foot arrays (n,)."""
+def error_features(speed_change, level_change, lateral, yaw_rate, com_vy=None) -> np.ndarray:
+    """(n, 8) features (module docstring) from per-foot arrays (n,); com_vy: the CoM's
+    sideways speed when the footstep begins (default 0)."""
     dh = _levels(level_change)
     dv = np.asarray(speed_change, float)
+    vy = np.zeros(len(dh)) if com_vy is None else np.asarray(com_vy, float)
     return np.column_stack([np.ones(len(dh)), np.abs(dv), np.maximum(dh, 0.0),
                             np.maximum(-dh, 0.0), np.abs(lateral), np.abs(yaw_rate),
-                            np.maximum(dv, 0.0)])
+                            np.maximum(dv, 0.0), np.square(vy)])
 
 
 @dc.dataclass(frozen=True)
 class FootholdErrorModel:
-    coef: np.ndarray            # (7,) m per feature unit, non-negative
+    coef: np.ndarray            # (8,) m per feature unit, non-negative
     meta: dict = dc.field(default_factory=dict)
     tail: str = "gaussian"      # one of TAILS (module docstring)
     # The "mixture" tail's lurch probability's logistic coefficients over LURCH_FEATURES,
@@ -164,8 +170,9 @@ class FootholdErrorModel:
             raise UsageError(f"foothold error model: tail must be one of {', '.join(TAILS)}, "
                              f"got {self.tail!r}")
         coef = np.asarray(self.coef, float).ravel()
-        if len(coef) == len(FEATURES) - 1:          # the six features before the acceleration
-            coef = np.append(coef, 0.0)
+        if len(FEATURES) - 2 <= len(coef) < len(FEATURES):
+            # The six features before the acceleration, the seven before the sway.
+            coef = np.append(coef, np.zeros(len(FEATURES) - len(coef)))
         coef = coef.reshape(len(FEATURES))
         if not np.all(np.isfinite(coef)) or np.any(coef < 0):
             raise UsageError(f"foothold error model: coefficients must be finite and "
@@ -246,13 +253,13 @@ class FootholdErrorModel:
         coef = minimize(negative_log_likelihood, start, method="L-BFGS-B", bounds=bounds).x
         return dc.replace(self, shortfall_coef=tuple(float(c) for c in coef))
 
-    def sigma(self, speed_change, level_change, lateral, yaw_rate) -> np.ndarray:
+    def sigma(self, speed_change, level_change, lateral, yaw_rate, com_vy=None) -> np.ndarray:
         """(n,) the error's size (m) per foot."""
-        return error_features(speed_change, level_change, lateral, yaw_rate) @ self.coef
+        return error_features(speed_change, level_change, lateral, yaw_rate, com_vy) @ self.coef
 
     def beyond(self, features, distance_m, tail=None, lurch_X=None) -> np.ndarray:
         """(n,) the probability that one axis's error exceeds distance_m in magnitude, under
-        `tail` (default its own), each row's scale from its features (n, 7) (and, for the
+        `tail` (default its own), each row's scale from its features (n, 8) (and, for the
         mixture, its lurch features (n, 5)): twice the one-sided miss that the planner's
         risk price counts (planning/footholds.unsafe_risk)."""
         from scipy.special import erfc
@@ -269,7 +276,7 @@ class FootholdErrorModel:
 
     def axis_log_likelihood(self, features, error_xy, tail=None, lurch_X=None) -> float:
         """Mean log-likelihood per axis of errors (n, 2) under `tail` (default its own),
-        each row's scale from its features (n, 7) (the mixture's: of the two axes jointly,
+        each row's scale from its features (n, 8) (the mixture's: of the two axes jointly,
         a footstep lurching or not as a whole, halved)."""
         tail = tail or self.tail
         sigma = np.maximum(np.asarray(features, float) @ self.coef, 1e-9)[:, None]
@@ -287,32 +294,37 @@ class FootholdErrorModel:
 
     @classmethod
     def fit(cls, features, error_norm, meta=None, tail="gaussian") -> "FootholdErrorModel":
-        """Non-negative least squares of the error's norm (n,) on the features (n, 7)."""
+        """Non-negative least squares of the error's norm (n,) on the features (n, 8)."""
         from scipy.optimize import nnls
         coef, _ = nnls(np.asarray(features, float), np.asarray(error_norm, float))
         return cls(coef, dict(meta or {}), tail)
 
-    def with_lateral(self, features, error_norm) -> "FootholdErrorModel":
-        """This model with its lateral coefficient fitted to errors' norms (n,) with their
-        features (n, 7), the others kept: least squares of what they leave of the norm on the
-        lateral feature, over the feet that have one, and not below 0."""
+    def with_terms(self, features, error_norm, names) -> "FootholdErrorModel":
+        """This model with the coefficients of the features `names` (of FEATURES) fitted to
+        errors' norms (n,) with their features (n, 8), the others kept: non-negative least
+        squares of what the others leave of the norm, over the feet where any of them is
+        non-zero."""
+        from scipy.optimize import lsq_linear
         X, norm = np.asarray(features, float), np.asarray(error_norm, float)
-        k = FEATURES.index("lateral_mps")
-        x = X[:, k]
-        if np.count_nonzero(x) < 2:
-            raise UsageError(f"foothold error model: {int(np.count_nonzero(x))} feet with a "
-                             "lateral command; the lateral coefficient needs at least 2")
+        k = [FEATURES.index(name) for name in names]
+        rows = np.any(X[:, k] != 0, axis=1)
+        if rows.sum() < 2 * len(k):
+            raise UsageError(f"foothold error model: {int(rows.sum())} feet with "
+                             f"{' or '.join(names)}; the fit needs at least {2 * len(k)}")
         others = self.coef.copy()
         others[k] = 0.0
+        # (bounded least squares: scipy's nnls has aborted the process on some inputs here)
+        fitted = lsq_linear(X[rows][:, k], norm[rows] - X[rows] @ others, bounds=(0.0, np.inf),
+                            method="bvls").x
         coef = self.coef.copy()
-        coef[k] = max(0.0, float(x @ (norm - X @ others) / (x @ x)))
+        coef[k] = fitted
         return dc.replace(self, coef=coef)
 
     @classmethod
     def fit_mixture(cls, features, lurch_X, error_xy, meta=None, iterations=100,
                     ridge=1.0) -> "FootholdErrorModel":
         """The mixture tail (module docstring) by expectation-maximisation on errors (n, 2)
-        with their features (n, 7) and lurch features (n, 5): each footstep's probability of
+        with their features (n, 8) and lurch features (n, 5): each footstep's probability of
         having lurched given its error, then the core's coefficients (non-negative least
         squares of the error's norm, weighted by the probability of not lurching), the lurch's
         spread (weighted second moment) and the lurch probability's logistic coefficients
@@ -370,7 +382,8 @@ class FootholdErrorModel:
         document = read_json_if_present(path)
         if document is None:
             return None
-        if document.get("features") not in (list(FEATURES), list(FEATURES[:-1])):
+        if document.get("features") not in (list(FEATURES), list(FEATURES[:-1]),
+                                            list(FEATURES[:-2])):
             raise UsageError(f"{path}: features {document.get('features')} are not {list(FEATURES)}")
         if "lurch_coef" in document and document.get("lurch_features") != list(LURCH_FEATURES):
             raise UsageError(f"{path}: lurch_features {document.get('lurch_features')} are not "

@@ -232,7 +232,7 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
         # before it), whichever is larger (motion_models.foothold_error.lateral_feature).
         lateral = max(abs(commands[r, 1]), abs(nodes[n, N_VREF + 1]))
         safe[r] = foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p,
-                              usable, lateral)
+                              usable, lateral, nodes[n, N_V + 1])
         # f = g + step cost + h (module docstring).
         f = ((-p[W_FOOT] * min(t[r, C_USABLE], p[D_MAX])
               - p[W_FOOT] * min(t[r, C_USABLE + 1], p[D_MAX]))
@@ -242,7 +242,7 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
         t[r, C_RISK] = 0.0
         if p[W_RISK] > 0.0 and safe[r]:
             t[r, C_RISK] = unsafe_risk(t, r, h_a, h_b, commands[r, 0] - v_com_x, lateral,
-                                       commands[r, 2], c, s, p, usable)
+                                       commands[r, 2], c, s, p, usable, nodes[n, N_V + 1])
             f += p[W_RISK] * t[r, C_RISK]
         if p[W_FALL] > 0.0 and safe[r]:
             f += p[W_FALL] * fall_risk(t, r, h_a, h_b, v_com_x, p)
@@ -511,6 +511,8 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
                 fall_risk_table=None):
     """The search's scalar settings as one float array, in layout.py's order (the goal, the
     costmap's geometry and the deadline are set per search)."""
+    coefficients = _error_coefficients(config.foothold_rules.error_margin_sigmas,
+                                       config.unsafe_risk_weight, foothold_error)
     lateral = config.goal_lateral_tolerance_m
     if lateral is None or lateral < 0:
         # Automatic: a forward-only action set cannot undo a sideways offset, so only the
@@ -533,8 +535,7 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         config.steer_cost, math.inf, rules.error_margin_sigmas,
         # The risk's price: only with a foothold error model to give the risk.
         config.unsafe_risk_weight if foothold_error is not None else 0.0,
-        *_error_coefficients(rules.error_margin_sigmas, config.unsafe_risk_weight,
-                             foothold_error),
+        *coefficients[:7],
         {"laplace": 1.0, "mixture": 2.0}.get(getattr(foothold_error, "tail", None), 0.0),
         # The falls' price: only with a fall risk table to give them.
         config.fall_risk_weight if fall_risk_table is not None else 0.0,
@@ -543,7 +544,8 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         *(foothold_error.lurch_coef if foothold_error is not None else (0.0,) * 5),
         foothold_error.lurch_spread_m if foothold_error is not None else 0.0,
         1.0,
-        *(foothold_error.shortfall_coef if foothold_error is not None else (0.0,) * 6)),
+        *(foothold_error.shortfall_coef if foothold_error is not None else (0.0,) * 6),
+        coefficients[7]),
         float)
 
 
@@ -554,7 +556,7 @@ def _error_coefficients(sigmas, risk_weight, foothold_error):
         raise ValueError("planner.foothold_rules.error_margin_sigmas > 0 needs a model set "
                          "with a foothold error model (foothold_error.json)")
     if (sigmas <= 0 and risk_weight <= 0) or foothold_error is None:
-        return (0.0,) * 7
+        return (0.0,) * 8
     return foothold_error.coef
 
 

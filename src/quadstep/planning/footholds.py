@@ -13,7 +13,7 @@ from quadstep.planning.compiled import jit
 from quadstep.motion_models.foothold_error import LAPLACE_MEAN_NORM
 from quadstep.planning.layout import (C_A, C_B, C_HEIGHT, C_USABLE, CLEARANCE, CLEARANCE_PER_MPS,
                                       ERROR_COEF, ERROR_SIGMAS, ERROR_TAIL, FALL_TABLE, FROM_REST, INV_GRID, LEVEL_DV,
-                                      LURCH_COEF, LURCH_SPREAD, SHORTFALL_COEF,
+                                      LURCH_COEF, LURCH_SPREAD, SHORTFALL_COEF, SWAY_COEF,
                                       MAX_DH, ORIGIN_X, ORIGIN_Y, REVERSE_SPEED, STEP_UP_BOTH,
                                       STEP_UP_H, STEP_UP_MARGIN)
 
@@ -47,24 +47,27 @@ def _level(dh):
 
 
 @jit
-def _error_sigma(dh, dv, vy, wz, p):
+def _error_sigma(dh, dv, vy, wz, com_vy, p):
     """The models' foothold error (m) for a foot that changes level by dh (motion_models.
-    foothold_error: a change beyond MAX_LEVEL_CHANGE_M, or unknown, counts as none)."""
+    foothold_error: a change beyond MAX_LEVEL_CHANGE_M, or unknown, counts as none); vy the
+    lateral feature, com_vy the CoM's sideways speed when the footstep begins."""
     dh = _level(dh)
     return (p[ERROR_COEF] + p[ERROR_COEF + 1] * abs(dv) + p[ERROR_COEF + 2] * max(dh, 0.0)
             + p[ERROR_COEF + 3] * max(-dh, 0.0) + p[ERROR_COEF + 4] * abs(vy)
-            + p[ERROR_COEF + 5] * abs(wz) + p[ERROR_COEF + 6] * max(dv, 0.0))
+            + p[ERROR_COEF + 5] * abs(wz) + p[ERROR_COEF + 6] * max(dv, 0.0)
+            + p[SWAY_COEF] * com_vy * com_vy)
 
 
 @jit
-def _clear(t, r, h_a, h_b, dv, vy, wz, p):
+def _clear(t, r, h_a, h_b, dv, vy, wz, com_vy, p):
     """Both footholds at least the clearance from unsafe cells, plus clearance_per_speed_change_s
     per m/s of speed change, plus error_margin_sigmas times the models' foothold error there."""
     needed = p[CLEARANCE] + p[CLEARANCE_PER_MPS] * abs(dv)
     if p[ERROR_SIGMAS] <= 0.0:
         return t[r, C_USABLE] >= needed and t[r, C_USABLE + 1] >= needed
     for k, h_old in ((0, h_a), (1, h_b)):
-        margin = p[ERROR_SIGMAS] * _error_sigma(t[r, C_HEIGHT + k] - h_old, dv, vy, wz, p)
+        margin = p[ERROR_SIGMAS] * _error_sigma(t[r, C_HEIGHT + k] - h_old, dv, vy, wz, com_vy,
+                                                p)
         if not t[r, C_USABLE + k] >= needed + margin:
             return False
     return True
@@ -104,7 +107,7 @@ def shortfall_distance(x, y, ux, uy, p, usable):
 
 
 @jit
-def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, c, s, p, usable):
+def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, c, s, p, usable, com_vy):
     """The probability that either swing foot of successor r lands on an unsafe cell: each
     foot's error across its distance d to the nearest unsafe cell follows the foothold error
     model's tail with the size it gives there: Gaussian with per-axis spread s = sigma /
@@ -130,7 +133,7 @@ def unsafe_risk(t, r, h_a, h_b, dv, vy, wz, c, s, p, usable):
             risk += 0.5 * math.exp(-d_short / b_short)
     tail = p[ERROR_TAIL]
     for k in range(2):
-        sigma = _error_sigma(dh[k], dv, vy, wz, p)
+        sigma = _error_sigma(dh[k], dv, vy, wz, com_vy, p)
         d = t[r, C_USABLE + k]
         if sigma > 0.0 and tail == 1.0:
             # The model's Laplace tail: P(error > d) = exp(-d / scale) / 2.
@@ -222,13 +225,14 @@ def _command_ok(r, at_rest, v_com_x, command_x, from_rest, p):
 
 @jit
 def foothold_ok(t, r, h_a, h_b, c, s, v_com_x, at_rest, commands, from_rest, p, usable,
-                lateral):
+                lateral, com_vy):
     """Every rule, for successor r (row r of its batch's table t, command r of commands;
     h_a, h_b: where its swing feet were; c, s: the node's heading; at_rest: the node's
-    command is zero; lateral: the error model's lateral feature)."""
+    command is zero; lateral: the error model's lateral feature; com_vy: the node's CoM
+    sideways speed)."""
     command_x = commands[r, 0]
     dv = command_x - v_com_x
-    return (_clear(t, r, h_a, h_b, dv, lateral, commands[r, 2], p)
+    return (_clear(t, r, h_a, h_b, dv, lateral, commands[r, 2], com_vy, p)
             and _height_change_ok(t, r, h_a, h_b, p)
             and _level_change_ok(t, r, h_a, h_b, dv, p)
             and _step_up_ok(t, r, h_a, h_b, c, s, p, usable)

@@ -10,9 +10,9 @@ from quadstep.interfaces import DIAGONAL_FEET
  INV_GRID, STEP_COST, W_GOAL, W_FOOT, D_MAX, W_HEADING, HEADING_RAMP, CLEARANCE,
  CLEARANCE_PER_MPS, MAX_DH, STEP_UP_H, STEP_UP_MARGIN, STEP_UP_BOTH, LEVEL_DV, FROM_REST,
  REVERSE_SPEED, TERRAIN, STEER, DEADLINE, ERROR_SIGMAS, W_RISK, ERROR_COEF, ERROR_TAIL,
- W_FALL, FALL_TABLE, LURCH_COEF, LURCH_SPREAD, IN_PLACE_ENDS, SHORTFALL_COEF,
- N_PARAMS) = (*range(31), 37, 38, 39, 56, 61, 62, 63, 69)   # ERROR_COEF: 7 slots, the
-# foothold error model's coefficients; ERROR_TAIL: 1 for its Laplace tail, 2 for the
+ W_FALL, FALL_TABLE, LURCH_COEF, LURCH_SPREAD, IN_PLACE_ENDS, SHORTFALL_COEF, SWAY_COEF,
+ N_PARAMS) = (*range(31), 37, 38, 39, 56, 61, 62, 63, 69, 70)   # ERROR_COEF: 7 slots, the
+# foothold error model's first seven coefficients (SWAY_COEF its eighth, the sway's); ERROR_TAIL: 1 for its Laplace tail, 2 for the
 # mixture, 0 for the Gaussian; FALL_TABLE: 17 slots, the fall risk table (4 step-down edges,
 # 4 speed edges, 3 x 3 rates); LURCH_COEF: 5 slots, the mixture's lurch coefficients
 # (motion_models.foothold_error.LURCH_FEATURES), LURCH_SPREAD its lurch's per-axis spread;
