@@ -66,8 +66,28 @@ def load_rows(files):
     unsafe = np.array([bool(r["unsafe"]) for r in rows])
     kind = np.where(now != 0, "this footstep", np.where(before != 0, "the footstep before only",
                                                          "neither"))
+    # Each row's footstep in its run: 2 for the one planned at the first touchdown (the run's
+    # first footstep, planned standing, has no touchdown before it and no row).
+    times = {}
+    for r in rows:
+        times.setdefault((r["name"], r["map"]), set()).add(r["t"])
+    rank = {key: {t: k for k, t in enumerate(sorted(ts))} for key, ts in times.items()}
+    footstep = np.array([2 + rank[(r["name"], r["map"])][r["t"]] for r in rows])
     return (seed, dv, along, across, pair_level_change(level, partner),
-            error_features(dv, level, lateral, np.zeros(len(dv)), com_vy), unsafe, kind)
+            error_features(dv, level, lateral, np.zeros(len(dv)), com_vy), unsafe, kind,
+            footstep)
+
+
+def by_footstep(footstep, along, unsafe) -> list:
+    """The error along the heading of the run's first footsteps (2, 3, 4) and the rest:
+    feet, mean and median error along (m), unsafe touchdowns."""
+    out = []
+    for label, m in (("2", footstep == 2), ("3", footstep == 3), ("4", footstep == 4),
+                     ("5 and later", footstep >= 5)):
+        if m.any():
+            out.append(dict(footstep=label, feet=int(m.sum()), mean_m=float(along[m].mean()),
+                            median_m=float(np.median(along[m])), unsafe=int(unsafe[m].sum())))
+    return out
 
 
 SWAY_BINS_MPS = (0.0, 0.1, 0.2, 0.3, 0.4, np.inf)
@@ -200,7 +220,8 @@ def main(argv=None) -> int:
         print(f"error: --models {args.models}: no foothold_error.json", file=sys.stderr)
         return 2
 
-    seed, dv, along, across, level, features, unsafe, kind = load_rows(args.rows)
+    seed, dv, along, across, level, features, unsafe, kind, footstep = load_rows(args.rows)
+    start = by_footstep(footstep, along, unsafe)
     by_lateral = across_by_lateral(across, unsafe, kind)
     sway = by_sway(features[:, -1] ** 0.5, along, across, unsafe)
     traced = unsafe_against_the_speed_change(dv, along, unsafe)
@@ -313,6 +334,12 @@ def main(argv=None) -> int:
               "| --- | --- | --- | --- | " + " | ".join("---" for _ in DISTANCES_M) + " |"]
     lines += [f"| {r['lateral_command']} | {r['feet']} | {r['unsafe']} | {r['median_m']:.3f} | "
               + " | ".join(f"{b * 100:.1f} %" for b in r["beyond"]) + " |" for r in by_lateral]
+    lines += ["", "The error along the heading by the footstep's place in its run (footstep 1, "
+              "the first from standing, is planned with no touchdown before it and has no row):",
+              "", "| footstep | feet | mean error along (m) | median | unsafe touchdowns |",
+              "| --- | --- | --- | --- | --- |"]
+    lines += [f"| {r['footstep']} | {r['feet']} | {r['mean_m']:+.3f} | {r['median_m']:+.3f} | "
+              f"{r['unsafe']} |" for r in start]
     lines += ["", "By the CoM's sideways speed when the footstep began:", "",
               "| abs(CoM vy) (m/s) | feet | unsafe touchdowns | share | median error norm (m) "
               "| error > 4 cm |", "| --- | --- | --- | --- | --- | --- |"]
@@ -362,6 +389,7 @@ def main(argv=None) -> int:
                       for r in held_out],
             core_coef=[float(c) for c in fitted.coef], core_tail=fitted.tail,
             terms_held_out=terms_held_out, across_by_lateral=by_lateral, by_sway=sway,
+            by_footstep=start,
             core_held_out=core_held_out))
     return 0
 

@@ -1,6 +1,7 @@
 """Short closed-loop smoke tests of the whole diagram (a few simulated seconds each)."""
 
 import numpy as np
+from numpy.testing import assert_allclose
 
 from quadstep.evaluation.collect import Episode, RunEpisode
 from quadstep.evaluation.runs import PerturbedStart, RunTraversal
@@ -40,6 +41,12 @@ def test_a_collection_episode_yields_samples_with_one_command_per_step():
     assert set(np.round(samples["v_ref_vx_mps"], 3)) <= {0.3, 0.6, 0.0}
     # The CoM moves forward in every step, less than a 0.6 m/s step could carry it.
     assert np.all(samples["com_dx_m"] > 0) and np.all(samples["com_dx_m"] < 0.3)
+    # With the standing start's samples: one more, the footstep from the first touchdown,
+    # with the standing robot's previous velocity; the others the same.
+    more, more_info = RunEpisode(episode, standing_start=True)
+    assert len(more["time_s"]) == n + 1 and more_info["dropped"]["no_history"] == 1
+    assert more["time_s"][0] < samples["time_s"][0] and more["v_com_prev_vx_mps"][0] == 0.0
+    assert_allclose(more["com_dx_m"][1:], samples["com_dx_m"])
 
 
 def test_committed_traversal_diagram_names_every_system():

@@ -47,6 +47,21 @@ def test_samples_from_straight_walk_are_in_the_heading_frame():
     assert_allclose(samples["foot_FL_x_m"], 0.24)
 
 
+def test_a_standing_start_keeps_the_footstep_from_the_first_touchdown():
+    # The run began standing: the footstep from the first touchdown is a sample too, with
+    # the standing robot's previous CoM velocity (zero); the later ones are as before.
+    records = _straight_records()
+    samples, dropped = samples_from_touchdowns(records, "run", standing_start=True)
+    assert len(samples["time_s"]) == 5 and dropped["no_history"] == 1
+    assert_allclose(samples["time_s"], [0.0, 0.3, 0.6, 0.9, 1.2])
+    assert_allclose(samples["v_com_prev_vx_mps"], [0.0, 0.3, 0.3, 0.3, 0.3])
+    assert_allclose(samples["v_ref_prev_vx_mps"], 0.3)
+    plain, _ = samples_from_touchdowns(records, "run")
+    numeric = [name for name in plain if name != "run_id"]
+    for name in numeric:
+        assert_allclose(np.asarray(samples[name])[1:], plain[name])
+
+
 def test_command_changed_mid_swing_is_dropped():
     records = _straight_records()
     records[3].command_changed_mid_swing = True

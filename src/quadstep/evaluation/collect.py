@@ -176,8 +176,10 @@ class ScheduleCommander(LeafSystem):
         output.SetFromVector([1.0 if self._segment(context) >= len(self._commands) else 0.0])
 
 
-def RunEpisode(episode: Episode, scenario=None):
-    """Simulates one episode on open ground; returns (samples, info)."""
+def RunEpisode(episode: Episode, scenario=None, standing_start: bool = False):
+    """Simulates one episode on open ground; returns (samples, info). With
+    `standing_start` the footstep from the first touchdown is a sample too (the episode
+    starts standing: motion_models.touchdowns.samples_from_touchdowns)."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
 
@@ -221,7 +223,8 @@ def RunEpisode(episode: Episode, scenario=None):
     records = touchdown_records(RunLog.from_sink(sink, context))
     if fell:
         records = records[:max(0, len(records) - RECORDS_DROPPED_BEFORE_FALL)]
-    samples, dropped = samples_from_touchdowns(records, run_id=episode.episode_id)
+    samples, dropped = samples_from_touchdowns(records, run_id=episode.episode_id,
+                                               standing_start=standing_start)
     info = {"episode": episode.episode_id, "kind": episode.kind, "fell": fell,
             "sim_time_s": float(context.get_time()), "wall_time_s": wall_s,
             "samples": int(len(samples["time_s"])), "dropped": dropped}
@@ -230,7 +233,8 @@ def RunEpisode(episode: Episode, scenario=None):
 
 def CollectionProtocol(repetitions: int = 5, mixed_episodes: int = 30, seed: int = 0,
                        steady_hold_s: float = STEADY_HOLD_S,
-                       stepwise_episodes: int = 24, scenario=None) -> dict:
+                       stepwise_episodes: int = 24, scenario=None,
+                       standing_start: bool = False) -> dict:
     """Every setting that shapes the collected samples, as plain values: the protocol's
     sizes and seed, its fixed speeds and holds, and the controller, sensing and plant
     that the episodes run, `scenario`'s (default: the defaults; `--limit` is not one: it
@@ -251,13 +255,17 @@ def CollectionProtocol(repetitions: int = 5, mixed_episodes: int = 30, seed: int
         "records_dropped_before_fall": RECORDS_DROPPED_BEFORE_FALL, "terrain": "open ground",
         "controller": dc.asdict(controller), "sensing": dc.asdict(sensing),
         "plant": dc.asdict(plant)}
+    if standing_start:
+        # Each episode starts standing: the footstep from its first touchdown is a sample
+        # (only then in the protocol, so that the default protocol is what it was).
+        protocol["standing_start_samples"] = True
     return json.loads(json.dumps(protocol))  # as it reads back from protocol.json
 
 
 # The command-line flag of each protocol setting that has one (the others are the code's).
 _PROTOCOL_FLAGS = {"repetitions": "--repetitions", "mixed_episodes": "--mixed-episodes",
                    "stepwise_episodes": "--stepwise-episodes", "steady_hold_s": "--steady-hold",
-                   "seed": "--seed"}
+                   "seed": "--seed", "standing_start_samples": "--standing-start-samples"}
 PROTOCOL_NAME = "protocol.json"
 
 
@@ -312,7 +320,7 @@ def _part_path(parts_dir, episode_id):
     return os.path.join(parts_dir, f"{episode_id}.npz")
 
 
-def _run_episode(episode: Episode, sections=None):
+def _run_episode(episode: Episode, sections=None, standing_start: bool = False):
     """A worker's task: an episode (its commands, holds and seed) and the controller,
     sensing and plant sections (plain dicts, the protocol's) in, its samples and info out."""
     scenario = None
@@ -321,7 +329,7 @@ def _run_episode(episode: Episode, sections=None):
         scenario = Scenario(controller=ControllerConfig(**sections["controller"]),
                             sensing=SensingConfig(**sections["sensing"]),
                             plant=PlantConfig(**sections["plant"]))
-    return RunEpisode(episode, scenario)
+    return RunEpisode(episode, scenario, standing_start)
 
 
 def _save_part(parts_dir, protocol_digest, episode_id, samples, info):
@@ -349,7 +357,7 @@ def _load_part(path, protocol_digest):
 def Collect(out: str, cluster=None, repetitions: int = 5, mixed_episodes: int = 30,
             steady_hold_s: float = STEADY_HOLD_S, seed: int = 0, limit: int = None,
             stepwise_episodes: int = 24, force: bool = False, make_parent: bool = False,
-            scenario=None):
+            scenario=None, standing_start: bool = False):
     """Runs the protocol (resuming finished episodes of the same protocol), one task per
     episode on a Dask cluster (`cluster`, a ClusterOptions; default: the embedded one), and
     writes the dataset to `out`. The episodes run `scenario`'s controller, sensing and
@@ -369,7 +377,7 @@ def Collect(out: str, cluster=None, repetitions: int = 5, mixed_episodes: int = 
 
     cluster = cluster or ClusterOptions()
     protocol = CollectionProtocol(repetitions, mixed_episodes, seed, steady_hold_s,
-                                  stepwise_episodes, scenario)
+                                  stepwise_episodes, scenario, standing_start)
     sections = {k: protocol[k] for k in ("controller", "sensing", "plant")}
     digest = _protocol_digest(protocol)
     episodes = MakeProtocol(repetitions, mixed_episodes, seed, steady_hold_s, stepwise_episodes)
@@ -392,7 +400,8 @@ def Collect(out: str, cluster=None, repetitions: int = 5, mixed_episodes: int = 
             with SweepClient(cluster, len(todo)) as client, \
                     tqdm(total=len(todo), desc="episodes", unit="ep") as bar:
                 for index, result in RunTasks(client, _run_episode,
-                                              [(i, (e, sections)) for i, e in enumerate(todo)]):
+                                              [(i, (e, sections, standing_start))
+                                               for i, e in enumerate(todo)]):
                     if isinstance(result, Crashed):
                         crashed.append(f"{todo[index].episode_id} ({result.reason})")
                     else:
@@ -460,6 +469,10 @@ def add_arguments(parser):
                         help="episodes of random combined forward/lateral/yaw commands (default: 30)")
     parser.add_argument("--stepwise-episodes", type=int, default=24,
                         help="episodes with a new random command at every touchdown (default: 24)")
+    parser.add_argument("--standing-start-samples", action="store_true",
+                        help="also keep each episode's footstep from its first touchdown, its "
+                             "previous CoM velocity the standing robot's (zero); recorded in the "
+                             "protocol (default: off, as the committed data)")
     parser.add_argument("--steady-hold", type=float, default=STEADY_HOLD_S, metavar="S",
                         help=f"seconds each steady command is held (default: {STEADY_HOLD_S})")
     parser.add_argument("--seed", type=int, default=0, help="protocol seed (default: 0)")
@@ -491,5 +504,6 @@ def run(args):
         scenario = LoadScenario(args.scenario_file, args.scenario or "calibrated")
     Collect(args.out or DEFAULT_OUT, cluster, args.repetitions, args.mixed_episodes,
             args.steady_hold, args.seed, args.limit, args.stepwise_episodes, force=args.force,
-            make_parent=args.out is None, scenario=scenario)
+            make_parent=args.out is None, scenario=scenario,
+            standing_start=args.standing_start_samples)
     return 0

@@ -68,7 +68,7 @@ def drop_mismatched_diagonals(samples):
 
 
 def samples_from_touchdowns(records: typing.Sequence[TouchdownRecord], run_id: str,
-                            max_step_s: float = 0.6):
+                            max_step_s: float = 0.6, standing_start: bool = False):
     """Turns touchdown records into dataset samples (a column dict of `make_samples`).
 
     Sample k describes the step from record k to record k + 1. Its command v_ref(t)
@@ -79,6 +79,12 @@ def samples_from_touchdowns(records: typing.Sequence[TouchdownRecord], run_id: s
     unknown, or when the labelled swing diagonal is not the pair that moved
     (`drop_mismatched_diagonals`).
 
+    With `standing_start` (the run began with the robot standing still, as every closed-loop
+    run and every collected episode does) the footstep from the first touchdown is a sample
+    too: its previous CoM velocity is the standing robot's, zero. Without it that footstep,
+    the second of every run, would be missing from the data, and it is the one where the
+    trunk is still catching up with its first command.
+
     Returns:
         (samples, dropped) with dropped a dict reason -> count.
     """
@@ -86,17 +92,19 @@ def samples_from_touchdowns(records: typing.Sequence[TouchdownRecord], run_id: s
     dropped = {"no_history": 0, "command_changed_mid_swing": 0, "long_step": 0,
                "unknown_diagonal": 0, "swing_diagonal_mismatch": 0}
     keep = []
-    for k in range(1, n - 1):
+    first = 0 if standing_start else 1
+    for k in range(first, n - 1):
         step_s = records[k + 1].time_s - records[k].time_s
+        before_s = records[k].time_s - records[k - 1].time_s if k > 0 else 0.0
         if records[k + 1].command_changed_mid_swing or records[k].command_changed_mid_swing:
             dropped["command_changed_mid_swing"] += 1
-        elif step_s > max_step_s or records[k].time_s - records[k - 1].time_s > max_step_s:
+        elif step_s > max_step_s or before_s > max_step_s:
             dropped["long_step"] += 1
         elif records[k + 1].swing_diagonal not in (0, 1):
             dropped["unknown_diagonal"] += 1
         else:
             keep.append(k)
-    dropped["no_history"] = min(n, 2)
+    dropped["no_history"] = min(n, 1 if standing_start else 2)
     if not keep:
         return make_samples(
             run_id=run_id, time_s=np.zeros(0), dt_s=np.zeros(0), swing_diagonal=np.zeros(0),
@@ -126,7 +134,8 @@ def samples_from_touchdowns(records: typing.Sequence[TouchdownRecord], run_id: s
     samples = make_samples(
         run_id=run_id, time_s=t, dt_s=stack("time_s", i + 1) - t,
         swing_diagonal=stack("swing_diagonal", i + 1).astype(int),
-        v_com_B=stack("v_com_B", i), v_com_prev_B=stack("v_com_B", i - 1),
+        v_com_B=stack("v_com_B", i),
+        v_com_prev_B=np.where((i > 0)[:, None], stack("v_com_B", np.maximum(i - 1, 0)), 0.0),
         v_ref=stack("command_before", i + 1), v_ref_prev=stack("command_before", i),
         feet_rel_B=stack("feet_rel_B", i)[:, :, :2], com_displacement_B=com_displacement,
         feet_displacement_B=feet_displacement, v_com_next_B=stack("v_com_B", i + 1))
