@@ -254,10 +254,13 @@ def test_cli_writes_a_scenario_file_a_scenario_can_load_and_a_report(tmp_path, c
     (["--data", REAL_TRAIN, "--out", "{tmp}/a.yaml", "--baseline", REAL_TRAIN],
      "names no controller configuration"),
 ])
-def test_cli_bad_input_exits_2_with_one_line_before_any_work(argv, message, tmp_path, capsys):
+def test_cli_bad_input_exits_2_with_one_line_before_any_work(argv, message, tmp_path, capsys,
+                                                             monkeypatch):
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    monkeypatch.chdir(tmp_path)         # where the default output folder would be made
     code, _, err = _run(argv, capsys)
     assert code == 2
     assert message in err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "a.yaml").exists()
+    assert not (tmp_path / "out").exists()      # nothing half-made: not even the folder

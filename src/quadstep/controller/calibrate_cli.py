@@ -93,8 +93,8 @@ def run(args: argparse.Namespace) -> int:
     report_file = args.report or report_path(out)
     if os.path.abspath(report_file) == os.path.abspath(out):
         raise UsageError(f"--report {report_file}: is the same file as --out")
-    _check_new_file(out, "--out", args.force, make_parent=args.out is None)
-    _check_new_file(report_file, "--report", args.force, make_parent=False)
+    # The inputs first (cheap reads), so that a bad one leaves no default output folder
+    # behind; then the outputs, before the work.
     baseline_dir = args.baseline or resource_path(DEFAULT_BASELINE)
     target = read_dataset(args.data)
     baseline = read_dataset(baseline_dir)
@@ -104,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"dataset {args.data}: fewer than 20 footsteps with forward-only "
                          "commands; nothing to calibrate on")
     base_config = baseline_config(baseline.meta, f"baseline {baseline_dir}")
+    _check_new_file(out, "--out", args.force, make_parent=args.out is None)
+    _check_new_file(report_file, "--report", args.force, make_parent=False)
     config, report = Calibrate(target, baseline, base_config, iterations=args.iterations,
                                progress=lambda text: print(f"calibrate: {text}", flush=True))
     scenario = Scenario(description=f"the controller surrogate calibrated to {args.data}",
