@@ -311,6 +311,24 @@ def test_time_budget_returns_the_deepest_node_after_one_expansion():
     assert_allclose(plan.first_command, [1.0, 0.0, 0.0])
 
 
+def test_expansion_budget_stops_the_search_at_that_count_whatever_the_time():
+    # A budget of expansions ends the search like the time budget, after exactly that many,
+    # however much time is left; the escape search has its own; 0 is none.
+    cm = costmap(lambda x, y: corridor(x, y) | ((x >= 0.80) & (x <= 0.90)))
+    free = astar_plan(start_state(speed=0.6), (3.0, 0.0), linear_models(), cm,
+                      Config(horizon=5))
+    assert free.expansions > 3
+    capped = astar_plan(start_state(speed=0.6), (3.0, 0.0), linear_models(), cm,
+                        Config(horizon=5, expansion_budget=3, time_budget_s=60.0))
+    assert capped.status == "time_budget" and capped.expansions == 3
+    assert astar_plan(start_state(speed=0.6), (3.0, 0.0), linear_models(), cm,
+                      Config(horizon=5, expansion_budget=0)).expansions == free.expansions
+    planner = AStarPlanner(linear_models(), Config(horizon=5, escape_expansion_budget=7))
+    escape = planner.plan(start_state(speed=0.6), (3.0, 0.0), cm, escape=True)
+    assert escape.status == "time_budget" and escape.expansions == 7
+    assert planner.plan(start_state(speed=0.6), (3.0, 0.0), cm).expansions == free.expansions
+
+
 @pytest.mark.parametrize("kind", ["linear", "quadratic", "per_diagonal", "hinged"])
 def test_plan_follows_the_models_predictions(kind):
     # Replays the plan footstep by footstep with MotionModelSet.predict_actions and

@@ -89,6 +89,7 @@ BAD_VALUES = {
     "planner.escape_after_s": "-1",
     "planner.escape_horizon": "0",
     "planner.escape_time_budget_s": "0",
+    "planner.expansion_budget": "-1", "planner.escape_expansion_budget": "-1",
 }
 # Flags have no out-of-range value of their kind (YAML's typing refuses every other).
 RANGED = {path: value for path, value in BAD_VALUES.items() if value is not None}

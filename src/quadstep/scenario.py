@@ -405,6 +405,11 @@ class PlannerConfig:
     steer_cost: float = 0.3
     # Wall-clock time after which the search returns the best plan found so far (s).
     time_budget_s: float = 0.008
+    # Expansions after which the search returns the best plan found so far; 0: none (the
+    # time budget alone). Unlike the time, a count does not depend on the machine or its
+    # load: with it (and a time budget that never binds) a sweep gives the same records on
+    # any worker.
+    expansion_budget: int = 0
     # Goal reach across the heading, goal_tolerance along it (m); None: inf if forward-only, else 0.
     goal_lateral_tolerance_m: typing.Optional[float] = None
     # Period at which the planner system checks the touchdown count for a new touchdown (s).
@@ -423,6 +428,8 @@ class PlannerConfig:
     escape_horizon: int = 12
     # The escape search's wall-clock budget (s): the robot steps in place meanwhile.
     escape_time_budget_s: float = 0.1
+    # The escape search's expansion budget, as expansion_budget's; 0: none.
+    escape_expansion_budget: int = 0
 
 
 @dc.dataclass

@@ -329,6 +329,8 @@ FIELD_RULES = {
     "planner.escape_after_s": Number(0.0, 3600.0),
     "planner.escape_horizon": Integer(1, MAX_HORIZON),
     "planner.escape_time_budget_s": Number(0.0, 60.0, low_open=True),
+    "planner.expansion_budget": Integer(0, 10_000_000),
+    "planner.escape_expansion_budget": Integer(0, 10_000_000),
 }
 
 # Every field of each feature kind (a feature's path is terrain.features[i] (Kind)).

@@ -32,7 +32,8 @@ The search ends with status
         within `goal_lateral_tolerance_m` across, where that is set); a start at the goal
         gives an empty plan;
     "horizon": a node of depth N (or one stepping in place) is popped; the plan leads to it;
-    "time_budget" / "exhausted": the budget ran out / the open list emptied; the plan leads
+    "time_budget" / "exhausted": the budget ran out (the wall-clock time, or the expansions
+        of `expansion_budget` where that is set) / the open list emptied; the plan leads
         to the deepest node generated, ties broken by the lowest f;
     "no_safe_step": the start has no safe successor: an empty plan, a zero command.
 
@@ -54,7 +55,7 @@ from quadstep.motion_models.terrain import HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.compiled import grow, jit, monotonic_s
 from quadstep.planning.footholds import cell, fall_risk, foothold_ok, unsafe_risk
-from quadstep.planning.layout import (W_FALL, IN_PLACE_ENDS, B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
+from quadstep.planning.layout import (W_FALL, EXPANSION_CAP, IN_PLACE_ENDS, B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
                                       C_GOAL, C_HEIGHT, C_POSE, C_RISK, C_USABLE, C_V, DEADLINE, D_MAX,
                                       FEET_OF_DIAGONAL, GOAL_TOL, GOAL_X, GOAL_Y, HEADING_RAMP,
                                       HORIZON, INV_COM, INV_GRID, INV_YAW, LATERAL_TOL,
@@ -386,7 +387,7 @@ def _search(start, start_feet, p, bias, weights, quad, knots, hinge, commands, f
             break
         if result_batch >= 0 or node < 0:
             break
-        if monotonic_s() > p[DEADLINE]:
+        if monotonic_s() > p[DEADLINE] or expansions >= p[EXPANSION_CAP]:
             status = 2
             break
     if result_batch < 0:
@@ -447,7 +448,8 @@ class AStarPlanner:
         self._settings = _parameters(config, self.actions, goal_tolerance_m, d_max_m, terrain,
                                      models.foothold_error, models.fall_risk)
         self._budget_s = float(config.time_budget_s)
-        self._escape = (max(int(config.escape_horizon), 1), float(config.escape_time_budget_s))
+        self._escape = (max(int(config.escape_horizon), 1), float(config.escape_time_budget_s),
+                        _cap(config.escape_expansion_budget))
         self.terrain = terrain
         self._terrain = _terrain_maps(terrain)
         self.attitude = attitude
@@ -464,7 +466,7 @@ class AStarPlanner:
         budget_s = self._budget_s
         if escape:
             p[HORIZON], p[IN_PLACE_ENDS] = self._escape[0], 0.0
-            budget_s = self._escape[1]
+            budget_s, p[EXPANSION_CAP] = self._escape[1], self._escape[2]
         p[GOAL_X], p[GOAL_Y] = goal_xy[0], goal_xy[1]
         p[ORIGIN_X], p[ORIGIN_Y] = costmap.geometry.origin_xy
         p[INV_GRID] = 1.0 / costmap.geometry.resolution
@@ -545,8 +547,13 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         foothold_error.lurch_spread_m if foothold_error is not None else 0.0,
         1.0,
         *(foothold_error.shortfall_coef if foothold_error is not None else (0.0,) * 6),
-        coefficients[7]),
+        coefficients[7], _cap(config.expansion_budget)),
         float)
+
+
+def _cap(expansions):
+    """An expansion budget as the search reads it: 0 (none) is infinite."""
+    return float(expansions) if expansions > 0 else math.inf
 
 
 def _error_coefficients(sigmas, risk_weight, foothold_error):
@@ -593,7 +600,7 @@ def _compiled() -> bool:
         return array
 
     grid, p = np.zeros((4, 4)), np.zeros(N_PARAMS)
-    p[HORIZON], p[DEADLINE] = 1, math.inf
+    p[HORIZON], p[DEADLINE], p[EXPANSION_CAP] = 1, math.inf, math.inf
     _search(np.zeros(N_NODE), np.zeros(8), p, read_only(2, 8), read_only(2, 20, 8),
             read_only(2, 0, 20, 20), read_only(0), read_only(2, 0, 8), read_only(1, 3),
             read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid, _NO_TERRAIN,
