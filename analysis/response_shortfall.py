@@ -200,7 +200,15 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     from quadstep.errors import UsageError
-    from quadstep.motion_models.foothold_error import FootholdErrorModel, SHORTFALL_FEATURES
+    from quadstep.motion_models.foothold_error import (FEATURES, SHORTFALL_FEATURES,
+                                                       FootholdErrorModel)
+    # The options as given, in the order the command line is written.
+    options = [flag for flag, on in (("--fit-core", args.fit_core),
+                                     ("--level-only", args.level_only),
+                                     ("--speed-only", args.speed_only),
+                                     ("--fit-lateral", args.fit_lateral),
+                                     ("--fit-sway", args.fit_sway),
+                                     ("--no-shortfall", args.no_shortfall)) if on]
     if args.level_only and args.speed_only:
         print("error: --level-only and --speed-only exclude each other", file=sys.stderr)
         return 2
@@ -240,13 +248,12 @@ def main(argv=None) -> int:
     names = [name for name, on in (("lateral_mps", args.fit_lateral),
                                    ("sway_m2ps2", args.fit_sway)) if on]
     if names:
-        from quadstep.motion_models.foothold_error import FEATURES as CORE_FEATURES
         refit = base.with_terms(features[even], norm[even], names)
         terms_held_out = []
         for name in names:
-            on = features[:, CORE_FEATURES.index(name)] > 0
+            on = features[:, FEATURES.index(name)] > 0
             if name == "sway_m2ps2":       # the feet that began faster sideways than a trot sways
-                on = features[:, CORE_FEATURES.index(name)] > SWAY_FAST_MPS ** 2
+                on = features[:, FEATURES.index(name)] > SWAY_FAST_MPS ** 2
             terms_held_out.append(dict(
                 feature=name, feet=int(np.sum(on & ~even)),
                 before=core_calibration(base, features[on & ~even], across[on & ~even]),
@@ -260,22 +267,11 @@ def main(argv=None) -> int:
         source="analysis/response_shortfall.py", rows=int(len(dv)),
         terrain_seeds=[int(seed.min()), int(seed.max())],
         generator="the random-terrain benchmark's tuning seeds (analysis/unsafe_footholds.py)",
-        options=[name for name, on in (("--level-only", args.level_only),
-                                       ("--speed-only", args.speed_only),
-                                       ("--fit-core", args.fit_core),
-                                       ("--fit-lateral", args.fit_lateral),
-                                       ("--fit-sway", args.fit_sway),
-                                       ("--no-shortfall", args.no_shortfall)) if on]))
+        options=options))
     fitted = dc.replace(fitted, meta=meta)
 
     command = shlex.join([".venv/bin/python", "analysis/response_shortfall.py", "--rows",
-                          *[os.path.basename(r) for r in args.rows]]
-                         + (["--fit-core"] if args.fit_core else [])
-                         + (["--level-only"] if args.level_only else [])
-                         + (["--speed-only"] if args.speed_only else [])
-                         + (["--fit-lateral"] if args.fit_lateral else [])
-                         + (["--fit-sway"] if args.fit_sway else [])
-                         + (["--no-shortfall"] if args.no_shortfall else [])
+                          *[os.path.basename(r) for r in args.rows], *options]
                          + (["--write-models", args.write_models] if args.write_models else []))
     coef_text = ", ".join(f"{c:.4f} x {f}" for c, f in zip(fitted.shortfall_coef,
                                                            SHORTFALL_FEATURES))
@@ -318,7 +314,6 @@ def main(argv=None) -> int:
                      f"{shares} | {other} |")
     lines += ["", f"Fitted on every row: b = {coef_text} (m)."]
     if core_held_out is not None:
-        from quadstep.motion_models.foothold_error import FEATURES
         lines += ["", "The symmetric core refitted on the same rows (--fit-core: the mean error "
                   "norm, non-negative least squares, Laplace tail), fitted on the even seeds: the "
                   "share of feet whose error across the heading exceeds d on the odd ones, "
@@ -347,7 +342,6 @@ def main(argv=None) -> int:
               + f" | {r['feet']} | {r['unsafe']} | {r['unsafe_share'] * 100:.2f} % | "
               f"{r['median_norm_m']:.3f} | {r['beyond_4cm'] * 100:.1f} % |" for r in sway]
     if terms_held_out is not None:
-        from quadstep.motion_models.foothold_error import FEATURES as CORE_FEATURES
         what = {"lateral_mps": "with a lateral command in the footstep or the one before it",
                 "sway_m2ps2": f"that began at more than {SWAY_FAST_MPS} m/s sideways"}
         lines += ["", "The error's " + " and ".join(t["feature"] for t in terms_held_out)
@@ -365,7 +359,7 @@ def main(argv=None) -> int:
                 f"{b['predicted'] * 100:.1f} % -> {a['predicted'] * 100:.1f} %"
                 for b, a in zip(t["before"], t["after"])) + ".")
         lines += ["", "On every row: " + ", ".join(
-            f"{fitted.coef[CORE_FEATURES.index(t['feature'])]:.4f} x {t['feature']}"
+            f"{fitted.coef[FEATURES.index(t['feature'])]:.4f} x {t['feature']}"
             for t in terms_held_out) + " (m per unit)."]
     if args.write_models:
         lines.append(f"Written to `{args.write_models}/foothold_error.json`"

@@ -513,8 +513,6 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
                 fall_risk_table=None):
     """The search's scalar settings as one float array, in layout.py's order (the goal, the
     costmap's geometry and the deadline are set per search)."""
-    coefficients = _error_coefficients(config.foothold_rules.error_margin_sigmas,
-                                       config.unsafe_risk_weight, foothold_error)
     lateral = config.goal_lateral_tolerance_m
     if lateral is None or lateral < 0:
         # Automatic: a forward-only action set cannot undo a sideways offset, so only the
@@ -537,7 +535,8 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         config.steer_cost, math.inf, rules.error_margin_sigmas,
         # The risk's price: only with a foothold error model to give the risk.
         config.unsafe_risk_weight if foothold_error is not None else 0.0,
-        *coefficients[:7],
+        *_error_coefficients(rules.error_margin_sigmas, config.unsafe_risk_weight,
+                             foothold_error),
         {"laplace": 1.0, "mixture": 2.0}.get(getattr(foothold_error, "tail", None), 0.0),
         # The falls' price: only with a fall risk table to give them.
         config.fall_risk_weight if fall_risk_table is not None else 0.0,
@@ -547,7 +546,7 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         foothold_error.lurch_spread_m if foothold_error is not None else 0.0,
         1.0,
         *(foothold_error.shortfall_coef if foothold_error is not None else (0.0,) * 6),
-        coefficients[7], _cap(config.expansion_budget)),
+        _cap(config.expansion_budget)),
         float)
 
 

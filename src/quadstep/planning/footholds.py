@@ -13,7 +13,7 @@ from quadstep.planning.compiled import jit
 from quadstep.motion_models.foothold_error import LAPLACE_MEAN_NORM
 from quadstep.planning.layout import (C_A, C_B, C_HEIGHT, C_USABLE, CLEARANCE, CLEARANCE_PER_MPS,
                                       ERROR_COEF, ERROR_SIGMAS, ERROR_TAIL, FALL_TABLE, FROM_REST, INV_GRID, LEVEL_DV,
-                                      LURCH_COEF, LURCH_SPREAD, SHORTFALL_COEF, SWAY_COEF,
+                                      LURCH_COEF, LURCH_SPREAD, SHORTFALL_COEF,
                                       MAX_DH, ORIGIN_X, ORIGIN_Y, REVERSE_SPEED, STEP_UP_BOTH,
                                       STEP_UP_H, STEP_UP_MARGIN)
 
@@ -55,7 +55,7 @@ def _error_sigma(dh, dv, vy, wz, com_vy, p):
     return (p[ERROR_COEF] + p[ERROR_COEF + 1] * abs(dv) + p[ERROR_COEF + 2] * max(dh, 0.0)
             + p[ERROR_COEF + 3] * max(-dh, 0.0) + p[ERROR_COEF + 4] * abs(vy)
             + p[ERROR_COEF + 5] * abs(wz) + p[ERROR_COEF + 6] * max(dv, 0.0)
-            + p[SWAY_COEF] * com_vy * com_vy)
+            + p[ERROR_COEF + 7] * com_vy * com_vy)
 
 
 @jit

@@ -10,16 +10,16 @@ from quadstep.interfaces import DIAGONAL_FEET
  INV_GRID, STEP_COST, W_GOAL, W_FOOT, D_MAX, W_HEADING, HEADING_RAMP, CLEARANCE,
  CLEARANCE_PER_MPS, MAX_DH, STEP_UP_H, STEP_UP_MARGIN, STEP_UP_BOTH, LEVEL_DV, FROM_REST,
  REVERSE_SPEED, TERRAIN, STEER, DEADLINE, ERROR_SIGMAS, W_RISK, ERROR_COEF, ERROR_TAIL,
- W_FALL, FALL_TABLE, LURCH_COEF, LURCH_SPREAD, IN_PLACE_ENDS, SHORTFALL_COEF, SWAY_COEF,
- EXPANSION_CAP, N_PARAMS) = (*range(31), 37, 38, 39, 56, 61, 62, 63, 69, 70, 71)   # ERROR_COEF: 7 slots, the
-# foothold error model's first seven coefficients (SWAY_COEF its eighth, the sway's); ERROR_TAIL: 1 for its Laplace tail, 2 for the
-# mixture, 0 for the Gaussian; FALL_TABLE: 17 slots, the fall risk table (4 step-down edges,
+ W_FALL, FALL_TABLE, LURCH_COEF, LURCH_SPREAD, IN_PLACE_ENDS, SHORTFALL_COEF, EXPANSION_CAP,
+ N_PARAMS) = (*range(31), 38, 39, 40, 57, 62, 63, 64, 70, 71)   # ERROR_COEF: 8 slots, the
+# foothold error model's coefficients (motion_models.foothold_error.FEATURES); ERROR_TAIL: 1
+# for its Laplace tail, 2 for the mixture, 0 for the Gaussian; FALL_TABLE: 17 slots, the fall risk table (4 step-down edges,
 # 4 speed edges, 3 x 3 rates); LURCH_COEF: 5 slots, the mixture's lurch coefficients
 # (motion_models.foothold_error.LURCH_FEATURES), LURCH_SPREAD its lurch's per-axis spread;
 # IN_PLACE_ENDS: 1 if a node that steps in place ends the search (0: the escape search's);
 # SHORTFALL_COEF: 6 slots, the foothold error model's shortfall scale coefficients
-# (motion_models.foothold_error.SHORTFALL_FEATURES)
-# EXPANSION_CAP: the search's expansion budget (inf: none);
+# (motion_models.foothold_error.SHORTFALL_FEATURES); EXPANSION_CAP: the search's expansion
+# budget (inf: none);
 # a node (expanded: its state, g, and where it came from; the start is node 0),
 (N_POSE, N_FEET, N_HEIGHTS, N_V, N_VPREV, N_VREF, N_SWING, N_DEPTH, N_G, N_BATCH, N_ROW,
  N_NODE) = 0, 3, 11, 15, 18, 21, 24, 25, 26, 27, 28, 29
