@@ -67,10 +67,17 @@ def test_astar_crosses_a_gap_without_an_unsafe_foothold():
     scenario = LoadScenarioFromString(
         "gap:\n  goal: {x: 1.4, y: 0.0}\n  time_limit: 8.0\n  terrain:\n    features:\n"
         "    - !Gap {x: 0.70, width: 0.12}\n", "gap")
-    result = RunTraversal(scenario, "gap", planner="astar", horizon=5, map_source="truth").result
+    outcome = RunTraversal(scenario, "gap", planner="astar", horizon=5, map_source="truth",
+                           keep_plans=True)
+    result = outcome.result
     assert result["success"], result["reason"]
     assert result["unsafe_footholds"] == 0 and result["replans"] >= result["footsteps"]
     assert result["planning_time_ms"]["max"] < 50.0
+    # The record's search statistics are the logged plans' own.
+    assert sum(result["plan_statuses"].values()) == result["replans"]
+    expansions = [plan.expansions for plan in outcome.plans]
+    assert result["expansions"]["max"] == max(expansions) > 0
+    assert result["expansions"]["median"] == np.median(expansions)
 
 
 def test_yaw_rates_or_lateral_steps_bring_a_misaligned_start_to_the_goal_disc():

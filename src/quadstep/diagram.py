@@ -44,11 +44,13 @@ class Traversal:
 
 
 def _plan_stats(plan):
-    """(replans, planning_time_ms, first_step_cost, status code) of the planner's output."""
+    """(replans, planning_time_ms, first_step_cost, status code, expansions) of the planner's
+    output."""
     if plan is None:
-        return (0.0, 0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0, 0.0, 0.0)
     return (float(getattr(plan, "replan_index", 0)), float(plan.planning_time_ms),
-            float(plan.first_step_cost), float(getattr(plan, "status_code", 0)))
+            float(plan.first_step_cost), float(getattr(plan, "status_code", 0)),
+            float(getattr(plan, "expansions", 0)))
 
 
 def MakeTraversalDiagram(scenario: Scenario, *, planner: str = "astar",

@@ -27,11 +27,13 @@ from quadstep.motion_models.touchdowns import TouchdownRecord
 RunLogVector = BlockView("RunLogVector", [
     ("p_com_W", 3), ("yaw", 1), ("v_com_B", 3), ("feet_rel_B", 12), ("R_WB", 9),
     ("last_swing_diagonal", 1), ("touchdown_count", 1), ("full_stance", 1), ("command", 3),
-    # The planner's latest replan: how many so far, its time and its first step's cost.
+    # The planner's latest replan: how many so far, its time, its first step's cost, its
+    # search status and the nodes it expanded.
     ("replans", 1), ("planning_time_ms", 1), ("first_step_cost", 1), ("status", 1),
+    ("expansions", 1),
 ])
 # The planner's fields, in the order of PlanStatistics' output.
-PLAN_FIELDS = ("replans", "planning_time_ms", "first_step_cost", "status")
+PLAN_FIELDS = ("replans", "planning_time_ms", "first_step_cost", "status", "expansions")
 # What the run log's own sink samples (the rest comes from the station's robot-state log).
 EVENT_FIELDS = ("touchdown_count", "full_stance", "command") + PLAN_FIELDS
 
@@ -47,12 +49,14 @@ class PlanStatistics(LeafSystem):
         output_ports:
         - plan_statistics
 
-    ``plan_statistics`` is (replans, planning_time_ms, first_step_cost, status), PLAN_FIELDS;
+    ``plan_statistics`` is (replans, planning_time_ms, first_step_cost, status, expansions),
+    PLAN_FIELDS;
     it is computed only when the plan changes (at replans), not at every sample.
 
     Args:
         plan_type: a default value of the plan port's type.
-        plan_stats: a function plan -> (replans, planning_time_ms, first_step_cost, status).
+        plan_stats: a function plan -> (replans, planning_time_ms, first_step_cost, status,
+            expansions).
     """
 
     def __init__(self, plan_type, plan_stats):
@@ -213,6 +217,11 @@ def replan_statistics(log: RunLog):
     """(planning times in ms, first-step costs) of every replan in the log."""
     rows = _replan_rows(log)
     return log.field("planning_time_ms")[rows, 0], log.field("first_step_cost")[rows, 0]
+
+
+def replan_expansions(log: RunLog) -> np.ndarray:
+    """The nodes each replan in the log expanded."""
+    return log.field("expansions")[_replan_rows(log), 0]
 
 
 def replan_status_counts(log: RunLog, since_s: float = -np.inf) -> typing.Dict[str, int]:

@@ -74,6 +74,16 @@ def planning_time_stats(times_ms) -> dict:
             "max": float(np.max(times_ms))}
 
 
+def expansion_stats(expansions) -> dict:
+    """{"median", "p99", "max"} of the nodes each search expanded (zeros when there were
+    none)."""
+    expansions = np.asarray(expansions, dtype=float)
+    if expansions.size == 0:
+        return {"median": 0.0, "p99": 0.0, "max": 0}
+    return {"median": float(np.median(expansions)), "p99": float(np.percentile(expansions, 99)),
+            "max": int(np.max(expansions))}
+
+
 def model_mae(models, samples) -> dict:
     """Mean absolute one-step error of a model set on samples (a dataset column dict).
 

@@ -55,7 +55,8 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
     from pydrake.systems.analysis import Simulator
 
     from quadstep.diagram import MakeTraversalDiagram
-    from quadstep.evaluation.logging import (RunLog, replan_statistics, replan_status_counts,
+    from quadstep.evaluation.logging import (RunLog, replan_expansions, replan_statistics,
+                                             replan_status_counts,
                                              touchdown_footholds_W, touchdown_records)
     from quadstep.motion_models.touchdowns import samples_from_touchdowns
 
@@ -132,6 +133,9 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
         replans = int(len(planning_times))
     else:
         planning_times, cumulative_cost, replans = [], None, 0
+    searches = ({"expansions": metrics.expansion_stats(replan_expansions(log)),
+                 "plan_statuses": replan_status_counts(log)} if planner == "astar"
+                else {"expansions": metrics.expansion_stats([]), "plan_statuses": {}})
     final_distance, progress = metrics.progress_over_last(
         log.times, log.field("p_com_W"), goal, PROGRESS_WINDOW_S)
     window_start = float(context.get_time()) - PROGRESS_WINDOW_S
@@ -145,6 +149,7 @@ def RunTraversal(scenario: Scenario, name: str, *, planner: str = "astar",
         "footsteps": int(len(records)), "replans": replans,
         "sim_time_s": float(context.get_time()), "wall_time_s": float(wall_s),
         "planning_time_ms": metrics.planning_time_stats(planning_times),
+        **searches,
         "cumulative_cost": cumulative_cost,
         "model_mae": metrics.model_mae(model_set, samples),
         "reason": reason,
