@@ -112,6 +112,39 @@ def test_evaluate_refuses_workers_with_scheduler_and_a_scheduler_nobody_runs(tmp
     assert "no such scheduler file" in capsys.readouterr().err
 
 
+def test_a_missing_scheduler_file_is_refused_before_any_output(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)          # where collect's default output folder would be made
+    missing = str(tmp_path / "missing.json")
+    for argv in (["evaluate", "--scenario", "flat", "--json", "runs/e.json"],
+                 ["benchmark", "--terrains", "1", "--json", "runs/b.json", "--dump", "runs/d"],
+                 ["collect", "--limit", "1"]):
+        os.makedirs("runs", exist_ok=True)
+        assert main(argv + ["--scheduler", missing]) == 2, argv
+        error = capsys.readouterr().err.strip()
+        assert len(error.splitlines()) == 1 and "no such scheduler file" in error
+        assert os.listdir("runs") == [], argv      # no partial file, no dumped terrain
+        assert not os.path.exists("out"), argv     # no default folder
+
+
+def test_a_sweep_writes_its_stream_only_once_the_cluster_answers(tmp_path, monkeypatch):
+    import contextlib
+
+    import quadstep.evaluation.cluster as cluster_module
+    from quadstep.errors import UsageError
+
+    @contextlib.contextmanager
+    def nobody_answers(options, tasks):
+        raise UsageError("--scheduler tcp://127.0.0.1:9: no Dask scheduler answers there")
+        yield
+
+    monkeypatch.setattr(cluster_module, "SweepClient", nobody_answers)
+    path = str(tmp_path / "e.partial.jsonl")
+    with pytest.raises(UsageError, match="no Dask scheduler answers"):
+        list(RunSweep(_tiny_job, [("sleeps", 0)], ClusterOptions(scheduler="tcp://127.0.0.1:9"),
+                      ResultStream(path, "test", {}), inputs=lambda job: (str(tmp_path),)))
+    assert not os.path.exists(path)
+
+
 def _dask(*arguments):
     """`dask scheduler` or `dask worker`, as a user starts them (the venv's `dask` script)."""
     return subprocess.Popen([sys.executable, "-m", "dask", *arguments],

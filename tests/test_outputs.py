@@ -16,7 +16,7 @@ import pytest
 
 from quadstep import resource_path
 from quadstep.cli import main
-from quadstep.errors import OutputError
+from quadstep.errors import OutputError, UsageError
 from quadstep.files import Output, folder_digest, write_outputs, write_text_atomic
 
 SAMPLE_DATA = resource_path("tests", "data", "surrogate_sample")
@@ -285,3 +285,16 @@ def test_written_json_is_standard_even_with_non_finite_values(tmp_path):
     assert "NaN" not in text and "Infinity" not in text
     assert json_module.loads(text, parse_constant=lambda c: pytest.fail(c)) == {
         "mae": None, "runs": [1.0, None, [2, None]]}
+
+
+def test_a_default_output_folder_is_checked_without_making_anything(tmp_path):
+    from quadstep.files import check_output_file, check_output_folder
+    dataset = tmp_path / "out" / "more" / "dataset"
+    check_output_folder(str(dataset), "--out", replaced=True, make_parent=True)
+    check_output_file(str(tmp_path / "out" / "c.yaml"), "--out", make_parent=True)
+    assert os.listdir(tmp_path) == []       # the writers make the folders, not the check
+    with pytest.raises(UsageError, match="does not exist"):
+        check_output_folder(str(dataset), "--out", replaced=True)
+    (tmp_path / "out").write_text("a file")
+    with pytest.raises(UsageError, match="is not a folder"):
+        check_output_folder(str(dataset), "--out", replaced=True, make_parent=True)

@@ -59,13 +59,13 @@ def _probe(folder: str, flag: str, path: str) -> None:
 
 
 def _check_parent(path: str, flag: str, make: bool = False) -> str:
+    """The folder that `path` is written in, which must exist. With `make`, the folder may
+    be missing (the writers make it): then its nearest existing ancestor is returned, and
+    nothing is made here, so a check that fails later leaves no empty folder behind."""
     folder = os.path.dirname(os.path.abspath(path))
-    if make and not os.path.lexists(folder):
-        try:
-            os.makedirs(folder)
-        except OSError as e:
-            raise UsageError(f"{_named(flag, path)}: cannot make the folder '{folder}' "
-                             f"({e.strerror or e})") from None
+    if make:
+        while not os.path.lexists(folder) and os.path.dirname(folder) != folder:
+            folder = os.path.dirname(folder)
     if not os.path.exists(folder):
         raise UsageError(f"{_named(flag, path)}: the folder '{folder}' does not exist")
     if not os.path.isdir(folder):
@@ -73,12 +73,14 @@ def _check_parent(path: str, flag: str, make: bool = False) -> str:
     return folder
 
 
-def check_output_file(path: str, flag: str = "") -> None:
+def check_output_file(path: str, flag: str = "", make_parent: bool = False) -> None:
     """Fails (UsageError, exit 2) before the work when a file cannot be written at `path`.
 
     Args:
         path: the output file.
         flag: the option that named it (e.g. "--json"), for the message.
+        make_parent: its folder may be missing (for a default such as out/controller/...):
+            the writer makes it.
     """
     if not path:
         raise UsageError(f"{flag or 'output'}: the path is empty")
@@ -86,7 +88,7 @@ def check_output_file(path: str, flag: str = "") -> None:
         raise UsageError(f"{_named(flag, path)}: is a folder; give the path of a file")
     if os.path.lexists(path) and not os.path.isfile(path):
         raise UsageError(f"{_named(flag, path)}: exists and is not a regular file")
-    _probe(_check_parent(path, flag), flag, path)
+    _probe(_check_parent(path, flag, make_parent), flag, path)
 
 
 def check_output_folder(path: str, flag: str = "", replaced: bool = False,
@@ -99,7 +101,8 @@ def check_output_folder(path: str, flag: str = "", replaced: bool = False,
         flag: the option that named it, for the message.
         replaced: the folder is written whole beside itself and renamed into place (a
             dataset, a model set), so it is its parent that must be writable.
-        make_parent: make a missing parent folder (for a default such as out/dataset).
+        make_parent: its parent may be missing (for a default such as out/dataset): the
+            writer makes it; the check makes nothing.
     """
     if not path:
         raise UsageError(f"{flag or 'output'}: the path is empty")

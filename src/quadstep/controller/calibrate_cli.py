@@ -41,15 +41,7 @@ def report_path(out: str) -> str:
 
 def _check_new_file(path, flag, force, make_parent):
     from quadstep.files import check_output_file
-    if make_parent:
-        folder = os.path.dirname(os.path.abspath(path))
-        if not os.path.lexists(folder):
-            try:
-                os.makedirs(folder)
-            except OSError as e:
-                raise UsageError(f"{flag} {path}: cannot make the folder '{folder}' "
-                                 f"({e.strerror or e})") from None
-    check_output_file(path, flag)
+    check_output_file(path, flag, make_parent=make_parent)
     if os.path.exists(path) and not force:
         raise UsageError(f"{flag} {path}: exists; pass --force to replace it, or choose "
                          "another file")
@@ -105,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
                          "commands; nothing to calibrate on")
     base_config = baseline_config(baseline.meta, f"baseline {baseline_dir}")
     _check_new_file(out, "--out", args.force, make_parent=args.out is None)
-    _check_new_file(report_file, "--report", args.force, make_parent=False)
+    _check_new_file(report_file, "--report", args.force,
+                    make_parent=args.report is None and args.out is None)
     config, report = Calibrate(target, baseline, base_config, iterations=args.iterations,
                                progress=lambda text: print(f"calibrate: {text}", flush=True))
     scenario = Scenario(description=f"the controller surrogate calibrated to {args.data}",

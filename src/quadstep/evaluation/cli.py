@@ -237,7 +237,7 @@ def RunSweep(function, jobs, cluster=None, stream: ResultStream = None, inputs=N
     keys = [job_key(job) for job in jobs]
     results = {}
     if stream is not None:
-        done = {key: record for key, record in stream.open().items() if not is_crashed(record)}
+        done = {key: record for key, record in stream.read().items() if not is_crashed(record)}
         results = {i: done[key] for i, key in enumerate(keys) if key in done}
         if results:
             print(f"resuming from {stream.path}: {len(results)} of {len(jobs)} runs already "
@@ -249,6 +249,8 @@ def RunSweep(function, jobs, cluster=None, stream: ResultStream = None, inputs=N
         if todo:
             with SweepClient(cluster or ClusterOptions(), len(todo)) as client, \
                     tqdm(total=len(jobs), initial=len(results), desc="runs", unit="run") as bar:
+                if stream is not None:
+                    stream.open()   # only once the cluster answers: nothing written before
                 for index, record in RunTasks(client, function, todo):
                     if isinstance(record, Crashed):
                         record = crashed(jobs[index], record.reason)

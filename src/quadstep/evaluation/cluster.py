@@ -81,7 +81,18 @@ def cluster_options(args) -> ClusterOptions:
     scheduler = args.scheduler
     if scheduler is None and args.workers is None:
         scheduler = os.environ.get(SCHEDULER_ENV) or None
+    if scheduler is not None:
+        _scheduler_target(scheduler)  # a missing scheduler file: refused before any work
     return ClusterOptions(workers=args.workers, scheduler=scheduler, dashboard=args.dashboard)
+
+
+def _scheduler_target(scheduler: str) -> dict:
+    """distributed.Client's keyword for a scheduler's address or scheduler file."""
+    if scheduler.endswith(".json") or os.path.isfile(scheduler):
+        if not os.path.isfile(scheduler):
+            raise UsageError(f"--scheduler {scheduler}: no such scheduler file")
+        return {"scheduler_file": scheduler}
+    return {"address": scheduler}
 
 
 class Crashed(typing.NamedTuple):
@@ -182,12 +193,7 @@ def _end_workers_now(cluster) -> None:
 
 def _connect(scheduler: str):
     from distributed import Client
-    if scheduler.endswith(".json") or os.path.isfile(scheduler):
-        if not os.path.isfile(scheduler):
-            raise UsageError(f"--scheduler {scheduler}: no such scheduler file")
-        where = {"scheduler_file": scheduler}
-    else:
-        where = {"address": scheduler}
+    where = _scheduler_target(scheduler)
     try:
         return Client(timeout=20, **where)
     except (OSError, TimeoutError, ValueError) as e:

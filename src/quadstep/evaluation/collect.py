@@ -289,12 +289,13 @@ def _protocol_differences(recorded: dict, asked: dict) -> typing.List[str]:
             for key in sorted(set(there) | set(now)) if there.get(key) != now.get(key)]
 
 
-def CheckParts(parts_dir: str, protocol: dict, out: str) -> None:
+def CheckParts(parts_dir: str, protocol: dict, out: str, make_parent: bool = False) -> None:
     """Before the work: UsageError naming every differing setting when the parts folder of
-    a collection holds episodes of another protocol (or of none recorded)."""
+    a collection holds episodes of another protocol (or of none recorded). With
+    `make_parent`, the folder that holds it may be missing (OpenParts makes it)."""
     from quadstep.files import check_output_folder, read_json_if_present
     where = f"--out {out}: the episodes in {parts_dir}"
-    check_output_folder(parts_dir, f"--out {out}: its parts folder")
+    check_output_folder(parts_dir, f"--out {out}: its parts folder", make_parent=make_parent)
     recorded = read_json_if_present(os.path.join(parts_dir, PROTOCOL_NAME))
     if recorded is None:
         if os.path.isdir(parts_dir) and any(n.endswith(".npz") for n in os.listdir(parts_dir)):
@@ -385,9 +386,8 @@ def Collect(out: str, cluster=None, repetitions: int = 5, mixed_episodes: int = 
         episodes = episodes[:limit]
     parts_dir = os.path.abspath(out).rstrip("/") + ".parts"
     check_output_folder(out, "--out", replaced=True, make_parent=make_parent)
-    CheckParts(parts_dir, protocol, out)  # another protocol's parts: refused first
-    check_dataset_output(out, "--out", force=force)
-    OpenParts(parts_dir, protocol)  # only once every check has passed
+    CheckParts(parts_dir, protocol, out, make_parent)  # another protocol's parts: refused first
+    check_dataset_output(out, "--out", force=force, make_parent=make_parent)
     todo = [e for e in episodes if not os.path.exists(_part_path(parts_dir, e.episode_id))]
     print(f"collect: {len(episodes)} episodes, {len(episodes) - len(todo)} already done "
           f"(in {parts_dir}), {len(todo)} to run")
@@ -399,6 +399,8 @@ def Collect(out: str, cluster=None, repetitions: int = 5, mixed_episodes: int = 
             # another machine.
             with SweepClient(cluster, len(todo)) as client, \
                     tqdm(total=len(todo), desc="episodes", unit="ep") as bar:
+                # Only once every check has passed and the cluster answers.
+                OpenParts(parts_dir, protocol)
                 for index, result in RunTasks(client, _run_episode,
                                               [(i, (e, sections, standing_start))
                                                for i, e in enumerate(todo)]):

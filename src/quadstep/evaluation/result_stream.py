@@ -61,6 +61,19 @@ class ResultStream:
     def open(self) -> typing.Dict[str, dict]:
         """Reads what an earlier run streamed (UsageError if it is another sweep's) and
         opens the file for appending; returns job key -> record."""
+        records = self.read()
+        # Rewritten whole (atomically), so that a broken last line does not stay behind.
+        from quadstep.files import write_text_atomic
+        write_text_atomic(self.path, "".join(
+            json.dumps(item) + "\n" for item in [self._header] + [
+                {"job": k, "record": r} for k, r in self._records.items()]))
+        self._file = open(self.path, "a")
+        return records
+
+    def read(self) -> typing.Dict[str, dict]:
+        """Reads what an earlier run streamed (UsageError if it is another sweep's), without
+        writing anything; returns job key -> record."""
+        self._records = {}
         lines = []
         if os.path.isfile(self.path):
             with open(self.path) as f:
@@ -83,12 +96,6 @@ class ResultStream:
                     raise UsageError(f"{self.path}: not a quadstep partial-results file; "
                                      f"delete it to start afresh")
                 self._records[entry["job"]] = entry["record"]
-        # Rewritten whole (atomically), so that a broken last line does not stay behind.
-        from quadstep.files import write_text_atomic
-        write_text_atomic(self.path, "".join(
-            json.dumps(item) + "\n" for item in [self._header] + [
-                {"job": k, "record": r} for k, r in self._records.items()]))
-        self._file = open(self.path, "a")
         return dict(self._records)
 
     def _check_header(self, header) -> None:
