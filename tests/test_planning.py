@@ -329,6 +329,23 @@ def test_expansion_budget_stops_the_search_at_that_count_whatever_the_time():
     assert planner.plan(start_state(speed=0.6), (3.0, 0.0), cm).expansions == free.expansions
 
 
+def test_the_default_budgets_are_counts_so_a_plan_does_not_depend_on_the_machine():
+    # The defaults stop the search by expansions; their clocks are only guards. A 40 cm
+    # corridor that ends in a wall: the escape search explores about 3,300 nodes, and the
+    # defaults give the plan of a search with no clock at all.
+    defaults = PlannerConfig()
+    assert defaults.expansion_budget > 0 and defaults.escape_expansion_budget > 0
+    cm = costmap(lambda x, y: (np.abs(y) > 0.3) | ((x > 0.4) & (x < 2.0)))
+    unclocked = dc.replace(defaults, time_budget_s=60.0, escape_time_budget_s=60.0)
+    plans = [AStarPlanner(linear_models(), config).plan(start_state(speed=0.0), (3.0, 0.0), cm,
+                                                        escape=True)
+             for config in (defaults, unclocked)]
+    assert plans[0].expansions == plans[1].expansions > 1000
+    assert_allclose(plans[0].commands, plans[1].commands)
+    capped = AStarPlanner(linear_models(), dc.replace(unclocked, escape_expansion_budget=1000))
+    assert capped.plan(start_state(speed=0.0), (3.0, 0.0), cm, escape=True).expansions == 1000
+
+
 @pytest.mark.parametrize("kind", ["linear", "quadratic", "per_diagonal", "hinged"])
 def test_plan_follows_the_models_predictions(kind):
     # Replays the plan footstep by footstep with MotionModelSet.predict_actions and

@@ -403,13 +403,16 @@ class PlannerConfig:
     heading_ramp_m: float = 0.5
     # Cost g per footstep whose command has a lateral or yaw-rate component (-); 0: off.
     steer_cost: float = 0.3
-    # Wall-clock time after which the search returns the best plan found so far (s).
-    time_budget_s: float = 0.008
+    # Wall-clock time after which the search returns the best plan found so far (s): a guard
+    # behind expansion_budget, which binds first unless the machine is several times slower
+    # than this project's. On a robot: the time its loop can give a replan.
+    time_budget_s: float = 0.05
     # Expansions after which the search returns the best plan found so far; 0: none (the
-    # time budget alone). Unlike the time, a count does not depend on the machine or its
-    # load: with it (and a time budget that never binds) a sweep gives the same records on
-    # any worker.
-    expansion_budget: int = 0
+    # time budget alone). A count does not depend on the machine or its load, so a run
+    # gives the same record on any worker. 1000: about what the earlier 8 ms budget bought
+    # at this project's machine's median cost per expansion during a sweep (8-11 us,
+    # analysis/results/search_budgets_time.md); on its own, about 5 ms.
+    expansion_budget: int = 1000
     # Goal reach across the heading, goal_tolerance along it (m); None: inf if forward-only, else 0.
     goal_lateral_tolerance_m: typing.Optional[float] = None
     # Period at which the planner system checks the touchdown count for a new touchdown (s).
@@ -426,10 +429,12 @@ class PlannerConfig:
     escape_after_s: float = 3.0
     # The escape search's horizon (footsteps).
     escape_horizon: int = 12
-    # The escape search's wall-clock budget (s): the robot steps in place meanwhile.
-    escape_time_budget_s: float = 0.1
-    # The escape search's expansion budget, as expansion_budget's; 0: none.
-    escape_expansion_budget: int = 0
+    # The escape search's wall-clock guard (s), as time_budget_s's.
+    escape_time_budget_s: float = 1.0
+    # The escape search's expansion budget, as expansion_budget's (the robot steps in place
+    # meanwhile); 0: none. 7000: what 0.1 s buys at the median cost per expansion under a
+    # sweep's load (14 us, the same measurement).
+    escape_expansion_budget: int = 7000
 
 
 @dc.dataclass

@@ -32,8 +32,8 @@ The search ends with status
         within `goal_lateral_tolerance_m` across, where that is set); a start at the goal
         gives an empty plan;
     "horizon": a node of depth N (or one stepping in place) is popped; the plan leads to it;
-    "time_budget" / "exhausted": the budget ran out (the wall-clock time, or the expansions
-        of `expansion_budget` where that is set) / the open list emptied; the plan leads
+    "time_budget" / "exhausted": the budget ran out (the expansions of `expansion_budget`,
+        or its wall-clock guard `time_budget_s`) / the open list emptied; the plan leads
         to the deepest node generated, ties broken by the lowest f;
     "no_safe_step": the start has no safe successor: an empty plan, a zero command.
 
@@ -458,9 +458,10 @@ class AStarPlanner:
         """Up to `config.horizon` footsteps from `start` towards `goal_xy` (2,) on a
         FootCostmap; see the module docstring for the Plan's status and what "best" means.
         With `escape`, the escape search: `config.escape_horizon` footsteps deep within
-        `config.escape_time_budget_s`, and a node that steps in place is a duplicate like
-        any other instead of ending the search (PlannerSystem runs it when the robot has
-        made no progress for `config.escape_after_s`)."""
+        `config.escape_expansion_budget` (and `escape_time_budget_s`), and a node that
+        steps in place is a duplicate like any other instead of ending the search
+        (PlannerSystem runs it when the robot has made no progress for
+        `config.escape_after_s`)."""
         t0 = time.perf_counter()
         p = self._settings.copy()
         budget_s = self._budget_s
