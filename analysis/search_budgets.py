@@ -48,8 +48,8 @@ def one_run(scenario_text, name, map_source, planner_set):
     calls = []
     search = AStarPlanner.plan
 
-    def recorded(self, start, goal_xy, costmap, escape=False):
-        plan = search(self, start, goal_xy, costmap, escape)
+    def recorded(self, start, goal_xy, costmap, escape=False, previous=None):
+        plan = search(self, start, goal_xy, costmap, escape, previous)
         calls.append((bool(escape), int(plan.expansions), float(plan.planning_time_ms),
                       plan.status))
         return plan
@@ -183,6 +183,10 @@ def main(argv=None) -> int:
              for i, (t, m) in enumerate((t, m) for t in terrains for m in args.maps)]
     runs = FinishedResults(one_run, tasks, args.workers, each=lambda result: print(
         f"{result['name']} {result['map']}: {result['reason']}", flush=True))
+    if len(runs) < len(tasks):
+        print(f"error: {len(tasks) - len(runs)} of {len(tasks)} runs crashed (above); nothing "
+              f"written", file=sys.stderr)
+        return 1
     runs.sort(key=lambda r: (r["map"], int(r["name"].rsplit("_", 1)[1])))
     summary = summarise(runs)
     command = ("`.venv/bin/python analysis/search_budgets.py "

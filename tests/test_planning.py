@@ -329,6 +329,31 @@ def test_expansion_budget_stops_the_search_at_that_count_whatever_the_time():
     assert planner.plan(start_state(speed=0.6), (3.0, 0.0), cm).expansions == free.expansions
 
 
+def test_the_consistency_cost_keeps_a_replan_to_the_previous_plan():
+    # On an open corridor at 1 m/s the search runs at 1 m/s. Told that the plan being
+    # executed goes on at 0.5 m/s, a consistency cost larger than what the slower steps
+    # lose keeps it; without the cost (or without a previous plan) the search ignores it.
+    cm = costmap(corridor)
+    previous = np.tile([0.5, 0.0, 0.0], (5, 1))
+    free = AStarPlanner(linear_models(), Config(horizon=5)).plan(start_state(), (3.0, 0.0), cm)
+    assert_allclose(free.commands[:, 0], 1.0)
+    kept = AStarPlanner(linear_models(), Config(horizon=5, plan_consistency_cost=100.0))
+    plan = kept.plan(start_state(), (3.0, 0.0), cm, previous=previous)
+    assert_allclose(plan.commands, previous)
+    # The consistency cost steers the search; it is not a footstep's cost.
+    slow = AStarPlanner(linear_models(), Config(horizon=5, forward_speed_min_mps=0.5,
+                                               forward_speed_max_mps=0.5))
+    assert_allclose(plan.step_costs, slow.plan(start_state(), (3.0, 0.0), cm).step_costs)
+    assert_allclose(kept.plan(start_state(), (3.0, 0.0), cm).commands, free.commands)
+    ignored = AStarPlanner(linear_models(), Config(horizon=5)).plan(start_state(), (3.0, 0.0), cm,
+                                                                   previous=previous)
+    assert_allclose(ignored.commands, free.commands)
+    # A previous plan shorter than the horizon binds only the footsteps it covers.
+    short = kept.plan(start_state(), (3.0, 0.0), cm, previous=previous[:2])
+    assert_allclose(short.commands[:2, 0], 0.5)
+    assert_allclose(short.commands[2:, 0], 1.0)
+
+
 def test_the_default_budgets_are_counts_so_a_plan_does_not_depend_on_the_machine():
     # The defaults stop the search by expansions; their clocks are only guards. A 40 cm
     # corridor that ends in a wall: the escape search explores about 3,300 nodes, and the

@@ -157,3 +157,26 @@ def test_a_robot_without_progress_gets_the_escape_search_until_it_moves_on():
         moving.GetInputPort("touchdown_count").FixValue(context2, [k])
         simulator2.AdvanceTo(0.35 * (k + 1))
         assert moving.GetOutputPort("plan").Eval(context2).depth == 3
+
+
+def test_a_replan_is_given_the_rest_of_the_plan_being_executed():
+    # What plan_consistency_cost keeps to: at each replan, the previous plan's commands
+    # from its second footstep on (its first has just been taken); none before the first.
+    dut, simulator, context = make_dut(plan_consistency_cost=1.0)
+    given, search = [], dut.planner.plan
+
+    def recorded(start, goal_xy, costmap, escape=False, previous=None):
+        given.append(np.array(previous, dtype=float).reshape(-1, 3))
+        return search(start, goal_xy, costmap, escape, previous)
+
+    dut.planner.plan = recorded
+    touchdowns = dut.GetInputPort("touchdown_count")
+    plans = []
+    for count, t in ((0, 0.01), (1, 0.02), (2, 0.03)):
+        touchdowns.FixValue(context, [count])
+        simulator.AdvanceTo(t)
+        plans.append(dut.GetOutputPort("plan").Eval(context))
+    assert [plan.replan_index for plan in plans] == [1, 2, 3]
+    assert len(given) == 3 and given[0].shape == (0, 3)
+    assert_allclose(given[1], plans[0].commands[1:])
+    assert_allclose(given[2], plans[1].commands[1:])

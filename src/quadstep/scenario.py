@@ -403,6 +403,12 @@ class PlannerConfig:
     heading_ramp_m: float = 0.5
     # Cost g per footstep whose command has a lateral or yaw-rate component (-); 0: off.
     steer_cost: float = 0.3
+    # Cost g per footstep whose command differs from the one the previous plan had for it:
+    # a replan keeps to the plan it is executing unless another is better by more, so a
+    # run-up or an acceleration that the plan put off is carried out instead of being
+    # replanned away (-); 0: off. Off: 2 gains on the tuning seeds but loses Table II runs
+    # (analysis/README.md, "the dead ends traced again").
+    plan_consistency_cost: float = 0.0
     # Wall-clock time after which the search returns the best plan found so far (s): a guard
     # behind expansion_budget, which binds first unless the machine is several times slower
     # than this project's. On a robot: the time its loop can give a replan.

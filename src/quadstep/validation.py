@@ -330,6 +330,7 @@ FIELD_RULES = {
     "planner.escape_horizon": Integer(1, MAX_HORIZON),
     "planner.escape_time_budget_s": Number(0.0, 60.0, low_open=True),
     "planner.expansion_budget": Integer(0, 10_000_000),
+    "planner.plan_consistency_cost": NON_NEGATIVE,
     "planner.escape_expansion_budget": Integer(0, 10_000_000),
 }
 

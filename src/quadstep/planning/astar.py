@@ -55,7 +55,7 @@ from quadstep.motion_models.terrain import HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.compiled import grow, jit, monotonic_s
 from quadstep.planning.footholds import cell, fall_risk, foothold_ok, unsafe_risk
-from quadstep.planning.layout import (W_FALL, EXPANSION_CAP, IN_PLACE_ENDS, B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
+from quadstep.planning.layout import (W_FALL, EXPANSION_CAP, IN_PLACE_ENDS, W_CONSISTENCY, B_DEPTH, B_KEY, B_PARENT, B_SAFE, B_SWING, C_A, C_B, C_F,
                                       C_GOAL, C_HEIGHT, C_POSE, C_RISK, C_USABLE, C_V, DEADLINE, D_MAX,
                                       FEET_OF_DIAGONAL, GOAL_TOL, GOAL_X, GOAL_Y, HEADING_RAMP,
                                       HORIZON, INV_COM, INV_GRID, INV_YAW, LATERAL_TOL,
@@ -195,10 +195,12 @@ def _place(nodes, n, a, b, c, s, y, r, p, usable, height, t):
 
 @jit
 def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrain, t, keys,
-            safe, first_offsets, first):
+            safe, first_offsets, first, previous):
     """Expands node n: every successor's row of table t, key and f, and whether it is safe.
     With `first` (n is the start) each prediction gets the attitude correction of its regime
-    and speed change added (first_offsets (2, 3, 8), AttitudeCorrection.offsets)."""
+    and speed change added (first_offsets (2, 3, 8), AttitudeCorrection.offsets). previous
+    (k, 3): the previous plan's commands from this search's first footstep on; a successor
+    at a depth it covers whose command differs costs p[W_CONSISTENCY] more."""
     swing = int(nodes[n, N_SWING])
     a, b = FEET_OF_DIAGONAL[swing]
     c_, d_ = FEET_OF_DIAGONAL[1 - swing]
@@ -209,6 +211,8 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
                and nodes[n, N_VREF + 2] == 0.0)
     foot_cost_zero = p[STEP_COST] + 2.0 * p[W_FOOT] * p[D_MAX]
     base = np.zeros(5)
+    depth = int(nodes[n, N_DEPTH])        # the successors' footstep index in the plan
+    kept = p[W_CONSISTENCY] > 0.0 and depth < previous.shape[0]
     for r in range(commands.shape[0]):
         _place(nodes, n, a, b, c, s, y, r, p, usable, height, t)
         if p[TERRAIN] > 0.0:
@@ -240,6 +244,9 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
              + (_goal_h(t, r, p) + (g + foot_cost_zero)))
         if turning[r]:
             f += p[STEER]
+        if kept and (commands[r, 0] != previous[depth, 0] or commands[r, 1] != previous[depth, 1]
+                     or commands[r, 2] != previous[depth, 2]):
+            f += p[W_CONSISTENCY]
         t[r, C_RISK] = 0.0
         if p[W_RISK] > 0.0 and safe[r]:
             t[r, C_RISK] = unsafe_risk(t, r, h_a, h_b, commands[r, 0] - v_com_x, lateral,
@@ -291,10 +298,11 @@ def _order_safe(table, safe, last_level, order):
 
 @jit
 def _search(start, start_feet, p, bias, weights, quad, knots, hinge, commands, from_rest,
-            turning, usable, height, terrain, first_offsets):
+            turning, usable, height, terrain, first_offsets, previous):
     """The search of the module docstring from the start node; first_offsets (2, 3, 8) give
     the attitude correction of the start's own footsteps, by their regime and speed change
-    (AttitudeCorrection.offsets, _expand). Returns (status index, expansions, the plan's footsteps (k,
+    (AttitudeCorrection.offsets, _expand); previous (k, 3) the previous plan's commands for
+    this plan's footsteps (k = 0: none; _expand). Returns (status index, expansions, the plan's footsteps (k,
     N_PLAN))."""
     m, horizon = commands.shape[0], int(p[HORIZON])
     if _at_goal(p[GOAL_X] - start[N_POSE], p[GOAL_Y] - start[N_POSE + 1], start[N_POSE + 2], p):
@@ -346,7 +354,7 @@ def _search(start, start_feet, p, bias, weights, quad, knots, hinge, commands, f
         _predict(nodes, node, bias[swing], weights[swing], quad[swing], action_terms[swing],
                  knots, hinge[swing], start_feet, commands, y)
         _expand(nodes, node, p, y, commands, from_rest, turning, usable, height, terrain,
-                tables[batch], keys[batch], safe, first_offsets, node == 0)
+                tables[batch], keys[batch], safe, first_offsets, node == 0, previous)
         n_safe = _order_safe(tables[batch], safe, depth + 1 >= horizon, orders[batch])
         if depth + 1 >= horizon and n_safe:
             keys[batch, orders[batch, 0]] = -1   # the last level: a terminal, no key
@@ -454,14 +462,17 @@ class AStarPlanner:
         self._terrain = _terrain_maps(terrain)
         self.attitude = attitude
 
-    def plan(self, start: PlannerState, goal_xy, costmap, escape: bool = False) -> Plan:
+    def plan(self, start: PlannerState, goal_xy, costmap, escape: bool = False,
+             previous=None) -> Plan:
         """Up to `config.horizon` footsteps from `start` towards `goal_xy` (2,) on a
         FootCostmap; see the module docstring for the Plan's status and what "best" means.
         With `escape`, the escape search: `config.escape_horizon` footsteps deep within
         `config.escape_expansion_budget` (and `escape_time_budget_s`), and a node that
         steps in place is a duplicate like any other instead of ending the search
         (PlannerSystem runs it when the robot has made no progress for
-        `config.escape_after_s`)."""
+        `config.escape_after_s`). `previous` (k, 3): the previous plan's commands for this
+        plan's footsteps (its own first one executed), which `config.plan_consistency_cost`
+        keeps to; None: none."""
         t0 = time.perf_counter()
         p = self._settings.copy()
         budget_s = self._budget_s
@@ -483,7 +494,8 @@ class AStarPlanner:
             _start_node(start), start.feet_rel_B, p, form.bias, form.weights, form.quad,
             form.knots, form.hinge, actions.commands, actions.from_rest, actions.turning,
             costmap.usable_distance_m,
-            np.ascontiguousarray(costmap.height_m, float), self._terrain, first_offsets)
+            np.ascontiguousarray(costmap.height_m, float), self._terrain, first_offsets,
+            _previous_commands(previous))
         elapsed_ms = (time.perf_counter() - t0) * 1e3
         if len(rows) == 0:
             return Plan.empty(STATUSES[status], expansions, elapsed_ms)
@@ -547,8 +559,21 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         foothold_error.lurch_spread_m if foothold_error is not None else 0.0,
         1.0,
         *(foothold_error.shortfall_coef if foothold_error is not None else (0.0,) * 6),
-        _cap(config.expansion_budget)),
+        _cap(config.expansion_budget), config.plan_consistency_cost),
         float)
+
+
+_NO_PREVIOUS = np.zeros((0, 3))
+_NO_PREVIOUS.setflags(write=False)
+
+
+def _previous_commands(previous) -> np.ndarray:
+    """A previous plan's commands as the search reads them: (k, 3), read-only."""
+    if previous is None or len(previous) == 0:
+        return _NO_PREVIOUS
+    commands = np.array(previous, dtype=float).reshape(-1, 3)
+    commands.setflags(write=False)
+    return commands
 
 
 def _cap(expansions):
@@ -604,5 +629,5 @@ def _compiled() -> bool:
     _search(np.zeros(N_NODE), np.zeros(8), p, read_only(2, 8), read_only(2, 20, 8),
             read_only(2, 0, 20, 20), read_only(0), read_only(2, 0, 8), read_only(1, 3),
             read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid, _NO_TERRAIN,
-            _NO_OFFSETS)
+            _NO_OFFSETS, _NO_PREVIOUS)
     return True

@@ -11,7 +11,7 @@ from quadstep.interfaces import DIAGONAL_FEET
  CLEARANCE_PER_MPS, MAX_DH, STEP_UP_H, STEP_UP_MARGIN, STEP_UP_BOTH, LEVEL_DV, FROM_REST,
  REVERSE_SPEED, TERRAIN, STEER, DEADLINE, ERROR_SIGMAS, W_RISK, ERROR_COEF, ERROR_TAIL,
  W_FALL, FALL_TABLE, LURCH_COEF, LURCH_SPREAD, IN_PLACE_ENDS, SHORTFALL_COEF, EXPANSION_CAP,
- N_PARAMS) = (*range(31), 38, 39, 40, 57, 62, 63, 64, 70, 71)   # ERROR_COEF: 8 slots, the
+ W_CONSISTENCY, N_PARAMS) = (*range(31), 38, 39, 40, 57, 62, 63, 64, 70, 71, 72)   # ERROR_COEF: 8 slots, the
 # foothold error model's coefficients (motion_models.foothold_error.FEATURES); ERROR_TAIL: 1
 # for its Laplace tail, 2 for the mixture, 0 for the Gaussian; FALL_TABLE: 17 slots, the fall risk table (4 step-down edges,
 # 4 speed edges, 3 x 3 rates); LURCH_COEF: 5 slots, the mixture's lurch coefficients
@@ -19,7 +19,8 @@ from quadstep.interfaces import DIAGONAL_FEET
 # IN_PLACE_ENDS: 1 if a node that steps in place ends the search (0: the escape search's);
 # SHORTFALL_COEF: 6 slots, the foothold error model's shortfall scale coefficients
 # (motion_models.foothold_error.SHORTFALL_FEATURES); EXPANSION_CAP: the search's expansion
-# budget (inf: none);
+# budget (inf: none); W_CONSISTENCY: the cost of a footstep whose command differs from the
+# previous plan's for that footstep (PlannerConfig.plan_consistency_cost);
 # a node (expanded: its state, g, and where it came from; the start is node 0),
 (N_POSE, N_FEET, N_HEIGHTS, N_V, N_VPREV, N_VREF, N_SWING, N_DEPTH, N_G, N_BATCH, N_ROW,
  N_NODE) = 0, 3, 11, 15, 18, 21, 24, 25, 26, 27, 28, 29

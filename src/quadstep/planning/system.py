@@ -124,7 +124,9 @@ class PlannerSystem(LeafSystem):
                                            self._no_progress_timeout_s)
         state.get_mutable_discrete_state(self._progress_index).set_value([best, since])
         escape = self._escape_after_s > 0 and now - since > self._escape_after_s
-        plan = Plan.empty("no_progress") if stuck else self.plan(context, escape)
+        # The rest of the plan being executed (its first footstep has just been taken).
+        plan = (Plan.empty("no_progress") if stuck
+                else self.plan(context, escape, previous.commands[1:]))
         plan = dc.replace(plan, replan_index=previous.replan_index + 1, time_s=now)
         state.get_mutable_abstract_state(int(self._plan_index)).set_value(plan)
         return True
@@ -134,9 +136,10 @@ class PlannerSystem(LeafSystem):
         """The search this system runs (its settings, action set and terrain correction)."""
         return self._planner
 
-    def plan(self, context, escape: bool = False) -> Plan:
+    def plan(self, context, escape: bool = False, previous=None) -> Plan:
         """One search from the inputs in `context` (what a replan computes); with `escape`,
-        the escape search (AStarPlanner.plan)."""
+        the escape search; `previous`: the previous plan's commands for this plan's
+        footsteps (AStarPlanner.plan)."""
         start = PlannerState.from_high_level_state(self._state_port.Eval(context))
         # The cyclic garbage collector is paused during the search (and restored, also on
         # an error): a collection triggered by the search's allocations can take 10 ms with
@@ -145,7 +148,7 @@ class PlannerSystem(LeafSystem):
         gc.disable()
         try:
             return self._planner.plan(start, self._goal_port.Eval(context),
-                                      self._costmap_port.Eval(context), escape)
+                                      self._costmap_port.Eval(context), escape, previous)
         finally:
             if gc_was_enabled:
                 gc.enable()
