@@ -80,7 +80,7 @@ def main(argv=None) -> int:
         # The planner's own escape settings, deepened for this call only (horizon,
         # wall-clock budget, expansions): the same models, rules and terrain as it ran.
         settings = planner._escape
-        planner._escape = (args.depth, 1e9, float(args.budget))
+        planner._escape = (args.depth, 1e9, float(args.budget)) + tuple(settings[3:])
         try:
             deep = search(planner, start, goal_xy, costmap, True, previous)
         finally:

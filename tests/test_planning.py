@@ -352,6 +352,15 @@ def test_the_consistency_cost_keeps_a_replan_to_the_previous_plan():
     short = kept.plan(start_state(), (3.0, 0.0), cm, previous=previous[:2])
     assert_allclose(short.commands[:2, 0], 0.5)
     assert_allclose(short.commands[2:, 0], 1.0)
+    # The escape search has its own cost, escape_consistency_cost, and only it.
+    escaping = AStarPlanner(linear_models(), Config(horizon=5, escape_horizon=5,
+                                                    escape_consistency_cost=100.0))
+    assert_allclose(escaping.plan(start_state(), (3.0, 0.0), cm, escape=True,
+                                  previous=previous).commands, previous)
+    assert_allclose(escaping.plan(start_state(), (3.0, 0.0), cm, previous=previous).commands,
+                    free.commands)
+    assert_allclose(kept.plan(start_state(), (3.0, 0.0), cm, escape=True,
+                              previous=previous).commands[:, 0], 1.0)
 
 
 def test_the_default_budgets_are_counts_so_a_plan_does_not_depend_on_the_machine():

@@ -83,7 +83,7 @@ BAD_VALUES = {
     "planner.foot_weight_per_m": "-5", "planner.unsafe_risk_weight": "-1", "planner.fall_risk_weight": "-1",
     "planner.heading_weight_per_rad": "-20",
     "planner.heading_ramp_m": "-0.5", "planner.steer_cost": "-0.3",
-    "planner.plan_consistency_cost": "-1",
+    "planner.plan_consistency_cost": "-1", "planner.escape_consistency_cost": "-1",
     "planner.time_budget_s": "0", "planner.goal_lateral_tolerance_m": "-1",
     "planner.poll_period_s": "0", "planner.lateral_max_forward_speed_mps": "-1", "planner.no_progress_timeout_s": "-1",
     "planner.no_progress_distance_m": "0",

@@ -441,6 +441,10 @@ class PlannerConfig:
     # meanwhile); 0: none. 7000: what 0.1 s buys at the median cost per expansion under a
     # sweep's load (14 us, the same measurement).
     escape_expansion_budget: int = 7000
+    # The escape search's plan_consistency_cost: while escaping, a replan keeps to the
+    # escape plan it is executing (a run-up backs off before it crosses, and a replan from
+    # scratch at each footstep can undo it) (-); 0: off.
+    escape_consistency_cost: float = 0.0
 
 
 @dc.dataclass

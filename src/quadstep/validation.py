@@ -331,6 +331,7 @@ FIELD_RULES = {
     "planner.escape_time_budget_s": Number(0.0, 60.0, low_open=True),
     "planner.expansion_budget": Integer(0, 10_000_000),
     "planner.plan_consistency_cost": NON_NEGATIVE,
+    "planner.escape_consistency_cost": NON_NEGATIVE,
     "planner.escape_expansion_budget": Integer(0, 10_000_000),
 }
 

@@ -457,7 +457,8 @@ class AStarPlanner:
                                      models.foothold_error, models.fall_risk)
         self._budget_s = float(config.time_budget_s)
         self._escape = (max(int(config.escape_horizon), 1), float(config.escape_time_budget_s),
-                        _cap(config.escape_expansion_budget))
+                        _cap(config.escape_expansion_budget),
+                        float(config.escape_consistency_cost))
         self.terrain = terrain
         self._terrain = _terrain_maps(terrain)
         self.attitude = attitude
@@ -479,6 +480,7 @@ class AStarPlanner:
         if escape:
             p[HORIZON], p[IN_PLACE_ENDS] = self._escape[0], 0.0
             budget_s, p[EXPANSION_CAP] = self._escape[1], self._escape[2]
+            p[W_CONSISTENCY] = self._escape[3]
         p[GOAL_X], p[GOAL_Y] = goal_xy[0], goal_xy[1]
         p[ORIGIN_X], p[ORIGIN_Y] = costmap.geometry.origin_xy
         p[INV_GRID] = 1.0 / costmap.geometry.resolution
