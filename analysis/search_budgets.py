@@ -17,16 +17,18 @@ budget, and of those, the ones that ended on the clock.
 """
 
 import argparse
-import dataclasses as dc
 import os
 import sys
 
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(ROOT, "src"))
+sys.path.insert(0, HERE)
 
 from quadstep.evaluation.cluster import FinishedResults  # noqa: E402
+from unsafe_footholds import add_suite_arguments, tuning_terrains  # noqa: E402
 
 # Calls that expanded fewer nodes than this are left out of the time per expansion.
 MIN_EXPANSIONS = 100
@@ -35,16 +37,11 @@ SEARCHES = ("normal", "escape")
 
 def one_run(scenario_text, name, map_source, planner_set):
     """One run's outcome and every planner call's (escape, expansions, ms, status)."""
-    from pydrake.common.yaml import yaml_load_typed
-
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.planning.astar import AStarPlanner
-    from quadstep.scenario import LoadScenarioFromString, PlannerConfig
-    scenario = LoadScenarioFromString(scenario_text, name)
-    if planner_set:
-        scenario = dc.replace(scenario, planner=yaml_load_typed(
-            schema=PlannerConfig, data=planner_set, defaults=scenario.planner,
-            allow_yaml_with_no_schema=False))
+    from quadstep.scenario import LoadScenarioFromString
+    from unsafe_footholds import with_planner_set
+    scenario = with_planner_set(LoadScenarioFromString(scenario_text, name), planner_set)
     calls = []
     search = AStarPlanner.plan
 
@@ -144,23 +141,12 @@ def format_markdown(summary, budgets) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--distribution", default=None, metavar="FILE",
-                        help="terrain distribution YAML (default: the packaged "
-                             "scenarios/random_terrain.yaml)")
-    parser.add_argument("--terrains", type=int, default=60)
-    parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--maps", nargs="+", default=["truth", "camera"],
-                        choices=["truth", "camera"])
-    parser.add_argument("--planner-set", default=None, metavar="YAML",
-                        help="planner settings over the terrains' own, e.g. "
-                             "\"{expansion_budget: 0}\"")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    add_suite_arguments(parser, terrains=60, maps=["truth", "camera"])
     parser.add_argument("--name", default="search_budgets")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args(argv)
 
     from quadstep.errors import UsageError
-    from quadstep.evaluation.terrain_suite import LoadTerrainDistribution, TerrainSuite
     from quadstep.files import check_output_file, write_json_atomic, write_text_atomic
     from quadstep.scenario import DumpScenario
     out_md = os.path.join(ROOT, "analysis", "results", f"{args.name}.md")
@@ -171,14 +157,11 @@ def main(argv=None) -> int:
         if not args.no_write:
             for path in (out_md, out_json):
                 check_output_file(path)
-        distribution = LoadTerrainDistribution(args.distribution)
+        terrains = tuning_terrains(args)
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    folder = (os.path.dirname(os.path.abspath(args.distribution)) if args.distribution
-              else os.path.join(ROOT, "scenarios"))
     seeds = range(args.first_seed, args.first_seed + args.terrains)
-    terrains = TerrainSuite(distribution, seeds, "tuning", distribution_folder=folder)
     tasks = [(i, (DumpScenario(t.scenario, t.name, ""), t.name, m, args.planner_set))
              for i, (t, m) in enumerate((t, m) for t in terrains for m in args.maps)]
     runs = FinishedResults(one_run, tasks, args.workers, each=lambda result: print(

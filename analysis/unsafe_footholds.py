@@ -57,18 +57,51 @@ def truth_clearance(terrain, x, y, reach=0.12, step=0.01):
     return float(np.min(np.where(unsafe, distance, reach))) if unsafe.any() else reach
 
 
-def one_run(scenario_text, name, map_source, planner_set, models):
-    """One run's result and its swing-foot rows (plain values only)."""
+def with_planner_set(scenario, planner_set):
+    """`scenario` with the PlannerConfig fields of the YAML mapping `planner_set` over its
+    own (None or empty: as it is)."""
+    if not planner_set:
+        return scenario
     from pydrake.common.yaml import yaml_load_typed
 
+    from quadstep.scenario import PlannerConfig
+    return dc.replace(scenario, planner=yaml_load_typed(
+        schema=PlannerConfig, data=planner_set, defaults=scenario.planner,
+        allow_yaml_with_no_schema=False))
+
+
+def add_suite_arguments(parser, terrains: int, maps) -> None:
+    """The flags of a sweep over the benchmark's tuning seeds: the distribution, how many
+    terrains from which seed, the maps, planner settings over the terrains' own, workers."""
+    parser.add_argument("--distribution", default=None, metavar="FILE",
+                        help="terrain distribution YAML (default: the packaged "
+                             "scenarios/random_terrain.yaml)")
+    parser.add_argument("--terrains", type=int, default=terrains)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--maps", nargs="+", default=list(maps), choices=["truth", "camera"])
+    parser.add_argument("--planner-set", default=None, metavar="YAML",
+                        help="planner settings over the terrains' own, e.g. "
+                             "\"{expansion_budget: 0}\"")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+
+
+def tuning_terrains(args):
+    """The TerrainSuite of `add_suite_arguments`' flags, named tuning_<seed> (UsageError for
+    a bad distribution file)."""
+    from quadstep.evaluation.terrain_suite import LoadTerrainDistribution, TerrainSuite
+    distribution = LoadTerrainDistribution(args.distribution)
+    folder = (os.path.dirname(os.path.abspath(args.distribution)) if args.distribution
+              else os.path.join(ROOT, "scenarios"))
+    return TerrainSuite(distribution, range(args.first_seed, args.first_seed + args.terrains),
+                        "tuning", distribution_folder=folder)
+
+
+def one_run(scenario_text, name, map_source, planner_set, models):
+    """One run's result and its swing-foot rows (plain values only)."""
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.motion_models.dataset import DIAGONAL_FEET
-    from quadstep.scenario import LoadScenarioFromString, PlannerConfig
-    scenario = LoadScenarioFromString(scenario_text, name)
-    if planner_set:
-        scenario = dc.replace(scenario, planner=yaml_load_typed(
-            schema=PlannerConfig, data=planner_set, defaults=scenario.planner,
-            allow_yaml_with_no_schema=False))
+    from quadstep.scenario import LoadScenarioFromString
+    scenario = with_planner_set(LoadScenarioFromString(scenario_text, name), planner_set)
     outcome = RunTraversal(scenario, name, map_source=map_source, seed=0, keep_plans=True,
                            models=models)
     terrain = outcome.traversal.world.terrain
@@ -268,15 +301,8 @@ def summarise(runs):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--distribution", default=None, metavar="FILE",
-                        help="terrain distribution YAML (default: the packaged "
-                             "scenarios/random_terrain.yaml)")
-    parser.add_argument("--terrains", type=int, default=30)
-    parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--maps", nargs="+", default=["truth"], choices=["truth", "camera"])
-    parser.add_argument("--planner-set", default=None, metavar="YAML")
+    add_suite_arguments(parser, terrains=30, maps=["truth"])
     parser.add_argument("--models", default=None, metavar="DIR")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--name", default="unsafe_footholds")
     parser.add_argument("--no-write", action="store_true")
     parser.add_argument("--rows", default=None, metavar="OUT.json",
@@ -284,7 +310,6 @@ def main(argv=None) -> int:
                              "name and map)")
     args = parser.parse_args(argv)
 
-    from quadstep.evaluation.terrain_suite import LoadTerrainDistribution, TerrainSuite
     from quadstep.files import check_output_file, write_json_atomic, write_text_atomic
     from quadstep.scenario import DumpScenario
     out_md = os.path.join(ROOT, "analysis", "results", f"{args.name}.md")
@@ -296,14 +321,10 @@ def main(argv=None) -> int:
         check_output_file(args.rows, "--rows")
     from quadstep.errors import UsageError
     try:
-        distribution = LoadTerrainDistribution(args.distribution)
+        terrains = tuning_terrains(args)
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    folder = (os.path.dirname(os.path.abspath(args.distribution)) if args.distribution
-              else os.path.join(ROOT, "scenarios"))
-    terrains = TerrainSuite(distribution, range(args.first_seed, args.first_seed + args.terrains),
-                            "tuning", distribution_folder=folder)
     tasks = [(i, (DumpScenario(t.scenario, t.name, ""), t.name, m, args.planner_set, args.models))
              for i, (t, m) in enumerate((t, m) for t in terrains for m in args.maps)]
     runs = FinishedResults(one_run, tasks, args.workers, each=lambda result: print(

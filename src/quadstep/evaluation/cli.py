@@ -199,11 +199,12 @@ def run_record(scenario, name, planner, horizon, map_source, model_files, blind_
 def failed_record(name, planner, horizon, map_source, seed, reason) -> dict:
     """The record of a run that ended without a result: it raised ("error: ..."), or its
     worker died running it ("crashed: ...")."""
+    from quadstep.evaluation.metrics import expansion_stats, planning_time_stats
     return {"scenario": name, "planner": planner, "horizon": horizon, "seed": seed,
             "map": map_source, "success": False, "reached_goal": False, "fell": False,
             "unsafe_footholds": 0, "footsteps": 0, "replans": 0, "sim_time_s": 0.0,
-            "wall_time_s": 0.0, "planning_time_ms": {"median": 0.0, "p95": 0.0, "max": 0.0},
-            "expansions": {"median": 0.0, "p99": 0.0, "max": 0}, "plan_statuses": {},
+            "wall_time_s": 0.0, "planning_time_ms": planning_time_stats([]),
+            "expansions": expansion_stats([]), "plan_statuses": {},
             "cumulative_cost": None,
             "model_mae": {"cdm_m": float("nan"), "fdm_m": float("nan"), "cvm_mps": float("nan")},
             "reason": reason}
