@@ -417,7 +417,8 @@ class PlannerConfig:
     # time budget alone). A count does not depend on the machine or its load, so a run
     # gives the same record on any worker. 1000: about what the earlier 8 ms budget bought
     # at this project's machine's median cost per expansion during a sweep (8-11 us,
-    # analysis/results/search_budgets_time.md); on its own, about 5 ms.
+    # analysis/results/search_budgets_time.md); one run at a time, a call at the cap took
+    # 10.7 ms (search_budgets_alone.md).
     expansion_budget: int = 1000
     # Goal reach across the heading, goal_tolerance along it (m); None: inf if forward-only, else 0.
     goal_lateral_tolerance_m: typing.Optional[float] = None
