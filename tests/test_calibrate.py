@@ -117,6 +117,35 @@ def test_foot_placement_from_constructed_feet():
                               speeds=(0.2, 1.0))["speeds_mps"] == [0.2, 1.0]
 
 
+def test_landing_weight_blends_the_four_feet_and_the_landing_pair_along_x():
+    # Target and baseline: the same four feet's mean (offset -0.01, feedforward 0.02), but the
+    # target's landing pair leads by 0.20 v and the baseline's by 0.15 v (stance pair: the
+    # same amount behind).
+    commands = np.repeat([0.2, 0.5, 1.0], 14)
+
+    def data(lead_s, landing_offset_m):
+        feet = _feet(commands, -0.01, 0.02, 0.0, 0.12, 0.0, 0.135).reshape(-1, 4, 2)
+        diag = np.arange(len(commands)) % 2
+        for i, v in enumerate(commands):
+            for leg in range(4):
+                landed = leg in DIAGONAL_FEET[1 - diag[i]]
+                sign = 1.0 if landed else -1.0
+                feet[i, leg, 0] += sign * ((lead_s - 0.15) * v + landing_offset_m)
+        return _dataset(commands, commands, 0.3, feet_rel=feet.reshape(-1, 8))
+
+    target, measured = (cal.foot_placement(data(0.20, 0.004)), cal.foot_placement(data(0.15, 0.0)))
+    assert target["feedforward_s"] == pytest.approx(measured["feedforward_s"], abs=1e-9)
+    assert target["landing_x_per_speed_s"] - measured["landing_x_per_speed_s"] == pytest.approx(0.05)
+    config = ControllerConfig(raibert_feedforward_s=0.18)
+    for weight, feedforward, offset in ((0.0, 0.18, 0.0), (1.0, 0.23, 0.004),
+                                        (0.5, 0.205, 0.002)):
+        moved = cal._move_placement(config, target, measured, landing_weight=weight)
+        assert moved.raibert_feedforward_s == pytest.approx(feedforward, abs=1e-4), weight
+        assert moved.foothold_offset_m[0] == pytest.approx(offset, abs=1e-4), weight
+    with pytest.raises(ValueError, match="landing_weight"):
+        cal.Calibrate(target=None, baseline=None, baseline_config=config, landing_weight=1.5)
+
+
 def test_sway_is_the_alternation_of_the_lateral_velocity_by_diagonal():
     commands = np.full(20, 0.6)
     v = np.zeros((20, 3))
@@ -251,6 +280,8 @@ def test_cli_writes_a_scenario_file_a_scenario_can_load_and_a_report(tmp_path, c
     (["--data", REAL_TRAIN, "--out", "{tmp}/a.yaml", "--report", "{tmp}/a.yaml"],
      "same file as --out"),
     (["--data", REAL_TRAIN, "--out", "{tmp}/a.yaml", "--iterations", "-1"], "--iterations"),
+    (["--data", REAL_TRAIN, "--out", "{tmp}/a.yaml", "--landing-weight", "1.5"],
+     "--landing-weight must be in [0, 1]"),
     (["--data", REAL_TRAIN, "--out", "{tmp}/a.yaml", "--baseline", REAL_TRAIN],
      "names no controller configuration"),
 ])

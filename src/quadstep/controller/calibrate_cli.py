@@ -30,6 +30,10 @@ def add_arguments(parser):
                         help="rounds of short steady simulations (4 runs of 5 s each) refining "
                              "the foot placement and the gain, then one that verifies the "
                              "result; 0: the direct fit alone (default 3)")
+    parser.add_argument("--landing-weight", type=float, default=0.0, metavar="W",
+                        help="the share of the landing pair in the x offset and the "
+                             "feedforward fitted: 0 matches the four feet's mean x offset, 1 "
+                             "the landing pair's alone (default 0)")
     parser.add_argument("--force", action="store_true",
                         help="replace --out and --report when they exist")
 
@@ -81,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
     from quadstep.scenario import DumpScenario, Scenario, Terrain, ValidateScenario
     if args.iterations < 0:
         raise UsageError(f"--iterations must be >= 0, got {args.iterations}")
+    if not 0.0 <= args.landing_weight <= 1.0:
+        raise UsageError(f"--landing-weight must be in [0, 1], got {args.landing_weight}")
     out = args.out or DEFAULT_OUT
     report_file = args.report or report_path(out)
     if os.path.abspath(report_file) == os.path.abspath(out):
@@ -100,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
     _check_new_file(report_file, "--report", args.force,
                     make_parent=args.report is None and args.out is None)
     config, report = Calibrate(target, baseline, base_config, iterations=args.iterations,
-                               progress=lambda text: print(f"calibrate: {text}", flush=True))
+                               progress=lambda text: print(f"calibrate: {text}", flush=True),
+                               landing_weight=args.landing_weight)
     scenario = Scenario(description=f"the controller surrogate calibrated to {args.data}",
                         terrain=Terrain(open_ground=True), controller=config)
     problems = ValidateScenario(scenario)
@@ -110,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
     report.update(data=args.data, data_sha256=target.sha256,
                   baseline=args.baseline or f"<project>/{DEFAULT_BASELINE}",
                   baseline_sha256=baseline.sha256, iterations_asked=args.iterations,
+                  landing_weight=args.landing_weight,
                   out=out, scenario=SCENARIO_NAME)
     comment = (f"The controller surrogate calibrated to the footstep dataset {args.data}\n"
                f"(sha256 {target.sha256[:12]}) by `quadstep calibrate`; baseline "

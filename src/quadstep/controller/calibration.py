@@ -25,9 +25,10 @@ FootstepDataset; forward commands only, as the robot's logs hold):
   `raibert_feedforward_s` and `stance_length_offset_m`. (All four feet, not only the pair
   that lands: on the real robot the stance pair trails by more than the odometry's step,
   3.5 cm more at 1 m/s, which a surrogate whose feet do not slip cannot reproduce; matching
-  the mean shares that difference between the two pairs.) The surrogate's lateral sway
-  couples into where its feet land (its Raibert feedback on the lateral velocity), so these
-  are refined by a few short steady simulations (`iterations`): each moves the parameters by
+  the mean shares that difference between the two pairs; `landing_weight` blends the
+  landing pair's own x offset and slope into that target, 1 fitting them alone.) The
+  surrogate's lateral sway couples into where its feet land (its Raibert feedback on the
+  lateral velocity), so these are refined by a few short steady simulations (`iterations`): each moves the parameters by
   the remaining difference (half of it across, where the coupling doubles the effect), and
   the gain factors by the ratio of the robot's gain to the simulated one.
 
@@ -409,16 +410,32 @@ def _stance_duration_s(config) -> float:
     return config.swing_duration_s + 2 * config.full_stance_duration_s
 
 
-def _move_placement(config, target, measured, share_scale=1.0):
+# The x statistics of the four feet and the landing pair's own, which `landing_weight` blends.
+_LANDING_STATISTIC = {"x_offset_m": "landing_x_offset_m",
+                      "feedforward_s": "landing_x_per_speed_s"}
+
+
+def _difference(stat, target, measured, landing_weight):
+    """target - measured of a statistic; along x, the four feet's and the landing pair's
+    differences blended by `landing_weight` (0: the four feet's alone)."""
+    delta = target[stat] - measured[stat]
+    landing = _LANDING_STATISTIC.get(stat)
+    if landing is None or landing_weight == 0.0:
+        return delta
+    return ((1.0 - landing_weight) * delta
+            + landing_weight * (target[landing] - measured[landing]))
+
+
+def _move_placement(config, target, measured, share_scale=1.0, landing_weight=0.0):
     """A copy of `config` with each foot-placement parameter moved by its share of
-    (target - measured)."""
+    (target - measured) (along x: blended with the landing pair's by `landing_weight`)."""
     offset = list(config.foothold_offset_m)
     per_speed = list(config.foothold_offset_per_speed_s)
     feedforward = (config.raibert_feedforward_s if config.raibert_feedforward_s is not None
                    else 0.5 * _stance_duration_s(config))
     length = config.stance_length_offset_m
     for stat, (field, index), share in _PLACEMENT:
-        delta = target[stat] - measured[stat]
+        delta = _difference(stat, target, measured, landing_weight)
         if not math.isfinite(delta):
             continue
         delta *= share * share_scale
@@ -437,7 +454,8 @@ def _move_placement(config, target, measured, share_scale=1.0):
 
 
 def Calibrate(target, baseline, baseline_config, iterations: int = 3,
-              simulate=SimulateSteady, speeds=VERIFY_SPEEDS, progress=None):
+              simulate=SimulateSteady, speeds=VERIFY_SPEEDS, progress=None,
+              landing_weight: float = 0.0):
     """The calibrated ControllerConfig and the report (a JSON-able dict).
 
     Args:
@@ -450,7 +468,12 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
         simulate: simulate(config, speeds) -> FootstepDataset of steady trotting.
         speeds: the forward speeds (m/s) of those simulations.
         progress: progress(text) for each step, or None.
+        landing_weight: the share of the landing pair in the x statistics that set
+            `foothold_offset_m[0]` and `raibert_feedforward_s` (0: the four feet's mean
+            alone; 1: the landing pair's alone).
     """
+    if not 0.0 <= landing_weight <= 1.0:
+        raise ValueError(f"landing_weight must be in [0, 1], got {landing_weight}")
     say = progress or (lambda text: None)
     target_stats = statistics(target)
     base_stats = statistics(baseline)
@@ -489,7 +512,8 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
     # (At the simulations' speeds only, so that both sides weigh the same speeds.)
     target_placement = foot_placement(target, speeds if iterations else None)
     placed = _move_placement(base_config_for_placement, target_placement,
-                             foot_placement(baseline, speeds if iterations else None))
+                             foot_placement(baseline, speeds if iterations else None),
+                             landing_weight=landing_weight)
     config.foothold_offset_m = placed.foothold_offset_m
     config.foothold_offset_per_speed_s = placed.foothold_offset_per_speed_s
     config.raibert_feedforward_s = placed.raibert_feedforward_s
@@ -508,7 +532,8 @@ def Calibrate(target, baseline, baseline_config, iterations: int = 3,
         if last:
             verification = statistics(simulated, response=False)
         else:
-            config = _move_placement(config, target_placement, measured)
+            config = _move_placement(config, target_placement, measured,
+                                     landing_weight=landing_weight)
             config = _move_gain(config, target_gains, measured_gains)
     report = {
         "target": {"n": len(target)}, "baseline": {"n": len(baseline)},
