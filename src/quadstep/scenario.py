@@ -367,6 +367,9 @@ class PlannerConfig:
     # Apply the model set's learned attitude correction (attitude.json) to the first footstep:
     # the CoM and the feet bent by the trunk's roll and pitch at the touchdown.
     attitude_correction: bool = True
+    # Apply the model set's learned start correction (start.json) to the footstep from the
+    # run's first touchdown, which the models' data never hold (motion_models/start.py).
+    start_correction: bool = True
     # Whether the command after a zero one is at most one action step in each component.
     limit_start_from_rest: bool = False
     # Largest CoM forward speed at which a backward command is a successor (m/s).

@@ -300,6 +300,7 @@ FIELD_RULES = {
     "planner.yaw_rates_radps": NumberList(Number(-2.0, 2.0)),
     "planner.terrain_correction": Flag(),
     "planner.attitude_correction": Flag(),
+    "planner.start_correction": Flag(),
     "planner.limit_start_from_rest": Flag(),
     "planner.reverse_max_speed_mps": NON_NEGATIVE,
     # Duplicate keys hold 2^19 CoM cells either side of the origin.

@@ -39,6 +39,7 @@ from quadstep.motion_models.dataset import COM_DISPLACEMENT, SWING_FOOT_DISPLACE
 from quadstep.motion_models.fall_risk import FallRiskTable
 from quadstep.motion_models.foothold_error import FootholdErrorModel
 from quadstep.motion_models.attitude import AttitudeCorrection
+from quadstep.motion_models.start import StartCorrection
 from quadstep.motion_models.terrain import TerrainCorrection
 from quadstep.motion_models.features import (INPUT_NAMES, LINEAR_KINDS, VARIANTS, poly2_expand,
                                              speed_change_hinges, stack_inputs)
@@ -262,6 +263,8 @@ class MotionModelSet:
         self.terrain = None
         # The attitude correction of the first footstep (motion_models/attitude.py).
         self.attitude = None
+        # The correction of the footstep from a run's first touchdown (motion_models/start.py).
+        self.start = None
         self.foothold_error = None
         # The falls per footstep the controller had in closed loop (motion_models/fall_risk.py).
         self.fall_risk = None
@@ -304,6 +307,7 @@ class MotionModelSet:
         model_set = cls(specs, variant, meta or {})
         model_set.terrain = TerrainCorrection.load(folder)
         model_set.attitude = AttitudeCorrection.load(folder)
+        model_set.start = StartCorrection.load(folder)
         model_set.foothold_error = FootholdErrorModel.load(folder)
         model_set.fall_risk = FallRiskTable.load(folder)
         return model_set

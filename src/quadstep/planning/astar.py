@@ -51,6 +51,7 @@ import numpy as np
 
 from quadstep.motion_models.attitude import LEVEL_CHANGE_M
 from quadstep.motion_models.attitude import SPEED_SCALE_MPS as ATTITUDE_SPEED_SCALE_MPS
+from quadstep.motion_models.start import is_first_touchdown
 from quadstep.motion_models.terrain import HEIGHT_SCALE_M, MAX_LEVEL_CHANGE_M
 from quadstep.planning.actions import ActionSet, action_set_from_config
 from quadstep.planning.compiled import grow, jit, monotonic_s
@@ -195,10 +196,11 @@ def _place(nodes, n, a, b, c, s, y, r, p, usable, height, t):
 
 @jit
 def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrain, t, keys,
-            safe, first_offsets, first, previous):
+            safe, first_offsets, first_actions, first, previous):
     """Expands node n: every successor's row of table t, key and f, and whether it is safe.
     With `first` (n is the start) each prediction gets the attitude correction of its regime
-    and speed change added (first_offsets (2, 3, 8), AttitudeCorrection.offsets). previous
+    and speed change added (first_offsets (2, 3, 8), AttitudeCorrection.offsets), and its
+    action's row of first_actions (m, 8; (0, 8): none; the start correction). previous
     (k, 3): the previous plan's commands from this search's first footstep on; a successor
     at a depth it covers whose command differs costs p[W_CONSISTENCY] more."""
     swing = int(nodes[n, N_SWING])
@@ -232,6 +234,8 @@ def _expand(nodes, n, p, y, commands, from_rest, turning, usable, height, terrai
             dv = (commands[r, 0] - v_com_x) / ATTITUDE_SPEED_SCALE_MPS
             y[r] += (first_offsets[regime, 0] + max(dv, 0.0) * first_offsets[regime, 1]
                      + max(-dv, 0.0) * first_offsets[regime, 2])
+            if first_actions.shape[0]:
+                y[r] += first_actions[r]
             _place(nodes, n, a, b, c, s, y, r, p, usable, height, t)
         # The error model's lateral feature: this command's or the node's own (the one
         # before it), whichever is larger (motion_models.foothold_error.lateral_feature).
@@ -298,11 +302,12 @@ def _order_safe(table, safe, last_level, order):
 
 @jit
 def _search(start, start_feet, p, bias, weights, quad, knots, hinge, commands, from_rest,
-            turning, usable, height, terrain, first_offsets, previous):
+            turning, usable, height, terrain, first_offsets, first_actions, previous):
     """The search of the module docstring from the start node; first_offsets (2, 3, 8) give
     the attitude correction of the start's own footsteps, by their regime and speed change
-    (AttitudeCorrection.offsets, _expand); previous (k, 3) the previous plan's commands for
-    this plan's footsteps (k = 0: none; _expand). Returns (status index, expansions, the plan's footsteps (k,
+    (AttitudeCorrection.offsets, _expand), first_actions (m, 8) each action's start correction
+    (none: (0, 8)); previous (k, 3) the previous plan's commands for this plan's footsteps
+    (k = 0: none; _expand). Returns (status index, expansions, the plan's footsteps (k,
     N_PLAN))."""
     m, horizon = commands.shape[0], int(p[HORIZON])
     if _at_goal(p[GOAL_X] - start[N_POSE], p[GOAL_Y] - start[N_POSE + 1], start[N_POSE + 2], p):
@@ -354,7 +359,8 @@ def _search(start, start_feet, p, bias, weights, quad, knots, hinge, commands, f
         _predict(nodes, node, bias[swing], weights[swing], quad[swing], action_terms[swing],
                  knots, hinge[swing], start_feet, commands, y)
         _expand(nodes, node, p, y, commands, from_rest, turning, usable, height, terrain,
-                tables[batch], keys[batch], safe, first_offsets, node == 0, previous)
+                tables[batch], keys[batch], safe, first_offsets, first_actions, node == 0,
+                previous)
         n_safe = _order_safe(tables[batch], safe, depth + 1 >= horizon, orders[batch])
         if depth + 1 >= horizon and n_safe:
             keys[batch, orders[batch, 0]] = -1   # the last level: a terminal, no key
@@ -443,11 +449,14 @@ class AStarPlanner:
             footstep from the start's roll and pitch and each action's forward speed
             change, in the regime of the level changes under its predicted footholds
             (None: none).
+        start_correction: a motion_models.start.StartCorrection to add to the first
+            footstep when the start is a run's first touchdown (`is_first_touchdown`), by
+            each action's forward speed change (None: none).
     """
 
     def __init__(self, models, config, *, goal_tolerance_m: float = 0.05,
                  d_max_m: float = 0.12, actions: typing.Optional[ActionSet] = None,
-                 terrain=None, attitude=None):
+                 terrain=None, attitude=None, start_correction=None):
         _compiled()
         self.actions = action_set_from_config(config) if actions is None else actions
         if len(self.actions) > MAX_ACTIONS:
@@ -462,6 +471,7 @@ class AStarPlanner:
         self.terrain = terrain
         self._terrain = _terrain_maps(terrain)
         self.attitude = attitude
+        self.start_correction = start_correction
 
     def plan(self, start: PlannerState, goal_xy, costmap, escape: bool = False,
              previous=None) -> Plan:
@@ -486,17 +496,14 @@ class AStarPlanner:
         p[INV_GRID] = 1.0 / costmap.geometry.resolution
         p[DEADLINE] = t0 + budget_s
         form, actions = self._form, self.actions
-        if self.attitude is None:
-            first_offsets = _NO_OFFSETS
-        else:   # read-only, as the compiled signature's (no second compilation)
-            first_offsets = self.attitude.offsets(start.roll, start.pitch,
-                                                  start.next_swing_diagonal)
-            first_offsets.setflags(write=False)
+        first_offsets = _first_offsets(self.attitude, start)
+        first_actions = _first_actions(self.start_correction, start, actions.commands)
         status, expansions, rows = _search(
             _start_node(start), start.feet_rel_B, p, form.bias, form.weights, form.quad,
             form.knots, form.hinge, actions.commands, actions.from_rest, actions.turning,
             costmap.usable_distance_m,
             np.ascontiguousarray(costmap.height_m, float), self._terrain, first_offsets,
+            first_actions,
             _previous_commands(previous))
         elapsed_ms = (time.perf_counter() - t0) * 1e3
         if len(rows) == 0:
@@ -516,12 +523,13 @@ class AStarPlanner:
 def astar_plan(start: PlannerState, goal_xy, models, costmap, config, *,
                goal_tolerance_m: float = 0.05, d_max_m: float = 0.12,
                actions: typing.Optional[ActionSet] = None, terrain=None,
-               attitude=None) -> Plan:
+               attitude=None, start_correction=None) -> Plan:
     """One search: `AStarPlanner(models, config, ...).plan(start, goal_xy, costmap)` (see
     AStarPlanner for the arguments)."""
     return AStarPlanner(models, config, goal_tolerance_m=goal_tolerance_m, d_max_m=d_max_m,
                         actions=actions, terrain=terrain,
-                        attitude=attitude).plan(start, goal_xy, costmap)
+                        attitude=attitude,
+                        start_correction=start_correction).plan(start, goal_xy, costmap)
 
 
 def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_error,
@@ -565,6 +573,30 @@ def _parameters(config, actions, goal_tolerance_m, d_max_m, terrain, foothold_er
         float)
 
 
+def _first_offsets(attitude, start: PlannerState) -> np.ndarray:
+    """(2 regimes, 3, 8) offsets of the first footstep (_expand): the attitude correction's
+    for the start's tilt; read-only, as the compiled signature's (no second compilation)."""
+    if attitude is None:
+        return _NO_OFFSETS
+    offsets = attitude.offsets(start.roll, start.pitch, start.next_swing_diagonal)
+    offsets.setflags(write=False)
+    return offsets
+
+
+def _first_actions(start_correction, start: PlannerState, commands) -> np.ndarray:
+    """(m, 8) additions to each action's first footstep (_expand): the start correction at
+    the action's forward speed change, from a first touchdown (StartCorrection.correction,
+    which holds the speed change within what it was fitted on); (0, 8): none."""
+    if start_correction is None or not is_first_touchdown(start.v_com_prev_B, start.v_ref):
+        return _NO_ACTIONS
+    rows = np.ascontiguousarray(start_correction.correction(
+        np.asarray(commands)[:, 0] - start.v_com_B[0], start.next_swing_diagonal), float)
+    rows.setflags(write=False)
+    return rows
+
+
+_NO_ACTIONS = np.zeros((0, 8))
+_NO_ACTIONS.setflags(write=False)
 _NO_PREVIOUS = np.zeros((0, 3))
 _NO_PREVIOUS.setflags(write=False)
 
@@ -631,5 +663,5 @@ def _compiled() -> bool:
     _search(np.zeros(N_NODE), np.zeros(8), p, read_only(2, 8), read_only(2, 20, 8),
             read_only(2, 0, 20, 20), read_only(0), read_only(2, 0, 8), read_only(1, 3),
             read_only(1, dtype=bool), read_only(1, dtype=bool), grid, grid, _NO_TERRAIN,
-            _NO_OFFSETS, _NO_PREVIOUS)
+            _NO_OFFSETS, _NO_ACTIONS, _NO_PREVIOUS)
     return True

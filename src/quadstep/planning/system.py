@@ -87,7 +87,9 @@ class PlannerSystem(LeafSystem):
             models, config, goal_tolerance_m=float(goal_tolerance_m), d_max_m=float(d_max_m),
             actions=actions,
             terrain=getattr(models, "terrain", None) if config.terrain_correction else None,
-            attitude=getattr(models, "attitude", None) if config.attitude_correction else None)
+            attitude=getattr(models, "attitude", None) if config.attitude_correction else None,
+            start_correction=(getattr(models, "start", None) if config.start_correction
+                              else None))
         self._state_port = self.DeclareAbstractInputPort(
             "high_level_state", AbstractValue.Make(
                 state_type if state_type is not None else HighLevelState()))
