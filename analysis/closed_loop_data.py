@@ -1,21 +1,24 @@
 """Footsteps the planner's own closed loop makes on level ground, added to the motion models' data.
 
-    .venv/bin/python analysis/closed_loop_data.py --walks 120 --first-seed 9000 --out DATA
+    .venv/bin/python analysis/closed_loop_data.py --walks 200 --first-seed 9000 \
+        --closed-loop-only --out data/closed_loop          # what start_correction.py reads
+    .venv/bin/python analysis/closed_loop_data.py --walks 200 --out DATA
     .venv/bin/quadstep fit --data DATA --out DIR --force     # DIR: a copy of a model set
 
 The collected data (`quadstep collect`, data/surrogate) hold the command sequences of its
 protocol: holds, steps up and down in speed, mixed episodes. The planner commands others: it
-brakes before a hazard and accelerates hard after it, 1.0 m/s from a CoM at 0.5-0.8 m/s,
-often right after a slower command. On the random-terrain benchmark's tuning seeds such
-footsteps land 1.5-2.5 cm short of the hinged models' prediction on average, while the same
-models' residual on the collected data's footsteps of that kind is a few millimetres: the
-black box's lagged, acceleration-limited answer depends on more history than the models'
-inputs show, and the protocol does not hold the histories the planner makes.
+brakes before a hazard and accelerates hard after it, 1.0 m/s from a CoM at 0.5-0.8 m/s. On
+the random-terrain benchmark's tuning seeds such footsteps land 1.5-2.5 cm short of the
+hinged models' prediction on average, while the same models' residual on the collected
+data's footsteps of that kind is a few millimetres. Walked here, most of that is the footstep
+from each run's first touchdown, which the data never hold (3.9 cm short at 1.0 m/s); the
+other accelerations to 1.0 m/s on level ground land 1.0 cm short.
 
 This script walks the planner (PlannerConfig's defaults without the start correction, which
-is fitted on these walks; ground-truth map, the model set of --models) over terrains of the benchmark's distribution at training seeds --first-seed on
-(9000 on by default: disjoint from the tuning seeds 0-119, the test seeds 1000-1099 and the
-other analysis scripts' training seeds), turns each walk's touchdowns into footstep samples
+is fitted on these walks; ground-truth map, the model set of --models) over terrains of the
+benchmark's distribution at training seeds --first-seed on (9000 on by default: disjoint
+from the tuning seeds 0-119, the test seeds 1000-1099 and the other analysis scripts'
+training seeds), turns each walk's touchdowns into footstep samples
 (motion_models/touchdowns.py, with the footstep from standing, as every run begins), and
 keeps those whose four feet stand on one level at both ends of the footstep (all eight
 ground heights within --level-tolerance): there the flat-ground models are meant to be right,

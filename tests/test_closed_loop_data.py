@@ -52,3 +52,14 @@ def test_a_foot_over_a_gap_is_not_level():
 def test_fewer_than_two_touchdowns_make_no_footstep():
     assert closed_loop_data.level_footsteps([_record(0.0, 0.0)], _step_at(0.5, 0.0),
                                             0.01).shape == (0,)
+
+
+def test_bad_flags_exit_2_before_any_walk_and_write_nothing(tmp_path, capsys):
+    out = tmp_path / "data"
+    assert closed_loop_data.main(["--walks", "0", "--out", str(out)]) == 2
+    assert "--walks must be at least 1" in capsys.readouterr().err
+    assert closed_loop_data.main(["--closed-loop-only", "--base", str(tmp_path), "--out",
+                                  str(out)]) == 2
+    assert "drop --base" in capsys.readouterr().err
+    assert closed_loop_data.main(["--level-tolerance", "-1", "--out", str(out)]) == 2
+    assert not out.exists()
