@@ -84,6 +84,7 @@ def walk(seed, model_dir, controller=None, on_policy=False):
     on_policy: the planner applies the model set's own correction (else none)."""
     import dataclasses as dc
 
+    from quadstep.evaluation.collect import RECORDS_DROPPED_BEFORE_FALL
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.evaluation.terrain_suite import GenerateTerrain, LoadTerrainDistribution
     from quadstep.motion_models.attitude import attitude_samples
@@ -95,7 +96,8 @@ def walk(seed, model_dir, controller=None, on_policy=False):
                            models=model_dir)
     records = outcome.records
     if not outcome.result["reason"].startswith("reached"):
-        records = records[:max(0, len(records) - 3)]     # not the steps that led to a fall
+        # Not the steps that led to a fall.
+        records = records[:max(0, len(records) - RECORDS_DROPPED_BEFORE_FALL)]
     features, diagonal, regime, residuals = attitude_samples(
         records, outcome.traversal.world.terrain.height_at, outcome.traversal.models,
         f"attitude{seed}")

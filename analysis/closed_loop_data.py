@@ -47,21 +47,15 @@ sys.path.insert(0, os.path.join(ROOT, "analysis"))
 
 # The walks' planner: the defaults without the start correction (fitted on these walks).
 WALK_SET = "{start_correction: false}"
-# The footsteps before a fall that are dropped (as `collect` drops them).
-RECORDS_DROPPED_BEFORE_FALL = 3
 
 
 def level_footsteps(records, height_at, tolerance_m):
     """(n - 1,) bool: whether footstep k, from record k to k + 1, has all four feet on one
     level at both of its touchdowns (eight ground heights within tolerance_m)."""
-    heights = []
-    for record in records:
-        feet = (np.asarray(record.p_com_W, float)[None, :]
-                + np.asarray(record.feet_rel_B, float) @ np.asarray(record.R_WB, float).T)
-        heights.append(np.asarray(height_at(feet[:, 0], feet[:, 1]), float))
-    heights = np.array(heights).reshape(len(records), 4)
     if len(records) < 2:
         return np.zeros(0, bool)
+    heights = np.array([np.asarray(height_at(r.feet_W[:, 0], r.feet_W[:, 1]), float)
+                        for r in records])
     both = np.concatenate([heights[:-1], heights[1:]], axis=1)
     return np.all(np.isfinite(both), axis=1) & (np.ptp(both, axis=1) <= tolerance_m)
 
@@ -69,6 +63,7 @@ def level_footsteps(records, height_at, tolerance_m):
 def _walk(job):
     from terrain_correction import benchmark_training_scenario
 
+    from quadstep.evaluation.collect import RECORDS_DROPPED_BEFORE_FALL
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.motion_models.touchdowns import samples_from_touchdowns
     seed, models, tolerance_m = job

@@ -54,6 +54,7 @@ LURCH_FEATURES = ("1", "uneven step down (m)", "up (m)", "acceleration (m/s)",
 def _walk(job):
     import dataclasses as dc
 
+    from quadstep.evaluation.collect import RECORDS_DROPPED_BEFORE_FALL
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.motion_models.terrain import terrain_samples
     from quadstep.motion_models.touchdowns import samples_from_touchdowns
@@ -75,7 +76,8 @@ def _walk(job):
     correction = outcome.traversal.models.terrain if scenario.planner.terrain_correction else None
     records, terrain = outcome.records, outcome.traversal.world.terrain
     if not outcome.result["reason"].startswith("reached"):
-        records = records[:max(0, len(records) - 3)]     # not the steps that led to a fall
+        # Not the steps that led to a fall.
+        records = records[:max(0, len(records) - RECORDS_DROPPED_BEFORE_FALL)]
     samples, _ = samples_from_touchdowns(records, run_id=f"walk{seed}")
     data = FootstepDataset(samples, {})
     if len(data) == 0:

@@ -29,15 +29,14 @@ def start_samples(data, models):
     """(speed change (n,), swing diagonal (n,), residuals (n, 8), commands (n,), walk seeds
     (n,)) of the dataset's closed-loop first-touchdown footsteps under `models`."""
     from quadstep.motion_models.features import V_COM_VX, V_REF_VX
-    from quadstep.motion_models.score import prediction_errors
     from quadstep.motion_models.start import is_first_touchdown
     run = np.asarray(data.run_id).astype(str)
     # A sample's v_ref_prev is the command of the swing that ended at its touchdown: the
     # planner state's v_ref there.
     first = np.array([r.startswith("closed_loop_") and is_first_touchdown(v, c)
                       for r, v, c in zip(run, data.v_com_prev_B, data.v_ref_prev)], bool)
-    e = prediction_errors(models, data)
-    residuals = -np.concatenate([e["cdm"], e["fdm"].mean(axis=1), e["cvm"]], axis=1)
+    residuals = data.outputs_B - models.predict_inputs(data.inputs,
+                                                       swing_diagonal=data.swing_diagonal)
     X = data.inputs
     seeds = np.array([int(r.rsplit("_", 1)[1]) if f else -1 for r, f in zip(run, first)])
     return (X[first, V_REF_VX] - X[first, V_COM_VX], data.swing_diagonal[first],

@@ -89,6 +89,7 @@ def benchmark_training_scenario(seed, walk_set=None):
 
 
 def _walk(job):
+    from quadstep.evaluation.collect import RECORDS_DROPPED_BEFORE_FALL
     from quadstep.evaluation.runs import RunTraversal
     from quadstep.motion_models.terrain import terrain_samples
     seed, source, walk_set, models = job
@@ -101,7 +102,8 @@ def _walk(job):
     terrain = outcome.traversal.world.terrain
     records = outcome.records
     if not outcome.result["reason"].startswith("reached"):
-        records = records[:max(0, len(records) - 3)]     # not the steps that led to a fall
+        # Not the steps that led to a fall.
+        records = records[:max(0, len(records) - RECORDS_DROPPED_BEFORE_FALL)]
     features, residuals, dh = terrain_samples(records, terrain.height_at,
                                               outcome.traversal.models, f"train{seed}")
     return seed, outcome.result["reason"], features, residuals, dh

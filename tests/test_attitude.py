@@ -259,11 +259,8 @@ def test_a_step_under_the_footholds_selects_the_level_change_regime():
 
 
 def test_planner_system_reads_the_tilt_and_applies_the_model_sets_correction():
-    from pydrake.systems.analysis import Simulator
-
-    from quadstep.planning import PlannerSystem
-    from quadstep.scenario import PlannerConfig
     from test_planning import FEET
+    from test_planning_system import first_plan
 
     models = linear_models()
     models.attitude = sideways_correction(per_roll=0.01)
@@ -273,15 +270,8 @@ def test_planner_system_reads_the_tilt_and_applies_the_model_sets_correction():
                            v_ref_prev=v, R_WB=rot_x(3 * ANGLE_SCALE_RAD), last_swing_diagonal=1)
 
     def first_com_y(**config):
-        dut = PlannerSystem(models, PlannerConfig(horizon=3, time_budget_s=1.0, **config))
-        simulator = Simulator(dut)
-        context = simulator.get_mutable_context()
-        dut.GetInputPort("high_level_state").FixValue(context, state)
-        dut.GetInputPort("foot_costmap").FixValue(context, costmap(corridor))
-        dut.GetInputPort("goal").FixValue(context, [3.0, 0.0])
-        dut.GetInputPort("touchdown_count").FixValue(context, [0])
-        simulator.AdvanceTo(0.01)
-        return dut, dut.GetOutputPort("plan").Eval(context).com_poses_W[0, 1]
+        dut, plan = first_plan(models, state, **config)
+        return dut, plan.com_poses_W[0, 1]
 
     on, y_on = first_com_y()
     off, y_off = first_com_y(attitude_correction=False)

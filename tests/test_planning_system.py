@@ -18,15 +18,27 @@ def high_level_state(x=0.0, speed=0.5):
                           last_swing_diagonal=1)
 
 
-def make_dut(x=0.0, **config):
-    dut = PlannerSystem(linear_models(), PlannerConfig(horizon=3, time_budget_s=1.0, **config),
+def make_dut(x=0.0, models=None, state=None, **config):
+    """A PlannerSystem over `models` (default: linear_models()) in the corridor, the goal
+    3 m on, its robot in `state` (default: high_level_state(x))."""
+    dut = PlannerSystem(linear_models() if models is None else models,
+                        PlannerConfig(horizon=3, time_budget_s=1.0, **config),
                         goal_tolerance_m=0.05)
     simulator = Simulator(dut)
     context = simulator.get_mutable_context()
-    dut.GetInputPort("high_level_state").FixValue(context, high_level_state(x))
+    dut.GetInputPort("high_level_state").FixValue(
+        context, high_level_state(x) if state is None else state)
     dut.GetInputPort("foot_costmap").FixValue(context, costmap(corridor))
     dut.GetInputPort("goal").FixValue(context, [3.0, 0.0])
     return dut, simulator, context
+
+
+def first_plan(models, state, **config):
+    """The system of make_dut(models=models, state=state, **config) and its first plan."""
+    dut, simulator, context = make_dut(models=models, state=state, **config)
+    dut.GetInputPort("touchdown_count").FixValue(context, [0])
+    simulator.AdvanceTo(0.01)
+    return dut, dut.GetOutputPort("plan").Eval(context)
 
 
 def test_ports_and_initial_outputs():

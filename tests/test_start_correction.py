@@ -154,12 +154,9 @@ def test_the_start_and_attitude_corrections_add():
 
 
 def test_planner_system_applies_the_model_sets_start_correction_unless_turned_off():
-    from pydrake.systems.analysis import Simulator
-
     from quadstep.interfaces import HighLevelState
-    from quadstep.planning import PlannerSystem
-    from quadstep.scenario import PlannerConfig
     from test_planning import FEET
+    from test_planning_system import first_plan
 
     models = linear_models()
     models.start = short_start(0.0, -0.02)
@@ -169,19 +166,8 @@ def test_planner_system_applies_the_model_sets_start_correction_unless_turned_of
                            v_ref=v, v_ref_prev=np.zeros(3), R_WB=np.eye(3),
                            last_swing_diagonal=1)
 
-    def first_com_x(**config):
-        dut = PlannerSystem(models, PlannerConfig(horizon=3, time_budget_s=1.0, **config))
-        simulator = Simulator(dut)
-        context = simulator.get_mutable_context()
-        dut.GetInputPort("high_level_state").FixValue(context, state)
-        dut.GetInputPort("foot_costmap").FixValue(context, costmap(corridor))
-        dut.GetInputPort("goal").FixValue(context, [3.0, 0.0])
-        dut.GetInputPort("touchdown_count").FixValue(context, [0])
-        simulator.AdvanceTo(0.01)
-        return dut, dut.GetOutputPort("plan").Eval(context)
-
-    on, plan_on = first_com_x()
-    off, plan_off = first_com_x(start_correction=False)
+    on, plan_on = first_plan(models, state)
+    off, plan_off = first_plan(models, state, start_correction=False)
     assert on.planner.start_correction is models.start and off.planner.start_correction is None
     assert_allclose(plan_on.commands, plan_off.commands)
     assert plan_on.com_poses_W[0, 0] - plan_off.com_poses_W[0, 0] == pytest.approx(-0.02, abs=1e-9)

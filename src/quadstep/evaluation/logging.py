@@ -199,8 +199,7 @@ def touchdown_footholds_W(records: typing.Sequence[TouchdownRecord]) -> np.ndarr
     for record in records:
         if record.swing_diagonal not in (0, 1):
             continue
-        feet_W = record.p_com_W + (record.R_WB @ record.feet_rel_B.T).T
-        footholds.append(feet_W[list(DIAGONAL_FEET[record.swing_diagonal]), :2])
+        footholds.append(record.feet_W[list(DIAGONAL_FEET[record.swing_diagonal]), :2])
     return np.array(footholds).reshape(-1, 2, 2)
 
 

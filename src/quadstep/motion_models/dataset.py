@@ -225,7 +225,8 @@ class FootstepDataset:
         run_id (n,) str, time_s (n,), dt_s (n,), swing_diagonal (n,) int,
         v_com_B, v_com_prev_B, v_ref, v_ref_prev (n,3), feet_rel_B (n,8),
         com_displacement_B (n,3), swing_foot_displacement_B (n,2), feet_displacement_B (n,4,2),
-        v_com_next_B (n,3), inputs (n,20) in `INPUT_COLUMNS` order.
+        v_com_next_B (n,3), inputs (n,20) in `INPUT_COLUMNS` order; outputs_B (n,8): what
+        the models predict, measured (CDM, FDM, CVM, in the order of `predict_inputs`).
     """
 
     def __init__(self, columns, meta, path=None):
@@ -251,6 +252,13 @@ class FootstepDataset:
 
     def __len__(self):
         return len(self.time_s)
+
+    @property
+    def outputs_B(self) -> np.ndarray:
+        """(n, 8) the measured CoM displacement, swing feet's displacement and next CoM
+        velocity, the columns a model set's `predict_inputs` gives."""
+        return np.concatenate([self.com_displacement_B, self.swing_foot_displacement_B,
+                               self.v_com_next_B], axis=1)
 
     @property
     def sha256(self):

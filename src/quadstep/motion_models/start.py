@@ -38,7 +38,7 @@ import os
 import numpy as np
 
 from quadstep.errors import UsageError
-from quadstep.motion_models.attitude import OUTPUTS, SPEED_SCALE_MPS
+from quadstep.motion_models.attitude import OUTPUTS, SPEED_SCALE_MPS, attitude_features
 from quadstep.motion_models.terrain import checked_weights
 
 START_FILE = "start.json"
@@ -48,10 +48,9 @@ MIN_SLOPE_SAMPLES = 3
 
 
 def start_features(speed_change) -> np.ndarray:
-    """(n, 3) features (module docstring) from forward speed changes dv (n,) (m/s)."""
-    dv = np.atleast_1d(np.asarray(speed_change, float))
-    return np.stack([np.ones(dv.shape), np.maximum(dv, 0.0) / SPEED_SCALE_MPS,
-                     np.maximum(-dv, 0.0) / SPEED_SCALE_MPS], axis=1)
+    """(n, 3) features (module docstring) from forward speed changes dv (n,) (m/s): the
+    attitude correction's constant and speed change terms."""
+    return attitude_features(0.0, 0.0, speed_change)[:, [0, 3, 4]]
 
 
 def is_first_touchdown(v_com_prev_B, v_ref) -> bool:

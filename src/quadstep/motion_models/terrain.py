@@ -198,10 +198,8 @@ def footstep_levels(records, height_at, models, run_id="run"):
     if n == 0:
         return data, touchdowns, np.zeros((0, len(OUTPUTS))), h_from, h_to, h_stance
     predicted = models.predict_inputs(data.inputs, swing_diagonal=data.swing_diagonal)
-    measured = np.concatenate([data.com_displacement_B, data.swing_foot_displacement_B,
-                               data.v_com_next_B], axis=1)
     for row, record in enumerate(touchdowns):
-        feet_W = record.p_com_W[:2] + (record.R_WB @ record.feet_rel_B.T).T[:, :2]
+        feet_W = record.feet_W[:, :2]
         swing = list(DIAGONAL_FEET[int(data.swing_diagonal[row])])
         stance = list(DIAGONAL_FEET[1 - int(data.swing_diagonal[row])])
         c, s = np.cos(record.yaw), np.sin(record.yaw)
@@ -210,7 +208,7 @@ def footstep_levels(records, height_at, models, run_id="run"):
         h_from[row] = height_at(feet_W[swing, 0], feet_W[swing, 1])
         h_to[row] = height_at(target[:, 0], target[:, 1])
         h_stance[row] = height_at(feet_W[stance, 0], feet_W[stance, 1])
-    return data, touchdowns, measured - predicted, h_from, h_to, h_stance
+    return data, touchdowns, data.outputs_B - predicted, h_from, h_to, h_stance
 
 
 def terrain_samples(records, height_at, models, run_id="run"):

@@ -36,6 +36,11 @@ class TouchdownRecord:
     # Whether the command changed strictly between the previous touchdown and this one.
     command_changed_mid_swing: bool = False
 
+    @property
+    def feet_W(self) -> np.ndarray:
+        """(4, 3) the feet in the world frame, FL, FR, RL, RR."""
+        return self.p_com_W + (self.R_WB @ self.feet_rel_B.T).T
+
 
 # The swinging diagonal's feet must have moved at least this much more than the stance
 # pair's (mean displacement, m) when the two disagree with the stance detector's label.
