@@ -7,12 +7,9 @@
 
 The collected data (`quadstep collect`, data/surrogate) hold the command sequences of its
 protocol: holds, steps up and down in speed, mixed episodes. The planner commands others: it
-brakes before a hazard and accelerates hard after it, 1.0 m/s from a CoM at 0.5-0.8 m/s. On
-the random-terrain benchmark's tuning seeds such footsteps land 1.5-2.5 cm short of the
-hinged models' prediction on average, while the same models' residual on the collected
-data's footsteps of that kind is a few millimetres. Walked here, most of that is the footstep
-from each run's first touchdown, which the data never hold (3.9 cm short at 1.0 m/s); the
-other accelerations to 1.0 m/s on level ground land 1.0 cm short.
+brakes before a hazard and accelerates hard after it, and every run begins with the footstep
+from its first touchdown, which the data never hold (motion_models/start.py: 3.9 cm short at
+1.0 m/s).
 
 This script walks the planner (PlannerConfig's defaults without the start correction, which
 is fitted on these walks; ground-truth map, the model set of --models) over terrains of the

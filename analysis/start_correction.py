@@ -27,7 +27,8 @@ RESULTS = os.path.join(ROOT, "analysis", "results")
 
 def start_samples(data, models):
     """(speed change (n,), swing diagonal (n,), residuals (n, 8), commands (n,), walk seeds
-    (n,)) of the dataset's closed-loop first-touchdown footsteps under `models`."""
+    (n,), CoM forward speeds (n,)) of the dataset's closed-loop first-touchdown footsteps
+    under `models`."""
     from quadstep.motion_models.features import V_COM_VX, V_REF_VX
     from quadstep.motion_models.start import is_first_touchdown
     run = np.asarray(data.run_id).astype(str)
@@ -40,7 +41,7 @@ def start_samples(data, models):
     X = data.inputs
     seeds = np.array([int(r.rsplit("_", 1)[1]) if f else -1 for r, f in zip(run, first)])
     return (X[first, V_REF_VX] - X[first, V_COM_VX], data.swing_diagonal[first],
-            residuals[first], X[first, V_REF_VX], seeds[first])
+            residuals[first], X[first, V_REF_VX], seeds[first], X[first, V_COM_VX])
 
 
 def main(argv=None):
@@ -67,7 +68,7 @@ def main(argv=None):
     try:
         data = read_dataset(args.data)
         models = MotionModelSet.load(folder, variant=variant)
-        dv, diagonal, residuals, command, seeds = start_samples(data, models)
+        dv, diagonal, residuals, command, seeds, vx = start_samples(data, models)
         if len(dv) < 2:
             raise UsageError(f"{args.data}: {len(dv)} closed-loop first-touchdown footsteps; "
                              f"at least 2 are needed (write it with analysis/closed_loop_data.py)")
@@ -119,7 +120,9 @@ def main(argv=None):
                      f"{100 * r['feet_dy_before']:+.2f} / {100 * r['feet_dy_after']:+.2f} | "
                      f"{100 * r['com_dx_before']:+.2f} / {100 * r['com_dx_after']:+.2f} |")
     lines += ["", f"Held-out swing feet (dx, dy) RMSE: {rmse['before']} m before, "
-              f"{rmse['after']} m after (measured - predicted; before: the models alone).", "",
+              f"{rmse['after']} m after (measured - predicted; before: the models alone). "
+              f"The starts' CoM forward speed at the first touchdown: {vx.min():.3f}-"
+              f"{vx.max():.3f} m/s; commands {command.min():.1f}-{command.max():.1f} m/s.", "",
               f"Written (fitted on every walk, footsteps per diagonal "
               f"{final.meta['samples']}): swing feet dx {100 * final.weights[1, 0, 3]:+.2f} cm "
               f"{100 * final.weights[1, 1, 3]:+.2f} cm per 0.1 m/s of speeding up (diagonal 1)"

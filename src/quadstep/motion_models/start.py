@@ -8,7 +8,7 @@ of zero, lie outside everything they were fitted on. It is also the same footste
 run: the robot starts from the same stance with the same first command. On the surrogate it
 lands systematically short: 3.9 cm at a command of 1.0 m/s, 1.1 cm at 0.7 (the hinged
 models; walks over the random-terrain benchmark's distribution, analysis/start_correction.py),
-while its scatter is below a millimetre.
+by an amount a line in the speed change predicts to a millimetre.
 
 The correction adds to the 8 predicted values of that footstep (motion_models/attitude.py's
 OUTPUTS: CDM dx, dy, dyaw; FDM dx, dy; CVM vx, vy, yaw rate; base frame) a linear function of
